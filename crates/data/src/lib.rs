@@ -1,0 +1,18 @@
+//! matmap-data: readers for the real dataset formats (SPEC §4), the material taxonomy (§3),
+//! splits and folds, Burn datasets, and the synthetic RGB-D world.
+
+pub mod associate;
+pub mod detections;
+pub mod error;
+pub mod frame;
+pub mod fsutil;
+pub mod image_io;
+pub mod inspect;
+pub mod sample;
+pub mod taxonomy;
+pub mod trajectory;
+pub mod tum_text;
+
+pub use error::{DataError, Result};
+pub use frame::{Camera, RgbdFrame, RgbdSource};
+pub use taxonomy::Material;

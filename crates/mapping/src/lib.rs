@@ -1,0 +1,1 @@
+//! matmap-mapping: RGB-D SLAM, the point-cloud map, VOXM, MSCC, label fusion, map I/O and evaluation.

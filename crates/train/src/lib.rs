@@ -1,0 +1,1 @@
+//! matmap-train: training loops, cross-validation, metrics, reports, TensorBoard logging and ONNX export.
