@@ -1,1 +1,6 @@
 //! matmap-mapping: RGB-D SLAM, the point-cloud map, VOXM, MSCC, label fusion, map I/O and evaluation.
+
+pub mod error;
+pub mod semantic;
+
+pub use error::{MappingError, Result};

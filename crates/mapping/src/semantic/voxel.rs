@@ -1,0 +1,110 @@
+//! Sparse voxel grids keyed by integer voxel index (hash map, no bounds: rooms grow as the robot
+//! explores).
+
+use std::collections::HashMap;
+
+pub type VoxelKey = [i32; 3];
+
+pub fn key_of(p: [f32; 3], size: f32) -> VoxelKey {
+    std::array::from_fn(|k| (p[k] / size).floor() as i32)
+}
+
+pub fn centre_of(key: VoxelKey, size: f32) -> [f32; 3] {
+    std::array::from_fn(|k| (key[k] as f32 + 0.5) * size)
+}
+
+/// Neighbour offsets for 6-, 18- or 26-connectivity.
+pub fn neighbour_offsets(connectivity: u8) -> Vec<[i32; 3]> {
+    let mut out = Vec::new();
+    for dz in -1i32..=1 {
+        for dy in -1i32..=1 {
+            for dx in -1i32..=1 {
+                let l1 = dx.abs() + dy.abs() + dz.abs();
+                let keep = match connectivity {
+                    6 => l1 == 1,
+                    18 => l1 == 1 || l1 == 2,
+                    _ => l1 >= 1,
+                };
+                if keep {
+                    out.push([dx, dy, dz]);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// A running average of points falling in one voxel of the dense map.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PointAccumulator {
+    pub sum: [f64; 3],
+    pub rgb: [u64; 3],
+    pub count: u32,
+}
+
+impl PointAccumulator {
+    pub fn add(&mut self, p: [f32; 3], c: [u8; 3]) {
+        for k in 0..3 {
+            self.sum[k] += p[k] as f64;
+            self.rgb[k] += c[k] as u64;
+        }
+        self.count += 1;
+    }
+    pub fn mean(&self) -> [f32; 3] {
+        std::array::from_fn(|k| (self.sum[k] / self.count.max(1) as f64) as f32)
+    }
+    pub fn colour(&self) -> [u8; 3] {
+        std::array::from_fn(|k| (self.rgb[k] / self.count.max(1) as u64) as u8)
+    }
+}
+
+/// The dense coloured map: one averaged point per `size` voxel (voxel filter).
+#[derive(Debug, Clone, Default)]
+pub struct PointGrid {
+    pub size: f32,
+    pub cells: HashMap<VoxelKey, PointAccumulator>,
+}
+
+impl PointGrid {
+    pub fn new(size: f32) -> Self {
+        PointGrid { size, cells: HashMap::new() }
+    }
+    pub fn insert(&mut self, p: [f32; 3], c: [u8; 3]) {
+        self.cells.entry(key_of(p, self.size)).or_default().add(p, c);
+    }
+    pub fn len(&self) -> usize {
+        self.cells.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.cells.is_empty()
+    }
+    /// Points and colours in a deterministic order (sorted by voxel key).
+    pub fn points(&self) -> (Vec<[f32; 3]>, Vec<[u8; 3]>) {
+        let mut keys: Vec<&VoxelKey> = self.cells.keys().collect();
+        keys.sort();
+        keys.iter().map(|k| (self.cells[*k].mean(), self.cells[*k].colour())).unzip()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn offsets_and_keys() {
+        assert_eq!(neighbour_offsets(6).len(), 6);
+        assert_eq!(neighbour_offsets(18).len(), 18);
+        assert_eq!(neighbour_offsets(26).len(), 26);
+        assert_eq!(key_of([-0.01, 0.0, 0.049], 0.05), [-1, 0, 0]);
+        let c = centre_of([-1, 0, 2], 0.05);
+        assert!((c[0] + 0.025).abs() < 1e-6 && (c[2] - 0.125).abs() < 1e-6);
+        let mut g = PointGrid::new(0.1);
+        g.insert([0.01, 0.01, 0.01], [10, 20, 30]);
+        g.insert([0.03, 0.01, 0.01], [30, 40, 50]);
+        g.insert([0.5, 0.0, 0.0], [0, 0, 0]);
+        assert_eq!(g.len(), 2);
+        let (p, c) = g.points();
+        assert!((p[0][0] - 0.02).abs() < 1e-6);
+        assert_eq!(c[0], [20, 30, 40]);
+    }
+}

@@ -1,0 +1,190 @@
+//! End to end through the semantic mapper: a ray-cast table-top scene seen from two keyframes,
+//! ground-truth detections, and the labelled cloud checked against the scene's geometry.
+
+use image::{Rgb, RgbImage};
+use matmap_data::detections::Detection;
+use matmap_data::{Camera, Material, RgbdFrame};
+use matmap_mapping::semantic::ply::{read_ply, write_ply};
+use matmap_mapping::semantic::{MappingConfig, SemanticMap};
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+
+struct Cuboid {
+    min: [f64; 3],
+    max: [f64; 3],
+    colour: [u8; 3],
+}
+
+fn camera() -> Camera {
+    Camera { fx: 150.0, fy: 150.0, cx: 80.0, cy: 60.0, width: 160, height: 120, depth_scale: 5000.0 }
+}
+
+/// Camera looking straight down from `centre` (world z up).
+fn pose_at(centre: [f64; 3]) -> Isometry3<f64> {
+    let r = Matrix3::from_columns(&[Vector3::x(), -Vector3::y(), -Vector3::z()]);
+    let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
+    Isometry3::from_parts(Translation3::new(centre[0], centre[1], centre[2]), q)
+}
+
+fn ray_box(o: &Vector3<f64>, d: &Vector3<f64>, b: &Cuboid) -> Option<f64> {
+    let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+    for k in 0..3 {
+        if d[k].abs() < 1e-12 {
+            if o[k] < b.min[k] || o[k] > b.max[k] {
+                return None;
+            }
+            continue;
+        }
+        let (a, c) = ((b.min[k] - o[k]) / d[k], (b.max[k] - o[k]) / d[k]);
+        t0 = t0.max(a.min(c));
+        t1 = t1.min(a.max(c));
+    }
+    (t0 <= t1 && t0 > 0.0).then_some(t0)
+}
+
+fn render(cam: &Camera, pose: &Isometry3<f64>, scene: &[Cuboid], ts: f64) -> RgbdFrame {
+    let mut rgb = RgbImage::new(cam.width, cam.height);
+    let mut depth = vec![0f32; (cam.width * cam.height) as usize];
+    let o = pose.translation.vector;
+    for v in 0..cam.height {
+        for u in 0..cam.width {
+            let dc = Vector3::new((u as f64 - cam.cx) / cam.fx, (v as f64 - cam.cy) / cam.fy, 1.0);
+            let d = pose.rotation * dc;
+            // Floor z = 0, grey.
+            let mut best = if d.z < 0.0 { Some((-o.z / d.z, [120u8, 120, 120])) } else { None };
+            for b in scene {
+                if let Some(t) = ray_box(&o, &d, b)
+                    && best.is_none_or(|(bt, _)| t < bt)
+                {
+                    best = Some((t, b.colour));
+                }
+            }
+            if let Some((t, c)) = best {
+                // dc has z = 1, so the ray parameter is the depth along the optical axis.
+                depth[(v * cam.width + u) as usize] = t as f32;
+                rgb.put_pixel(u, v, Rgb(c));
+            }
+        }
+    }
+    RgbdFrame { timestamp: ts, depth_timestamp: ts, rgb, depth }
+}
+
+fn project_box(cam: &Camera, pose: &Isometry3<f64>, b: &Cuboid) -> [f32; 4] {
+    let inv = pose.inverse();
+    let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+    for i in 0..8 {
+        let p = Point3::new(
+            if i & 1 == 0 { b.min[0] } else { b.max[0] },
+            if i & 2 == 0 { b.min[1] } else { b.max[1] },
+            if i & 4 == 0 { b.min[2] } else { b.max[2] },
+        );
+        let c = inv * p;
+        let [u, v] = cam.project([c.x, c.y, c.z]).unwrap();
+        (x0, y0, x1, y1) = (x0.min(u), y0.min(v), x1.max(u), y1.max(v));
+    }
+    [
+        x0.max(0.0) as f32,
+        y0.max(0.0) as f32,
+        x1.min(cam.width as f64 - 1.0) as f32,
+        y1.min(cam.height as f64 - 1.0) as f32,
+    ]
+}
+
+#[test]
+fn two_objects_are_labelled_and_the_floor_is_not() {
+    let cam = camera();
+    let scene = [
+        Cuboid { min: [-0.30, -0.10, 0.0], max: [-0.10, 0.10, 0.20], colour: [200, 40, 40] },
+        Cuboid { min: [0.10, -0.12, 0.0], max: [0.32, 0.08, 0.15], colour: [40, 60, 210] },
+    ];
+    let labels = [("box", Material::Wood), ("bin", Material::Metal)];
+    let mut map = SemanticMap::new(MappingConfig::default(), cam);
+    for (k, c) in [[0.0, 0.0, 1.2], [0.08, 0.05, 1.25]].iter().enumerate() {
+        let pose = pose_at(*c);
+        let frame = render(&cam, &pose, &scene, k as f64);
+        let dets: Vec<Detection> = scene
+            .iter()
+            .zip(labels)
+            .map(|(b, (class, m))| Detection {
+                bbox: project_box(&cam, &pose, b),
+                class: class.into(),
+                score: 0.9,
+                material: m,
+                material_probs: None,
+            })
+            .collect();
+        map.add_keyframe(&frame, pose, &dets);
+    }
+    let (cloud, _) = map.label();
+    assert_eq!(cloud.objects.len(), 2, "{:?}", cloud.objects);
+    for (obj, (b, (class, m))) in cloud.objects.iter().zip(scene.iter().zip(labels)) {
+        assert_eq!(obj.class, class);
+        assert_eq!(obj.material, m);
+        assert_eq!(obj.observations, 2);
+        let inside =
+            |p: &[f32; 3]| (0..3).all(|k| p[k] as f64 >= b.min[k] - 0.03 && p[k] as f64 <= b.max[k] + 0.03);
+        let mine: Vec<&[f32; 3]> = (0..cloud.points.len())
+            .filter(|&i| cloud.instance[i] == obj.id)
+            .map(|i| &cloud.points[i])
+            .collect();
+        let precision = mine.iter().filter(|p| inside(p)).count() as f32 / mine.len() as f32;
+        let truth: Vec<usize> = (0..cloud.points.len())
+            .filter(|&i| {
+                (0..3).all(|k| {
+                    cloud.points[i][k] as f64 >= b.min[k] + 0.01
+                        && cloud.points[i][k] as f64 <= b.max[k] + 0.005
+                })
+            })
+            .collect();
+        let recall =
+            truth.iter().filter(|&&i| cloud.instance[i] == obj.id).count() as f32 / truth.len() as f32;
+        assert!(precision > 0.9, "{class}: precision {precision}");
+        assert!(recall > 0.8, "{class}: recall {recall} of {} points", truth.len());
+        // Seen from above: the top face spans the footprint; sides are barely visible.
+        assert!(obj.size[..2].iter().all(|s| *s > 0.15 && *s < 0.26), "{class}: size {:?}", obj.size);
+    }
+    let floor: Vec<usize> = (0..cloud.points.len())
+        .filter(|&i| {
+            let p = cloud.points[i];
+            p[2].abs() < 0.01
+                && scene.iter().all(|b| {
+                    (0..2).any(|k| (p[k] as f64) < b.min[k] - 0.08 || (p[k] as f64) > b.max[k] + 0.08)
+                })
+        })
+        .collect();
+    let floor_unlabelled =
+        floor.iter().filter(|&&i| cloud.instance[i] == 0).count() as f32 / floor.len() as f32;
+    assert!(floor_unlabelled > 0.95, "floor unlabelled share {floor_unlabelled}");
+
+    // The map file carries the same labels.
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("map.ply");
+    write_ply(&p, &cloud).unwrap();
+    let back = read_ply(&p).unwrap();
+    assert_eq!(back.instance, cloud.instance);
+    assert_eq!(back.classes, vec!["none", "box", "bin"]);
+}
+
+#[test]
+fn labels_follow_a_pose_correction() {
+    let cam = camera();
+    let scene = [Cuboid { min: [-0.1, -0.1, 0.0], max: [0.1, 0.1, 0.2], colour: [200, 40, 40] }];
+    let truth = pose_at([0.0, 0.0, 1.2]);
+    let frame = render(&cam, &truth, &scene, 0.0);
+    let det = Detection {
+        bbox: project_box(&cam, &truth, &scene[0]),
+        class: "box".into(),
+        score: 0.9,
+        material: Material::Cardboard,
+        material_probs: None,
+    };
+    // SLAM first believes the camera was 0.5 m off, then corrects it.
+    let wrong = Isometry3::from_parts(Translation3::new(0.5, 0.0, 1.2), truth.rotation);
+    let mut map = SemanticMap::new(MappingConfig::default(), cam);
+    map.add_keyframe(&frame, wrong, std::slice::from_ref(&det));
+    let (before, _) = map.label();
+    assert!(before.objects[0].centroid[0] > 0.4);
+    map.update_poses(&[truth]);
+    let (after, _) = map.label();
+    assert!(after.objects[0].centroid[0].abs() < 0.03, "{:?}", after.objects[0].centroid);
+    assert_eq!(after.objects[0].material, Material::Cardboard);
+}
