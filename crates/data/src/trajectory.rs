@@ -46,6 +46,13 @@ pub fn parse_trajectory(text: &str, origin: &Path) -> Result<Vec<StampedPose>> {
         if v.iter().any(|x| x.is_nan()) || v[3..7].iter().all(|&q| q == 0.0) {
             continue;
         }
+        let qn = (v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]).sqrt();
+        if v.iter().any(|x| x.is_infinite()) || !qn.is_finite() || qn < 1e-6 {
+            return Err(DataError::parse(
+                origin,
+                format!("line {}: pose is not finite or its quaternion cannot be normalised", e.line),
+            ));
+        }
         let q = UnitQuaternion::from_quaternion(Quaternion::new(v[6], v[3], v[4], v[5]));
         out.push(StampedPose::new(
             e.timestamp,
@@ -97,5 +104,7 @@ mod tests {
         }
         let e = parse_trajectory("1.0 1 2 3\n", Path::new("gt.txt")).unwrap_err().to_string();
         assert!(e.contains("gt.txt") && e.contains("line 1"), "{e}");
+        assert!(parse_trajectory("1.0 1 2 3 1e300 1e300 0 0\n", Path::new("gt.txt")).is_err());
+        assert!(parse_trajectory("1.0 inf 2 3 0 0 0 1\n", Path::new("gt.txt")).is_err());
     }
 }

@@ -188,3 +188,78 @@ fn labels_follow_a_pose_correction() {
     assert!(after.objects[0].centroid[0].abs() < 0.03, "{:?}", after.objects[0].centroid);
     assert_eq!(after.objects[0].material, Material::Cardboard);
 }
+
+struct VecSource {
+    cam: Camera,
+    frames: std::vec::IntoIter<RgbdFrame>,
+}
+
+impl matmap_data::RgbdSource for VecSource {
+    fn camera(&self) -> Camera {
+        self.cam
+    }
+    fn len_hint(&self) -> Option<usize> {
+        Some(self.frames.len())
+    }
+    fn next_frame(&mut self) -> Option<matmap_data::Result<RgbdFrame>> {
+        self.frames.next().map(Ok)
+    }
+}
+
+#[test]
+fn online_loop_writes_the_map_folder() {
+    use matmap_data::detections::FrameDetections;
+    use matmap_data::trajectory::StampedPose;
+    use matmap_mapping::semantic::pipeline::{
+        FileDetections, GroundTruthPoses, run_mapping, write_map_folder,
+    };
+
+    let cam = camera();
+    let scene = [Cuboid { min: [-0.1, -0.1, 0.0], max: [0.1, 0.1, 0.2], colour: [30, 160, 30] }];
+    let (mut frames, mut gt, mut dets) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..12 {
+        let ts = 100.0 + k as f64 / 30.0;
+        let pose = pose_at([-0.15 + 0.03 * k as f64, 0.0, 1.2]);
+        frames.push(render(&cam, &pose, &scene, ts));
+        gt.push(StampedPose::new(ts, pose));
+        let bbox = project_box(&cam, &pose, &scene[0]);
+        dets.push(FrameDetections {
+            timestamp: ts,
+            detections: vec![Detection {
+                bbox,
+                class: "plant_pot".into(),
+                score: 0.8,
+                material: Material::Ceramic,
+                material_probs: None,
+            }],
+        });
+    }
+    let mut source = VecSource { cam, frames: frames.into_iter() };
+    let mut poses = GroundTruthPoses::new(gt, 0.02);
+    let mut detector = FileDetections::new(dets, 0.005);
+    let mut seen = 0;
+    let run = run_mapping(&mut source, &mut poses, &mut detector, MappingConfig::default(), |i, _| seen = i)
+        .unwrap();
+    assert_eq!(seen, 12);
+    assert_eq!(run.frames, 12);
+    assert_eq!(run.trajectory.len(), 12);
+    // 0.03 m per frame: the 0.08 m motion rule makes every third frame a keyframe.
+    assert_eq!(run.map.keyframes.len(), 4);
+    assert_eq!(run.profile.keyframes, 4);
+    assert_eq!(run.cloud.objects.len(), 1);
+    assert_eq!(run.cloud.objects[0].observations, 4);
+    let dir = tempfile::tempdir().unwrap();
+    write_map_folder(dir.path(), &run).unwrap();
+    for f in ["map.ply", "objects.json", "trajectory.txt", "profile.json"] {
+        assert!(dir.path().join(f).is_file(), "{f} missing");
+    }
+    let objects: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("objects.json")).unwrap()).unwrap();
+    assert_eq!(objects[0]["material"], "ceramic");
+    assert_eq!(objects[0]["class"], "plant_pot");
+    let profile: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("profile.json")).unwrap()).unwrap();
+    // Nearest-rank p95 of four keyframes is their maximum.
+    assert!(profile["voxm"]["p95"].as_f64().unwrap() >= profile["voxm"]["mean"].as_f64().unwrap());
+    assert!(profile["total"]["mean"].as_f64().unwrap() > 0.0);
+}

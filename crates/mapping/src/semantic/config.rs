@@ -17,6 +17,16 @@ pub struct MappingConfig {
     pub voxm: VoxmConfig,
     pub mscc: MsccConfig,
     pub fusion: FusionConfig,
+    pub keyframes: KeyframeConfig,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KeyframeConfig {
+    pub min_translation: f64,
+    pub min_rotation_deg: f64,
+    pub max_frames: usize,
+    pub detection_time_tolerance: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -7,7 +7,9 @@ pub mod fusion;
 pub mod lift;
 pub mod map;
 pub mod mscc;
+pub mod pipeline;
 pub mod ply;
+pub mod profile;
 pub mod voxel;
 pub mod voxm;
 

@@ -1,0 +1,214 @@
+//! Algorithm 1 of the paper as an online loop: frames in, poses and detections per frame,
+//! keyframes into the [`SemanticMap`], VOXM + MSCC + propagation after every keyframe, and the map
+//! folder (SPEC §5) out.
+//!
+//! Poses and detections come through two small traits so that ground truth, SLAM, a
+//! `detections.jsonl` file or the detector + classifier checkpoints can drive the same loop.
+
+use std::path::Path;
+
+use matmap_data::detections::{Detection, FrameDetections};
+use matmap_data::trajectory::{StampedPose, write_trajectory};
+use matmap_data::{RgbdFrame, RgbdSource};
+use nalgebra::Isometry3;
+
+use super::config::{KeyframeConfig, MappingConfig};
+use super::map::{LabelledCloud, SemanticMap};
+use super::ply::write_ply;
+use super::profile::{KeyframeTimes, Profile};
+use crate::error::{MappingError, Result};
+
+/// The camera pose of one frame, and whether the pose source made it a keyframe.
+#[derive(Debug, Clone)]
+pub struct PoseEstimate {
+    pub pose: Isometry3<f64>,
+    /// `Some` when the source decides keyframes (SLAM); `None` lets the keyframe policy decide.
+    pub keyframe: Option<bool>,
+    /// Corrected poses of all keyframes so far, after a bundle adjustment or loop closure.
+    pub corrected_keyframes: Option<Vec<Isometry3<f64>>>,
+    /// Milliseconds the source spent on this frame (VSLAM in the profile).
+    pub ms: f64,
+}
+
+pub trait PoseProvider {
+    /// `None` when no pose is known for this frame (tracking lost, no ground truth near it).
+    fn pose(&mut self, frame: &RgbdFrame) -> Result<Option<PoseEstimate>>;
+}
+
+/// Detections of one frame plus the time spent detecting (OBJ) and classifying (MCN).
+#[derive(Debug, Clone, Default)]
+pub struct FrameResult {
+    pub detections: Vec<Detection>,
+    pub obj_ms: f64,
+    pub mcn_ms: f64,
+}
+
+pub trait DetectionProvider {
+    fn detect(&mut self, frame: &RgbdFrame) -> Result<FrameResult>;
+}
+
+/// Ground-truth poses, looked up at the nearest stamp within `max_difference` seconds.
+pub struct GroundTruthPoses {
+    poses: Vec<StampedPose>,
+    max_difference: f64,
+}
+
+impl GroundTruthPoses {
+    pub fn new(mut poses: Vec<StampedPose>, max_difference: f64) -> Self {
+        poses.sort_by(|a, b| a.timestamp.total_cmp(&b.timestamp));
+        GroundTruthPoses { poses, max_difference }
+    }
+}
+
+fn nearest<T>(items: &[T], t: f64, stamp: impl Fn(&T) -> f64) -> Option<(usize, f64)> {
+    let i = items.partition_point(|x| stamp(x) < t);
+    [i.checked_sub(1), (i < items.len()).then_some(i)]
+        .into_iter()
+        .flatten()
+        .map(|j| (j, (stamp(&items[j]) - t).abs()))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+impl PoseProvider for GroundTruthPoses {
+    fn pose(&mut self, frame: &RgbdFrame) -> Result<Option<PoseEstimate>> {
+        Ok(nearest(&self.poses, frame.timestamp, |p| p.timestamp)
+            .filter(|(_, d)| *d <= self.max_difference)
+            .map(|(i, _)| PoseEstimate {
+                pose: self.poses[i].pose,
+                keyframe: None,
+                corrected_keyframes: None,
+                ms: 0.0,
+            }))
+    }
+}
+
+/// Detections read from a `detections.jsonl`, matched to frames by RGB timestamp.
+pub struct FileDetections {
+    frames: Vec<FrameDetections>,
+    tolerance: f64,
+}
+
+impl FileDetections {
+    pub fn new(mut frames: Vec<FrameDetections>, tolerance: f64) -> Self {
+        frames.sort_by(|a, b| a.timestamp.total_cmp(&b.timestamp));
+        FileDetections { frames, tolerance }
+    }
+}
+
+impl DetectionProvider for FileDetections {
+    fn detect(&mut self, frame: &RgbdFrame) -> Result<FrameResult> {
+        let detections = nearest(&self.frames, frame.timestamp, |f| f.timestamp)
+            .filter(|(_, d)| *d <= self.tolerance)
+            .map(|(i, _)| self.frames[i].detections.clone())
+            .unwrap_or_default();
+        Ok(FrameResult { detections, obj_ms: 0.0, mcn_ms: 0.0 })
+    }
+}
+
+/// Decides keyframes by motion when the pose source does not.
+struct KeyframePolicy {
+    cfg: KeyframeConfig,
+    last: Option<(Isometry3<f64>, usize)>,
+}
+
+impl KeyframePolicy {
+    fn is_keyframe(&mut self, pose: &Isometry3<f64>, frame_index: usize) -> bool {
+        let take = match &self.last {
+            None => true,
+            Some((p, i)) => {
+                let d = p.inverse() * pose;
+                d.translation.vector.norm() >= self.cfg.min_translation
+                    || d.rotation.angle().to_degrees() >= self.cfg.min_rotation_deg
+                    || frame_index - i >= self.cfg.max_frames
+            }
+        };
+        if take {
+            self.last = Some((*pose, frame_index));
+        }
+        take
+    }
+}
+
+/// Everything a mapping run produced.
+pub struct MapRun {
+    pub map: SemanticMap,
+    pub cloud: LabelledCloud,
+    pub trajectory: Vec<StampedPose>,
+    pub profile: Profile,
+    pub frames: usize,
+    pub frames_without_pose: usize,
+}
+
+/// Runs the online loop over `source` until it ends. `progress(frame_index, frames_hint)` is called
+/// after every frame.
+pub fn run_mapping(
+    source: &mut dyn RgbdSource,
+    poses: &mut dyn PoseProvider,
+    detector: &mut dyn DetectionProvider,
+    config: MappingConfig,
+    mut progress: impl FnMut(usize, Option<usize>),
+) -> Result<MapRun> {
+    let hint = source.len_hint();
+    let mut policy = KeyframePolicy { cfg: config.keyframes.clone(), last: None };
+    let mut map = SemanticMap::new(config, source.camera());
+    let mut trajectory = Vec::new();
+    let mut times = Vec::new();
+    let (mut frames, mut lost) = (0usize, 0usize);
+    let mut cloud = LabelledCloud::default();
+    while let Some(frame) = source.next_frame() {
+        let frame = frame?;
+        let index = frames;
+        frames += 1;
+        let Some(est) = poses.pose(&frame)? else {
+            lost += 1;
+            progress(frames, hint);
+            continue;
+        };
+        trajectory.push(StampedPose::new(frame.timestamp, est.pose));
+        if let Some(corrected) = &est.corrected_keyframes {
+            map.update_poses(corrected);
+        }
+        let keyframe = est.keyframe.unwrap_or_else(|| policy.is_keyframe(&est.pose, index));
+        if keyframe {
+            let det = detector.detect(&frame)?;
+            map.add_keyframe(&frame, est.pose, &det.detections);
+            let (c, stage) = map.label();
+            cloud = c;
+            times.push(KeyframeTimes {
+                obj: det.obj_ms,
+                mcn: det.mcn_ms,
+                vslam: est.ms,
+                voxm: stage.voxm_ms,
+                propagation: stage.propagation_ms,
+            });
+        }
+        progress(frames, hint);
+    }
+    if map.keyframes.is_empty() {
+        return Err(MappingError::Config(format!(
+            "no keyframe was mapped: {frames} frames read, {lost} without a pose"
+        )));
+    }
+    Ok(MapRun {
+        profile: Profile::from_keyframes(&times, frames),
+        map,
+        cloud,
+        trajectory,
+        frames,
+        frames_without_pose: lost,
+    })
+}
+
+/// Writes `map.ply`, `objects.json`, `trajectory.txt` and `profile.json` into `out`, each atomically.
+pub fn write_map_folder(out: &Path, run: &MapRun) -> Result<()> {
+    std::fs::create_dir_all(out).map_err(|e| MappingError::io(out, e))?;
+    write_ply(&out.join("map.ply"), &run.cloud)?;
+    matmap_data::fsutil::write_atomic(&out.join("objects.json"), to_json(&run.cloud.objects).as_bytes())?;
+    matmap_data::fsutil::write_atomic(&out.join("profile.json"), to_json(&run.profile).as_bytes())?;
+    write_trajectory(&out.join("trajectory.txt"), &run.trajectory)?;
+    Ok(())
+}
+
+fn to_json<T: serde::Serialize>(value: &T) -> String {
+    serde_json::to_string_pretty(value).expect("plain data serialises")
+}

@@ -1,0 +1,82 @@
+//! Per-keyframe stage timings in the paper's profile layout (§IV: OBJ, MCN, VSLAM, VOXM,
+//! propagation, total), written as `profile.json` with mean and p95 per stage.
+
+use serde::Serialize;
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct KeyframeTimes {
+    pub obj: f64,
+    pub mcn: f64,
+    pub vslam: f64,
+    pub voxm: f64,
+    pub propagation: f64,
+}
+
+impl KeyframeTimes {
+    pub fn total(&self) -> f64 {
+        self.obj + self.mcn + self.vslam + self.voxm + self.propagation
+    }
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct StageSummary {
+    pub mean: f64,
+    pub p95: f64,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Profile {
+    pub keyframes: usize,
+    pub frames: usize,
+    pub unit: &'static str,
+    pub obj: StageSummary,
+    pub mcn: StageSummary,
+    pub vslam: StageSummary,
+    pub voxm: StageSummary,
+    pub propagation: StageSummary,
+    pub total: StageSummary,
+}
+
+fn summary(mut v: Vec<f64>) -> StageSummary {
+    if v.is_empty() {
+        return StageSummary::default();
+    }
+    v.sort_by(f64::total_cmp);
+    let mean = v.iter().sum::<f64>() / v.len() as f64;
+    // Nearest-rank 95th percentile.
+    let rank = ((0.95 * v.len() as f64).ceil() as usize).clamp(1, v.len());
+    StageSummary { mean, p95: v[rank - 1] }
+}
+
+impl Profile {
+    pub fn from_keyframes(times: &[KeyframeTimes], frames: usize) -> Profile {
+        let col = |f: fn(&KeyframeTimes) -> f64| summary(times.iter().map(f).collect());
+        Profile {
+            keyframes: times.len(),
+            frames,
+            unit: "ms per keyframe",
+            obj: col(|t| t.obj),
+            mcn: col(|t| t.mcn),
+            vslam: col(|t| t.vslam),
+            voxm: col(|t| t.voxm),
+            propagation: col(|t| t.propagation),
+            total: col(|t| t.total()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mean_and_nearest_rank_p95() {
+        let t: Vec<KeyframeTimes> =
+            (1..=20).map(|i| KeyframeTimes { voxm: i as f64, ..Default::default() }).collect();
+        let p = Profile::from_keyframes(&t, 100);
+        assert_eq!(p.voxm.mean, 10.5);
+        assert_eq!(p.voxm.p95, 19.0);
+        assert_eq!(p.total.p95, 19.0);
+        assert_eq!(p.obj, StageSummary { mean: 0.0, p95: 0.0 });
+    }
+}
