@@ -1,0 +1,3 @@
+//! Evaluation of maps against ground truth.
+
+pub mod map;
