@@ -259,6 +259,7 @@ pub fn inspect(path: &Path, format: Option<DatasetFormat>) -> Result<InspectRepo
     };
     #[allow(clippy::match_single_binding)] // each reader adds its arm here
     match format {
+        DatasetFormat::Tum => crate::tum::inspect_tum(path),
         other => Err(DataError::format(path, format!("no reader for {} in this build", other.name()))),
     }
 }

@@ -11,6 +11,7 @@ pub mod inspect;
 pub mod sample;
 pub mod taxonomy;
 pub mod trajectory;
+pub mod tum;
 pub mod tum_text;
 
 pub use error::{DataError, Result};
