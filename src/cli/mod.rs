@@ -1,6 +1,7 @@
 //! Subcommands of `matmap`, one file each.
 
 mod data;
+mod eval;
 
 use clap::{Parser, Subcommand};
 
@@ -16,11 +17,15 @@ pub enum Command {
     /// Inspect datasets (MINC-2500, FMD, Washington RGB-D, TUM RGB-D, ROS1 bags).
     #[command(subcommand)]
     Data(data::DataCommand),
+    /// Evaluate results: trajectories against ground truth (ate, rpe).
+    #[command(subcommand)]
+    Eval(eval::EvalCommand),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Data(cmd) => data::run(cmd),
+        Command::Eval(cmd) => eval::run(cmd),
     }
 }
 

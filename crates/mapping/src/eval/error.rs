@@ -13,8 +13,8 @@ pub enum EvalError {
     #[error("{what}")]
     TooFewPairs { what: String },
     /// A metric was asked of the wrong pair of files; names both.
-    #[error("ground truth {gt}, estimate {est}: {source}")]
-    Inputs { gt: PathBuf, est: PathBuf, source: Box<EvalError> },
+    #[error("ground truth {gt}, estimate {est}: {inner}")]
+    Inputs { gt: PathBuf, est: PathBuf, inner: Box<EvalError> },
     #[error("invalid option: {0}")]
     Option(String),
 }
@@ -24,7 +24,7 @@ impl EvalError {
     pub fn with_files(self, gt: impl Into<PathBuf>, est: impl Into<PathBuf>) -> Self {
         match self {
             EvalError::Data(_) => self,
-            other => EvalError::Inputs { gt: gt.into(), est: est.into(), source: Box::new(other) },
+            other => EvalError::Inputs { gt: gt.into(), est: est.into(), inner: Box::new(other) },
         }
     }
 }

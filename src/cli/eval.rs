@@ -1,0 +1,114 @@
+//! `matmap eval ate|rpe`: trajectory metrics with the numbers of TUM's `evaluate_ate.py` and
+//! `evaluate_rpe.py --fixed_delta` (definitions in `matmap_mapping::eval`). The group will also
+//! hold `eval classify` and `eval map`.
+
+use std::path::{Path, PathBuf};
+
+use clap::{Args, Subcommand};
+use matmap_data::trajectory::read_trajectory;
+use matmap_mapping::eval::{AteOptions, DeltaUnit, ErrorStats, RpeOptions, ate, rpe};
+
+#[derive(Subcommand, Debug)]
+pub enum EvalCommand {
+    /// Absolute trajectory error: associate stamps, align the estimate to the ground truth
+    /// (Horn, rotation + translation, no scale), statistics of the position errors in metres.
+    Ate(AteArgs),
+    /// Relative pose error over pose pairs `--delta` apart (TUM's `--fixed_delta`):
+    /// translational (m) and rotational (degrees) error statistics.
+    Rpe(RpeArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct AteArgs {
+    /// Ground-truth trajectory (TUM format: timestamp tx ty tz qx qy qz qw).
+    pub gt: PathBuf,
+    /// Estimated trajectory (TUM format).
+    pub est: PathBuf,
+    /// Print one JSON object {pairs, rmse, mean, median, std, min, max} instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Time offset added to the estimate's stamps (seconds).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub offset: f64,
+    /// Largest time difference of an associated pair (seconds).
+    #[arg(long, default_value_t = 0.02)]
+    pub max_difference: f64,
+}
+
+#[derive(Args, Debug)]
+pub struct RpeArgs {
+    /// Ground-truth trajectory (TUM format).
+    pub gt: PathBuf,
+    /// Estimated trajectory (TUM format).
+    pub est: PathBuf,
+    /// Print one JSON object {pairs, translation: {...}, rotation: {...}} instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Distance between the two poses of a pair, in `--delta-unit`.
+    #[arg(long, default_value_t = 1.0)]
+    pub delta: f64,
+    /// Unit of `--delta`: s (seconds), f (frames), m (metres travelled), rad or deg (turned).
+    #[arg(long, default_value = "s")]
+    pub delta_unit: String,
+    /// Time offset added to the estimate's stamps (seconds).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub offset: f64,
+}
+
+pub fn run(cmd: EvalCommand) -> anyhow::Result<()> {
+    match cmd {
+        EvalCommand::Ate(a) => {
+            let (gt, est) = read_both(&a.gt, &a.est)?;
+            let opts = AteOptions { offset: a.offset, max_difference: a.max_difference };
+            let r = ate(&gt, &est, &opts).map_err(|e| e.with_files(&a.gt, &a.est))?;
+            if a.json {
+                return super::print_json(&r);
+            }
+            println!("ATE of {} against {}", a.est.display(), a.gt.display());
+            println!(
+                "  (TUM evaluate_ate.py: Horn alignment without scale, max difference {} s)",
+                a.max_difference
+            );
+            println!("  pairs   {}", r.pairs);
+            print_stats(&r.stats, "m");
+            Ok(())
+        }
+        EvalCommand::Rpe(a) => {
+            let (gt, est) = read_both(&a.gt, &a.est)?;
+            let delta_unit: DeltaUnit = a.delta_unit.parse()?;
+            let opts = RpeOptions { delta: a.delta, delta_unit, offset: a.offset };
+            let r = rpe(&gt, &est, &opts).map_err(|e| e.with_files(&a.gt, &a.est))?;
+            if a.json {
+                return super::print_json(&r);
+            }
+            println!("RPE of {} against {}", a.est.display(), a.gt.display());
+            println!("  (TUM evaluate_rpe.py --fixed_delta --delta {} --delta_unit {delta_unit})", a.delta);
+            println!("  pairs   {}", r.pairs);
+            println!("  translation:");
+            print_stats(&r.translation, "m");
+            println!("  rotation:");
+            print_stats(&r.rotation, "deg");
+            Ok(())
+        }
+    }
+}
+
+fn read_both(
+    gt: &Path,
+    est: &Path,
+) -> anyhow::Result<(Vec<matmap_data::trajectory::StampedPose>, Vec<matmap_data::trajectory::StampedPose>)> {
+    Ok((read_trajectory(gt)?, read_trajectory(est)?))
+}
+
+fn print_stats(s: &ErrorStats, unit: &str) {
+    for (name, v) in [
+        ("rmse", s.rmse),
+        ("mean", s.mean),
+        ("median", s.median),
+        ("std", s.std),
+        ("min", s.min),
+        ("max", s.max),
+    ] {
+        println!("  {name:<7} {v:.6} {unit}");
+    }
+}
