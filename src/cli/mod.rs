@@ -2,6 +2,9 @@
 
 mod data;
 mod eval;
+mod map;
+mod progress;
+mod sequence;
 
 use clap::{Parser, Subcommand};
 
@@ -20,12 +23,15 @@ pub enum Command {
     /// Evaluate results: trajectories against ground truth (ate, rpe).
     #[command(subcommand)]
     Eval(eval::EvalCommand),
+    /// Build the semantic material map of a sequence (VOXM + MSCC over the RGB-D point cloud).
+    Map(map::MapArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Data(cmd) => data::run(cmd),
         Command::Eval(cmd) => eval::run(cmd),
+        Command::Map(a) => map::run(a),
     }
 }
 

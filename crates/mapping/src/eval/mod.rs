@@ -40,9 +40,9 @@
 //! pairs. TUM's `--scale` (scaling the estimate) is not offered.
 
 mod align;
-pub mod map;
 mod ate;
 mod error;
+pub mod map;
 mod rpe;
 mod stamped;
 mod stats;

@@ -1,0 +1,89 @@
+//! `matmap map`: the semantic material map of a sequence (paper Algorithm 1; SPEC §5 map folder).
+
+use std::path::PathBuf;
+
+use anyhow::{Context, bail};
+use clap::{Args, ValueEnum};
+use matmap_data::detections::read_detections;
+use matmap_mapping::semantic::MappingConfig;
+use matmap_mapping::semantic::pipeline::{FileDetections, GroundTruthPoses, run_mapping, write_map_folder};
+
+use super::progress::Progress;
+use super::sequence::{self, SequenceArgs};
+
+#[derive(Args, Debug)]
+pub struct MapArgs {
+    #[command(flatten)]
+    pub sequence: SequenceArgs,
+    /// Detections per frame (`detections.jsonl`, SPEC §5), from `matmap detect`, the synthetic
+    /// world's ground truth or any external detector.
+    #[arg(long)]
+    pub detections: PathBuf,
+    /// Output folder: map.ply, objects.json, trajectory.txt, profile.json.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Where camera poses come from.
+    #[arg(long, value_enum, default_value = "groundtruth")]
+    pub poses: PoseSourceArg,
+    /// Mapping configuration (default: the shipped configs/mapping/default.toml).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Print the run summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum PoseSourceArg {
+    /// The sequence's groundtruth.txt (nearest pose within 0.02 s).
+    Groundtruth,
+}
+
+pub fn run(a: MapArgs) -> anyhow::Result<()> {
+    let config = match &a.config {
+        Some(p) => MappingConfig::load(p)?,
+        None => MappingConfig::default(),
+    };
+    let mut opened = sequence::open(&a.sequence)?;
+    let mut poses = match a.poses {
+        PoseSourceArg::Groundtruth => match opened.groundtruth.take() {
+            Some(gt) if !gt.is_empty() => GroundTruthPoses::new(gt, 0.02),
+            _ => bail!(
+                "{}: no groundtruth.txt poses (needed for --poses groundtruth)",
+                a.sequence.sequence.display()
+            ),
+        },
+    };
+    let dets = read_detections(&a.detections)?;
+    let mut detector = FileDetections::new(dets, config.keyframes.detection_time_tolerance);
+    let mut progress = Progress::new("map", opened.source.len_hint());
+    let run =
+        run_mapping(opened.source.as_mut(), &mut poses, &mut detector, config, |i, n| progress.set(i, n))?;
+    progress.finish();
+    write_map_folder(&a.out, &run).with_context(|| format!("writing {}", a.out.display()))?;
+    let summary = serde_json::json!({
+        "frames": run.frames,
+        "frames_without_pose": run.frames_without_pose,
+        "keyframes": run.map.keyframes.len(),
+        "points": run.cloud.points.len(),
+        "objects": run.cloud.objects.len(),
+        "profile": run.profile,
+        "out": a.out,
+    });
+    if a.json {
+        super::print_json(&summary)
+    } else {
+        eprintln!(
+            "mapped {} frames ({} keyframes, {} without pose): {} points, {} objects; VOXM {:.1} ms + propagation {:.1} ms per keyframe (mean) -> {}",
+            run.frames,
+            run.map.keyframes.len(),
+            run.frames_without_pose,
+            run.cloud.points.len(),
+            run.cloud.objects.len(),
+            run.profile.voxm.mean,
+            run.profile.propagation.mean,
+            a.out.display()
+        );
+        Ok(())
+    }
+}
