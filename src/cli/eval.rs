@@ -13,8 +13,8 @@ pub enum EvalCommand {
     /// Absolute trajectory error: associate stamps, align the estimate to the ground truth
     /// (Horn, rotation + translation, no scale), statistics of the position errors in metres.
     Ate(AteArgs),
-    /// Relative pose error over pose pairs `--delta` apart (TUM's `--fixed_delta`):
-    /// translational (m) and rotational (degrees) error statistics.
+    /// Relative pose error over pose pairs `--delta` apart (TUM's `--fixed_delta`, or all pairs
+    /// with `--all-pairs`): translational (m) and rotational (degrees) error statistics.
     Rpe(RpeArgs),
 }
 
@@ -53,6 +53,13 @@ pub struct RpeArgs {
     /// Time offset added to the estimate's stamps (seconds).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub offset: f64,
+    /// Subsample more pairs than this as TUM does (same random subset); 0 keeps all.
+    #[arg(long, default_value_t = 10_000)]
+    pub max_pairs: usize,
+    /// Compare all pairs of estimated poses instead of pairs `--delta` apart (TUM's RPE
+    /// without `--fixed_delta`).
+    #[arg(long)]
+    pub all_pairs: bool,
 }
 
 pub fn run(cmd: EvalCommand) -> anyhow::Result<()> {
@@ -76,13 +83,26 @@ pub fn run(cmd: EvalCommand) -> anyhow::Result<()> {
         EvalCommand::Rpe(a) => {
             let (gt, est) = read_both(&a.gt, &a.est)?;
             let delta_unit: DeltaUnit = a.delta_unit.parse()?;
-            let opts = RpeOptions { delta: a.delta, delta_unit, offset: a.offset };
+            let opts = RpeOptions {
+                fixed_delta: !a.all_pairs,
+                delta: a.delta,
+                delta_unit,
+                offset: a.offset,
+                max_pairs: a.max_pairs,
+            };
             let r = rpe(&gt, &est, &opts).map_err(|e| e.with_files(&a.gt, &a.est))?;
             if a.json {
                 return super::print_json(&r);
             }
             println!("RPE of {} against {}", a.est.display(), a.gt.display());
-            println!("  (TUM evaluate_rpe.py --fixed_delta --delta {} --delta_unit {delta_unit})", a.delta);
+            if a.all_pairs {
+                println!("  (TUM evaluate_rpe.py, all pairs, --max_pairs {})", a.max_pairs);
+            } else {
+                println!(
+                    "  (TUM evaluate_rpe.py --fixed_delta --delta {} --delta_unit {delta_unit} --max_pairs {})",
+                    a.delta, a.max_pairs
+                );
+            }
             println!("  pairs   {}", r.pairs);
             println!("  translation:");
             print_stats(&r.translation, "m");

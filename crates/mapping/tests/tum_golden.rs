@@ -73,3 +73,14 @@ fn fr1_xyz_rgbdslam() {
     // The notes print this one with 4 decimals.
     assert!(format!("{:.4}", r.rotation.rmse) == "0.9345", "{:?}", r.rotation);
 }
+
+#[test]
+fn rpe_all_pairs_draws_tums_random_pairs() {
+    // evaluate_rpe.py without --fixed_delta: 10,000 pairs from Python's random.seed(0), of which
+    // 9,943 have ground truth at both ends; TUM prints translational RMSE 0.020740 m.
+    let gt = read_trajectory(&evo_data("freiburg1_xyz-groundtruth.txt")).unwrap();
+    let est = read_trajectory(&evo_data("freiburg1_xyz-rgbdslam.txt")).unwrap();
+    let r = rpe(&gt, &est, &RpeOptions { fixed_delta: false, ..Default::default() }).unwrap();
+    assert_eq!(r.pairs, 9943);
+    assert!(printed(r.translation.rmse, 0.020740), "{:?}", r.translation);
+}

@@ -19,7 +19,8 @@
 //! 3. `e_i = ‖R p_i + t − q_i‖`; ATE = RMSE = `sqrt(Σ e_i² / N)`; also mean, median, population
 //!    standard deviation, min and max of `e_i`. Only positions enter; orientations are ignored.
 //!
-//! **RPE** ([`rpe`]): relative pose error, `evaluate_rpe.py --fixed_delta` semantics.
+//! **RPE** ([`rpe`]): relative pose error, `evaluate_rpe.py` semantics (by default
+//! `--fixed_delta --delta 1 --delta_unit s`).
 //! 1. Sort both trajectories by time. For each estimated pose `i`, `j` is the pose whose index
 //!    value is closest to `index_i + Δ`, where the index is the timestamp (`s`), the frame number
 //!    (`f`), the travelled distance (`m`) or the accumulated rotation angle (`rad`, `deg`). The pair
@@ -30,16 +31,19 @@
 //! 3. With `a ⊖ b = a⁻¹ b`, `E = (Q_j ⊖ Q_i)⊖(P_j ⊖ P_i)` on 4×4 poses (`P` estimate, `Q` ground
 //!    truth, TUM's argument order). Translational error `‖trans(E)‖` (metres), rotational error
 //!    `arccos(clip((tr(R_E) − 1) / 2, −1, 1))`, reported in degrees.
+//!    When more than `max_pairs` (10,000) pairs remain after step 1, TUM keeps a random subset
+//!    (`random.seed(0); random.sample(pairs, max_pairs)`); matmap reproduces Python's generator
+//!    so it keeps the same subset. Without `fixed_delta` all ordered pairs `(i, j)` are used, or
+//!    `max_pairs` pairs drawn with `random.randint` when there are more than `max_pairs`.
 //! 4. RMSE, mean, median, std, min, max of both, and the number of pairs. The TUM benchmark's
 //!    "RPE [m/s]" is the translational RMSE with `Δ = 1 s`.
 //!
-//! Differences from the Python scripts, both outside the defaults used by the benchmark: TUM draws
-//! a random subset of 10,000 pairs when there are more (Python's `random.sample`); matmap uses all
-//! pairs. TUM's `--scale` (scaling the estimate) is not offered.
+//! TUM's `--scale` (scaling the estimate, default 1) is not offered.
 
 mod align;
 mod ate;
 mod error;
+mod py_random;
 mod rpe;
 mod stamped;
 mod stats;

@@ -9,6 +9,7 @@ use nalgebra::Isometry3;
 use serde::Serialize;
 
 use super::error::EvalError;
+use super::py_random::PyRandom;
 use super::stamped::{closest_index, unique_sorted};
 use super::stats::ErrorStats;
 
@@ -53,18 +54,30 @@ impl fmt::Display for DeltaUnit {
     }
 }
 
-/// Options of `evaluate_rpe.py --fixed_delta` (`--delta`, `--delta_unit`, `--offset`).
+/// Options of `evaluate_rpe.py` (`--fixed_delta`, `--delta`, `--delta_unit`, `--offset`,
+/// `--max_pairs`). The default is the benchmark's `--fixed_delta --delta 1 --delta_unit s`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RpeOptions {
+    /// Pairs `delta` apart (`--fixed_delta`); `false` compares all pairs of estimated poses.
+    pub fixed_delta: bool,
     pub delta: f64,
     pub delta_unit: DeltaUnit,
     /// Added to the estimated timestamps when looking up ground truth (seconds).
     pub offset: f64,
+    /// More candidate pairs than this are subsampled as TUM does (Python's `random` seeded with
+    /// 0); 0 keeps all.
+    pub max_pairs: usize,
 }
 
 impl Default for RpeOptions {
     fn default() -> Self {
-        RpeOptions { delta: 1.0, delta_unit: DeltaUnit::Seconds, offset: 0.0 }
+        RpeOptions {
+            fixed_delta: true,
+            delta: 1.0,
+            delta_unit: DeltaUnit::Seconds,
+            offset: 0.0,
+            max_pairs: 10_000,
+        }
     }
 }
 
@@ -98,6 +111,34 @@ fn along(est: &[StampedPose], f: impl Fn(&Isometry3<f64>) -> f64) -> Vec<f64> {
         out.push(sum);
     }
     out
+}
+
+/// Index pairs `(i, j)` of estimated poses to compare, as `evaluate_rpe.py` chooses them.
+fn select_pairs(index: &[f64], opts: &RpeOptions) -> Vec<(usize, usize)> {
+    let n = index.len();
+    let mut rng = PyRandom::new(0);
+    if !opts.fixed_delta {
+        if opts.max_pairs == 0 || (n as f64) < (opts.max_pairs as f64).sqrt() {
+            return (0..n).flat_map(|i| (0..n).map(move |j| (i, j))).collect();
+        }
+        return (0..opts.max_pairs)
+            .map(|_| {
+                let i = rng.randbelow(n);
+                (i, rng.randbelow(n))
+            })
+            .collect();
+    }
+    let pairs: Vec<(usize, usize)> = (0..n)
+        .filter_map(|i| {
+            let j = closest_index(index, index[i] + opts.delta);
+            // TUM drops a pair whose partner is the last pose (also when i + Δ lies beyond the end).
+            (j != n - 1).then_some((i, j))
+        })
+        .collect();
+    if opts.max_pairs != 0 && pairs.len() > opts.max_pairs {
+        return rng.sample(pairs.len(), opts.max_pairs).into_iter().map(|k| pairs[k]).collect();
+    }
+    pairs
 }
 
 /// Relative pose error of `estimate` against `ground_truth` over pose pairs `delta` apart.
@@ -146,12 +187,7 @@ pub fn rpe(
         DeltaUnit::Radians => along(&est, angle),
         DeltaUnit::Degrees => along(&est, |m| angle(m) * (180.0 / std::f64::consts::PI)),
     };
-    let last = est.len() - 1;
-    let pairs = (0..est.len()).filter_map(|i| {
-        let j = closest_index(&index, index[i] + opts.delta);
-        (j != last).then_some((i, j))
-    });
-
+    let pairs = select_pairs(&index, opts);
     let mut gt_dt: Vec<f64> = gt_t.windows(2).map(|w| w[1] - w[0]).collect();
     gt_dt.sort_by(f64::total_cmp);
     let m = gt_dt.len() / 2;
@@ -172,10 +208,8 @@ pub fn rpe(
     if trans.len() < 2 {
         return Err(EvalError::TooFewPairs {
             what: format!(
-                "only {} pose pairs {} {} apart have ground truth within {:.4} s (need 2)",
+                "only {} pose pairs have ground truth within {:.4} s (need 2)",
                 trans.len(),
-                opts.delta,
-                opts.delta_unit,
                 max_time_difference
             ),
         });
@@ -212,7 +246,9 @@ mod tests {
             .collect();
         for unit in [DeltaUnit::Seconds, DeltaUnit::Frames, DeltaUnit::Meters, DeltaUnit::Degrees] {
             let delta = if unit == DeltaUnit::Frames { 10.0 } else { 1.0 };
-            let r = rpe(&gt, &est, &RpeOptions { delta, delta_unit: unit, offset: -0.001 }).unwrap();
+            let r =
+                rpe(&gt, &est, &RpeOptions { delta, delta_unit: unit, offset: -0.001, ..Default::default() })
+                    .unwrap();
             assert!(r.pairs > 100, "{unit}: {}", r.pairs);
             assert!(r.translation.max < 1e-6 && r.rotation.max < 1e-4, "{unit}: {r:?}");
         }
@@ -256,5 +292,11 @@ mod tests {
         let e = rpe(&gt[..1], &est, &RpeOptions::default()).unwrap_err().to_string();
         assert!(e.contains("at least 2"), "{e}");
         assert!("x".parse::<DeltaUnit>().is_err());
+        // All pairs: 120² candidates (i = j included); kept where both ends (0.0 … 2.0 s) have GT.
+        let all = RpeOptions { fixed_delta: false, max_pairs: 0, ..Default::default() };
+        assert_eq!(rpe(&gt, &est, &all).unwrap().pairs, 21 * 21);
+        let sampled = RpeOptions { fixed_delta: false, max_pairs: 1000, ..Default::default() };
+        let r = rpe(&gt, &est, &sampled).unwrap();
+        assert!(r.pairs > 0 && r.pairs < 1000, "{}", r.pairs);
     }
 }
