@@ -6,7 +6,9 @@
 //!
 //! Both inputs are TUM trajectories (`timestamp tx ty tz qx qy qz qw`, camera-to-world). As in
 //! the Python scripts, which keep poses in a `dict` keyed by timestamp, a repeated timestamp
-//! keeps its last pose.
+//! keeps its last pose (the real fr2_desk ground truth has one). Lines with NaN or an all-zero
+//! quaternion are skipped for both metrics (`evaluate_rpe.py` does so; `evaluate_ate.py` would
+//! still use such a line's position).
 //!
 //! **ATE** ([`ate`]): absolute trajectory error.
 //! 1. Associate ground-truth and estimated stamps as `associate.py`: every pair with
@@ -28,9 +30,9 @@
 //! 2. Each of `t_est_i + offset` and `t_est_j + offset` is matched to the closest ground-truth
 //!    stamp; the pair is dropped when either is further than twice the median ground-truth
 //!    sampling interval.
-//! 3. With `a ⊖ b = a⁻¹ b`, `E = (Q_j ⊖ Q_i)⊖(P_j ⊖ P_i)` on 4×4 poses (`P` estimate, `Q` ground
-//!    truth, TUM's argument order). Translational error `‖trans(E)‖` (metres), rotational error
-//!    `arccos(clip((tr(R_E) − 1) / 2, −1, 1))`, reported in degrees.
+//! 3. With `a ⊖ b = a⁻¹ b` on 4×4 poses (`P` estimate, `Q` ground truth), in TUM's argument
+//!    order `E = (P_j ⊖ P_i) ⊖ (Q_j ⊖ Q_i)`. Translational error `‖trans(E)‖` (metres),
+//!    rotational error `arccos(clip((tr(R_E) − 1) / 2, −1, 1))`, reported in degrees.
 //!    When more than `max_pairs` (10,000) pairs remain after step 1, TUM keeps a random subset
 //!    (`random.seed(0); random.sample(pairs, max_pairs)`); matmap reproduces Python's generator
 //!    so it keeps the same subset. Without `fixed_delta` all ordered pairs `(i, j)` are used, or

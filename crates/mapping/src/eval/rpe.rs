@@ -114,19 +114,25 @@ fn along(est: &[StampedPose], f: impl Fn(&Isometry3<f64>) -> f64) -> Vec<f64> {
 }
 
 /// Index pairs `(i, j)` of estimated poses to compare, as `evaluate_rpe.py` chooses them.
-fn select_pairs(index: &[f64], opts: &RpeOptions) -> Vec<(usize, usize)> {
+fn select_pairs(index: &[f64], opts: &RpeOptions) -> Result<Vec<(usize, usize)>, EvalError> {
     let n = index.len();
     let mut rng = PyRandom::new(0);
     if !opts.fixed_delta {
         if opts.max_pairs == 0 || (n as f64) < (opts.max_pairs as f64).sqrt() {
-            return (0..n).flat_map(|i| (0..n).map(move |j| (i, j))).collect();
+            if n.saturating_mul(n) > MAX_ALL_PAIRS {
+                return Err(EvalError::Option(format!(
+                    "all pairs of {n} poses are {} comparisons; give a max pairs bound (e.g. 10000)",
+                    n.saturating_mul(n)
+                )));
+            }
+            return Ok((0..n).flat_map(|i| (0..n).map(move |j| (i, j))).collect());
         }
-        return (0..opts.max_pairs)
+        return Ok((0..opts.max_pairs)
             .map(|_| {
                 let i = rng.randbelow(n);
                 (i, rng.randbelow(n))
             })
-            .collect();
+            .collect());
     }
     let pairs: Vec<(usize, usize)> = (0..n)
         .filter_map(|i| {
@@ -136,10 +142,14 @@ fn select_pairs(index: &[f64], opts: &RpeOptions) -> Vec<(usize, usize)> {
         })
         .collect();
     if opts.max_pairs != 0 && pairs.len() > opts.max_pairs {
-        return rng.sample(pairs.len(), opts.max_pairs).into_iter().map(|k| pairs[k]).collect();
+        return Ok(rng.sample(pairs.len(), opts.max_pairs).into_iter().map(|k| pairs[k]).collect());
     }
-    pairs
+    Ok(pairs)
 }
+
+/// Unbounded all-pairs RPE beyond this many comparisons (about 1.6 GB of pairs) is refused
+/// rather than left to exhaust memory.
+const MAX_ALL_PAIRS: usize = 100_000_000;
 
 /// Relative pose error of `estimate` against `ground_truth` over pose pairs `delta` apart.
 pub fn rpe(
@@ -187,7 +197,7 @@ pub fn rpe(
         DeltaUnit::Radians => along(&est, angle),
         DeltaUnit::Degrees => along(&est, |m| angle(m) * (180.0 / std::f64::consts::PI)),
     };
-    let pairs = select_pairs(&index, opts);
+    let pairs = select_pairs(&index, opts)?;
     let mut gt_dt: Vec<f64> = gt_t.windows(2).map(|w| w[1] - w[0]).collect();
     gt_dt.sort_by(f64::total_cmp);
     let m = gt_dt.len() / 2;
