@@ -8,7 +8,9 @@
 //!
 //! Both inputs are TUM trajectories (`timestamp tx ty tz qx qy qz qw`, camera-to-world). As in
 //! the Python scripts, which keep poses in a `dict` keyed by timestamp, a repeated timestamp
-//! keeps its last pose.
+//! keeps its last pose (the real fr2_desk ground truth has one). Lines with NaN or an all-zero
+//! quaternion are skipped for both metrics (`evaluate_rpe.py` does so; `evaluate_ate.py` would
+//! still use such a line's position).
 //!
 //! **ATE** ([`ate`]): absolute trajectory error.
 //! 1. Associate ground-truth and estimated stamps as `associate.py`: every pair with
@@ -21,7 +23,8 @@
 //! 3. `e_i = ‖R p_i + t − q_i‖`; ATE = RMSE = `sqrt(Σ e_i² / N)`; also mean, median, population
 //!    standard deviation, min and max of `e_i`. Only positions enter; orientations are ignored.
 //!
-//! **RPE** ([`rpe`]): relative pose error, `evaluate_rpe.py --fixed_delta` semantics.
+//! **RPE** ([`rpe`]): relative pose error, `evaluate_rpe.py` semantics (by default
+//! `--fixed_delta --delta 1 --delta_unit s`).
 //! 1. Sort both trajectories by time. For each estimated pose `i`, `j` is the pose whose index
 //!    value is closest to `index_i + Δ`, where the index is the timestamp (`s`), the frame number
 //!    (`f`), the travelled distance (`m`) or the accumulated rotation angle (`rad`, `deg`). The pair
@@ -29,20 +32,23 @@
 //! 2. Each of `t_est_i + offset` and `t_est_j + offset` is matched to the closest ground-truth
 //!    stamp; the pair is dropped when either is further than twice the median ground-truth
 //!    sampling interval.
-//! 3. With `a ⊖ b = a⁻¹ b`, `E = (Q_j ⊖ Q_i)⊖(P_j ⊖ P_i)` on 4×4 poses (`P` estimate, `Q` ground
-//!    truth, TUM's argument order). Translational error `‖trans(E)‖` (metres), rotational error
-//!    `arccos(clip((tr(R_E) − 1) / 2, −1, 1))`, reported in degrees.
+//! 3. With `a ⊖ b = a⁻¹ b` on 4×4 poses (`P` estimate, `Q` ground truth), in TUM's argument
+//!    order `E = (P_j ⊖ P_i) ⊖ (Q_j ⊖ Q_i)`. Translational error `‖trans(E)‖` (metres),
+//!    rotational error `arccos(clip((tr(R_E) − 1) / 2, −1, 1))`, reported in degrees.
+//!    When more than `max_pairs` (10,000) pairs remain after step 1, TUM keeps a random subset
+//!    (`random.seed(0); random.sample(pairs, max_pairs)`); matmap reproduces Python's generator
+//!    so it keeps the same subset. Without `fixed_delta` all ordered pairs `(i, j)` are used, or
+//!    `max_pairs` pairs drawn with `random.randint` when there are more than `max_pairs`.
 //! 4. RMSE, mean, median, std, min, max of both, and the number of pairs. The TUM benchmark's
 //!    "RPE [m/s]" is the translational RMSE with `Δ = 1 s`.
 //!
-//! Differences from the Python scripts, both outside the defaults used by the benchmark: TUM draws
-//! a random subset of 10,000 pairs when there are more (Python's `random.sample`); matmap uses all
-//! pairs. TUM's `--scale` (scaling the estimate) is not offered.
+//! TUM's `--scale` (scaling the estimate, default 1) is not offered.
 
 mod align;
 mod ate;
 mod error;
 pub mod map;
+mod py_random;
 mod rpe;
 mod stamped;
 mod stats;
