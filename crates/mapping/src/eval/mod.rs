@@ -47,6 +47,7 @@
 mod align;
 mod ate;
 mod error;
+pub mod ground_truth;
 pub mod map;
 mod py_random;
 mod rpe;
