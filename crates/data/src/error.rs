@@ -14,6 +14,9 @@ pub enum DataError {
     Format { path: PathBuf, message: String },
     #[error("unknown material `{0}` (expected one of {list})", list = crate::taxonomy::Material::header_list())]
     UnknownMaterial(String),
+    /// A split or fold that cannot be made from the given samples (too few samples or groups).
+    #[error("cannot make split: {0}")]
+    Split(String),
 }
 
 impl DataError {

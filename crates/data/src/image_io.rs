@@ -30,6 +30,16 @@ pub fn decode(bytes: &[u8], origin: &Path) -> Result<DynamicImage> {
     reader.decode().map_err(|e| DataError::image(origin, e.to_string()))
 }
 
+/// Width and height from an image file's header only, without decoding its pixels.
+pub fn dimensions(path: &Path) -> Result<(u32, u32)> {
+    image::ImageReader::open(path)
+        .map_err(|e| DataError::io(path, e))?
+        .with_guessed_format()
+        .map_err(|e| DataError::io(path, e))?
+        .into_dimensions()
+        .map_err(|e| DataError::image(path, e.to_string()))
+}
+
 /// Reads an 8-bit colour image (RGB; grey or RGBA inputs are converted, 16-bit is rejected).
 pub fn read_rgb(path: &Path) -> Result<RgbImage> {
     rgb_from(decode(&read_bytes(path)?, path)?, path)

@@ -11,6 +11,8 @@ use std::str::FromStr;
 use serde::Serialize;
 
 use crate::error::{DataError, Result};
+use crate::image_inspect;
+pub use crate::image_inspect::InspectOptions;
 
 /// The dataset formats matmap reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -128,9 +130,12 @@ pub struct InspectReport {
     pub path: PathBuf,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub categories: Option<BTreeMap<String, usize>>,
-    /// Category → taxonomy material (mapped categories only).
+    /// Taxonomy material → samples kept (image datasets).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub materials: Option<BTreeMap<String, usize>>,
+    /// Where the category → material table came from (a file, or the embedded default).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub materials_source: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub splits: Option<BTreeMap<String, usize>>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -190,7 +195,11 @@ impl fmt::Display for InspectReport {
             table(f, &format!("categories ({}, {} items)", m.len(), m.values().sum::<usize>()), m)?;
         }
         if let Some(m) = &self.materials {
-            table(f, "materials", m)?;
+            let title = match &self.materials_source {
+                Some(src) => format!("materials (map: {src})"),
+                None => "materials".to_string(),
+            };
+            table(f, &title, m)?;
         }
         if let Some(m) = &self.splits {
             table(f, "splits", m)?;
@@ -251,14 +260,25 @@ impl fmt::Display for InspectReport {
     }
 }
 
-/// Inspects `path`, detecting its format unless one is given.
+/// Inspects `path`, detecting its format unless one is given, with default [`InspectOptions`].
 pub fn inspect(path: &Path, format: Option<DatasetFormat>) -> Result<InspectReport> {
+    inspect_with(path, format, &InspectOptions::default())
+}
+
+/// Inspects `path` with explicit options (material map file, sample sizes).
+pub fn inspect_with(
+    path: &Path,
+    format: Option<DatasetFormat>,
+    opts: &InspectOptions,
+) -> Result<InspectReport> {
     let format = match format {
         Some(f) => f,
         None => DatasetFormat::detect(path)?,
     };
-    #[allow(clippy::match_single_binding)] // each reader adds its arm here
     match format {
+        DatasetFormat::Minc => image_inspect::inspect_minc(path, opts),
+        DatasetFormat::Fmd => image_inspect::inspect_fmd(path, opts),
+        DatasetFormat::Washington => image_inspect::inspect_washington(path, opts),
         other => Err(DataError::format(path, format!("no reader for {} in this build", other.name()))),
     }
 }

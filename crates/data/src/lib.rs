@@ -3,15 +3,22 @@
 
 pub mod associate;
 pub mod detections;
+mod dirscan;
 pub mod error;
+pub mod fmd;
 pub mod frame;
 pub mod fsutil;
+pub mod image_inspect;
 pub mod image_io;
 pub mod inspect;
+pub mod materials;
+pub mod minc;
 pub mod sample;
+pub mod splits;
 pub mod taxonomy;
 pub mod trajectory;
 pub mod tum_text;
+pub mod washington;
 
 pub use error::{DataError, Result};
 pub use frame::{Camera, RgbdFrame, RgbdSource};

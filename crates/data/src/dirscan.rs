@@ -1,0 +1,51 @@
+//! Sorted folder listings for the image-dataset readers: the readers never depend on the order
+//! `read_dir` happens to return, so samples, splits and folds are the same on every machine.
+
+use std::path::{Path, PathBuf};
+
+use crate::error::{DataError, Result};
+
+/// One folder entry.
+#[derive(Debug, Clone)]
+pub struct Entry {
+    pub name: String,
+    pub path: PathBuf,
+    pub is_dir: bool,
+}
+
+impl Entry {
+    /// Lower-case extension (`"jpg"`), empty when there is none.
+    pub fn extension(&self) -> String {
+        Path::new(&self.name)
+            .extension()
+            .map(|e| e.to_string_lossy().to_ascii_lowercase())
+            .unwrap_or_default()
+    }
+}
+
+/// The entries of `dir`, sorted by name (symbolic links followed). An error names the folder.
+pub fn list(dir: &Path) -> Result<Vec<Entry>> {
+    let rd = std::fs::read_dir(dir).map_err(|e| DataError::io(dir, e))?;
+    let mut out = Vec::new();
+    for e in rd {
+        let e = e.map_err(|err| DataError::io(dir, err))?;
+        let path = e.path();
+        let is_dir = path.is_dir();
+        out.push(Entry { name: e.file_name().to_string_lossy().into_owned(), path, is_dir });
+    }
+    out.sort_by(|a, b| a.name.cmp(&b.name));
+    Ok(out)
+}
+
+/// Image files the readers accept as RGB photographs.
+pub fn is_image_ext(ext: &str) -> bool {
+    matches!(ext, "jpg" | "jpeg" | "png")
+}
+
+/// A stable skip reason for a stray (non-image) file: `Thumbs.db`, MATLAB `.m` / `.asv`, ...
+pub fn stray_reason(entry: &Entry) -> String {
+    match entry.extension().as_str() {
+        "" => format!("non-image file ({})", entry.name),
+        ext => format!("non-image file (*.{ext})"),
+    }
+}
