@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
-use matmap_data::inspect::{DatasetFormat, inspect};
+use matmap_data::inspect::{DatasetFormat, InspectOptions, inspect_with};
 
 #[derive(Subcommand, Debug)]
 pub enum DataCommand {
@@ -19,6 +19,10 @@ pub struct InspectArgs {
     /// Dataset format: auto, minc, fmd, washington, tum or rosbag.
     #[arg(long, default_value = "auto")]
     pub format: String,
+    /// Category → material table for MINC, FMD or Washington. Default: configs/materials/<format>.toml
+    /// inside the dataset folder, beside it, or under the current folder; else the built-in copy.
+    #[arg(long, value_name = "FILE")]
+    pub materials: Option<PathBuf>,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -31,7 +35,8 @@ pub fn run(cmd: DataCommand) -> anyhow::Result<()> {
                 "auto" => None,
                 other => Some(other.parse::<DatasetFormat>().map_err(anyhow::Error::msg)?),
             };
-            let report = inspect(&a.path, format)?;
+            let opts = InspectOptions { materials: a.materials, ..Default::default() };
+            let report = inspect_with(&a.path, format, &opts)?;
             if a.json {
                 super::print_json(&report)
             } else {

@@ -30,7 +30,9 @@ pub fn list(dir: &Path) -> Result<Vec<Entry>> {
     for e in rd {
         let e = e.map_err(|err| DataError::io(dir, err))?;
         let path = e.path();
-        let is_dir = path.is_dir();
+        // The entry's own type needs no extra system call on Linux; only links are followed.
+        let ft = e.file_type().map_err(|err| DataError::io(&path, err))?;
+        let is_dir = if ft.is_symlink() { path.is_dir() } else { ft.is_dir() };
         out.push(Entry { name: e.file_name().to_string_lossy().into_owned(), path, is_dir });
     }
     out.sort_by(|a, b| a.name.cmp(&b.name));

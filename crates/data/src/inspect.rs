@@ -185,6 +185,9 @@ impl fmt::Display for InspectReport {
         writeln!(f, "{} ({fmt_name})", self.path.display())?;
         let table = |f: &mut fmt::Formatter<'_>, title: &str, m: &BTreeMap<String, usize>| -> fmt::Result {
             writeln!(f, "{title}:")?;
+            if m.is_empty() {
+                writeln!(f, "  (none)")?;
+            }
             let w = m.keys().map(|k| k.len()).max().unwrap_or(0);
             for (k, v) in m {
                 writeln!(f, "  {k:<w$}  {v}")?;

@@ -262,3 +262,17 @@ fn inspect_reports_trials_sizes_and_depth_statistics() {
     assert_eq!(d.frames_read, 24);
     assert!(json["materials_source"].as_str().unwrap().ends_with("high.toml"));
 }
+
+#[test]
+fn inspect_detects_the_rgbd_dataset_folder_itself_and_finds_trials_beside_it() {
+    let dir = tempfile::tempdir().unwrap();
+    fixtures::washington(dir.path(), &["sponge", "comb"], 2, 1);
+    fixtures::write(&dir.path().join("testinstance_ids.txt"), "******Trial 1******\nsponge_2\ncomb_1\n");
+    let inner = dir.path().join("rgbd-dataset");
+    let r = inspect_with(&inner, None, &InspectOptions::default()).unwrap();
+    assert_eq!(r.format, Some(DatasetFormat::Washington));
+    let splits = r.splits.unwrap();
+    assert_eq!(splits["trial 1/test"], 6);
+    assert_eq!(splits["trial 1/train"], 6);
+    assert_eq!(r.categories.unwrap()["comb"], 6);
+}
