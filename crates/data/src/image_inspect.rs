@@ -149,8 +149,8 @@ pub fn depth_stats(crops: &[crop::Crop]) -> DepthStats {
     }
     let valid = total > invalid;
     DepthStats {
-        min_m: if valid { lo as f64 / 1000.0 } else { 0.0 },
-        max_m: if valid { hi as f64 / 1000.0 } else { 0.0 },
+        min_m: if valid { lo as f64 / crop::MM_PER_M as f64 } else { 0.0 },
+        max_m: if valid { hi as f64 / crop::MM_PER_M as f64 } else { 0.0 },
         invalid_fraction: if total > 0 { invalid as f64 / total as f64 } else { 0.0 },
         frames_read: crops.len(),
     }

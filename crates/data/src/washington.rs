@@ -167,6 +167,10 @@ pub fn load(root: &Path, map: &MaterialMap, opts: &WashingtonOptions) -> Result<
     let mut instance_folders: HashSet<String> = HashSet::new();
     let mut category_counts = BTreeMap::new();
     for cat in dirscan::list(&dir)? {
+        // A `configs/materials/` folder may sit in the data root (see `materials::candidate_paths`).
+        if cat.is_dir && cat.name == "configs" && cat.path.join("materials").is_dir() {
+            continue;
+        }
         if !cat.is_dir {
             if cat.name != TRIALS_FILE {
                 *ds.skipped.entry("unexpected file beside the category folders".into()).or_insert(0) += 1;

@@ -269,10 +269,17 @@ fn inspect_detects_the_rgbd_dataset_folder_itself_and_finds_trials_beside_it() {
     fixtures::washington(dir.path(), &["sponge", "comb"], 2, 1);
     fixtures::write(&dir.path().join("testinstance_ids.txt"), "******Trial 1******\nsponge_2\ncomb_1\n");
     let inner = dir.path().join("rgbd-dataset");
+    // A material table inside the data folder is used, and is not taken for a category.
+    fixtures::write(&inner.join("configs/materials/washington.toml"), "[map]\nsponge = \"sponge\"\n");
     let r = inspect_with(&inner, None, &InspectOptions::default()).unwrap();
+    assert!(
+        r.materials_source.as_deref().unwrap().ends_with("rgbd-dataset/configs/materials/washington.toml")
+    );
+    assert_eq!(r.materials.as_ref().unwrap().len(), 1, "comb is unmapped by that table");
+    assert_eq!(r.skipped_reasons.as_ref().unwrap()["unmapped category: comb"], 6);
     assert_eq!(r.format, Some(DatasetFormat::Washington));
     let splits = r.splits.unwrap();
-    assert_eq!(splits["trial 1/test"], 6);
-    assert_eq!(splits["trial 1/train"], 6);
+    assert_eq!(splits["trial 1/test"], 3);
+    assert_eq!(splits["trial 1/train"], 3);
     assert_eq!(r.categories.unwrap()["comb"], 6);
 }
