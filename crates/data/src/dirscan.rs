@@ -44,10 +44,16 @@ pub fn is_image_ext(ext: &str) -> bool {
     matches!(ext, "jpg" | "jpeg" | "png")
 }
 
+/// `*.ext` for a file with an extension, else its name: a skip-reason key that stays one key per
+/// kind of stray file (`*.m`, `*.asv`, `*.db`), not one per file.
+pub fn kind(entry: &Entry) -> String {
+    match entry.extension().as_str() {
+        "" => entry.name.clone(),
+        ext => format!("*.{ext}"),
+    }
+}
+
 /// A stable skip reason for a stray (non-image) file: `Thumbs.db`, MATLAB `.m` / `.asv`, ...
 pub fn stray_reason(entry: &Entry) -> String {
-    match entry.extension().as_str() {
-        "" => format!("non-image file ({})", entry.name),
-        ext => format!("non-image file (*.{ext})"),
-    }
+    format!("non-image file ({})", kind(entry))
 }

@@ -118,7 +118,7 @@ pub fn load(root: &Path, map: &MaterialMap, opts: &FmdOptions) -> Result<Fmd> {
     if ds.samples.is_empty() {
         return Err(DataError::format(
             root,
-            format!("no samples: the material map `{}` maps none of the classes found", map.dataset),
+            format!("no samples: the material map maps none of the {} classes found", category_counts.len()),
         ));
     }
     Ok(Fmd { dataset: ds, category_counts })

@@ -71,7 +71,8 @@ pub fn load(root: &Path, map: &MaterialMap) -> Result<Minc> {
         let material = map.material(cat);
         for e in dirscan::list(&dir)? {
             if e.is_dir || !matches!(e.extension().as_str(), "jpg" | "jpeg") {
-                *ds.skipped.entry(format!("non-JPEG entry in images/ ({})", e.name)).or_insert(0) += 1;
+                let what = if e.is_dir { "sub-folder".to_string() } else { dirscan::kind(&e) };
+                *ds.skipped.entry(format!("not a JPEG in images/<category>/ ({what})")).or_insert(0) += 1;
                 continue;
             }
             n += 1;
@@ -108,7 +109,7 @@ pub fn load(root: &Path, map: &MaterialMap) -> Result<Minc> {
     if ds.samples.is_empty() {
         return Err(DataError::format(
             root,
-            format!("the material map `{}` maps none of the {} categories", map.dataset, categories.len()),
+            format!("the material map maps none of the {} categories of categories.txt", categories.len()),
         ));
     }
     let splits = (1..=NUM_SPLITS).map(|k| read_split(root, k, &categories, &known)).collect::<Result<_>>()?;

@@ -221,10 +221,7 @@ pub fn load(root: &Path, map: &MaterialMap, opts: &WashingtonOptions) -> Result<
     if ds.samples.is_empty() {
         return Err(DataError::format(
             &dir,
-            format!(
-                "no samples: no complete frame group of a category the material map `{}` maps",
-                map.dataset
-            ),
+            "no samples: no complete frame group of a category that the material map maps",
         ));
     }
     let trials_file = match &opts.testinstance_ids {

@@ -32,7 +32,7 @@ fn reads_categories_in_file_order_maps_and_counts_dropped() {
     assert_eq!(counts[&Material::Glass], 10);
     assert_eq!(m.dataset.skipped["unmapped category: brick"], 10);
     assert_eq!(m.dataset.skipped["unmapped category: wallpaper"], 10);
-    assert_eq!(m.dataset.skipped["non-JPEG entry in images/ (.DS_Store)"], 1);
+    assert_eq!(m.dataset.skipped["not a JPEG in images/<category>/ (.DS_Store)"], 1);
     assert_eq!(m.dataset.skipped_total(), 21);
     assert_eq!(m.category_counts["brick"], 10);
     assert_eq!(m.splits.len(), 5);
