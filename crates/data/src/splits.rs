@@ -39,7 +39,7 @@ fn by_label<L: Ord>(labels: &[L]) -> BTreeMap<&L, Vec<usize>> {
     m
 }
 
-/// Builds fold splits from a fold id per sample (`None` = in no fold).
+/// Builds fold splits from a fold id per sample: fold f tests its own samples, trains on the rest.
 fn folds_from_assignment(assign: &[usize], k: usize, prefix: &str) -> Vec<Split> {
     (0..k)
         .map(|f| {
