@@ -10,7 +10,7 @@
 //! unrecognised files and folders. Frames left out by `frame_step` are counted apart
 //! ([`Washington::subsampled_out`]), not as skipped. Pixel-level problems (truncated PNG, 8-bit
 //! depth, RGB/depth/mask size mismatch) are found when a crop is read ([`crop::load_crop`]) or
-//! checked ([`crop::check_headers`]), as errors naming the file.
+//! checked ([`crop::check_headers`], [`crop::check_all`]), as errors naming the file.
 
 pub mod cloud;
 pub mod crop;

@@ -5,10 +5,11 @@
 use std::path::Path;
 
 use image::{DynamicImage, ImageBuffer, Luma, RgbImage};
+use rayon::prelude::*;
 
 use crate::error::{DataError, Result};
 use crate::image_io::{self, Depth16, Gray8};
-use crate::sample::MaterialSample;
+use crate::sample::{MaterialDataset, MaterialSample};
 
 /// Millimetres per metre of Washington depth crops.
 pub const MM_PER_M: f32 = 1000.0;
@@ -87,4 +88,9 @@ pub fn check_headers(sample: &MaterialSample) -> Result<(u32, u32)> {
     same_size(depth_path, image_io::dimensions(depth_path)?, &sample.rgb, want)?;
     same_size(mask_path, image_io::dimensions(mask_path)?, &sample.rgb, want)?;
     Ok(want)
+}
+
+/// [`check_headers`] over every sample, in parallel: the first problem found, naming its file.
+pub fn check_all(ds: &MaterialDataset) -> Result<()> {
+    ds.samples.par_iter().try_for_each(|s| check_headers(s).map(|_| ()))
 }

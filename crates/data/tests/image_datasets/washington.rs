@@ -6,7 +6,7 @@ use matmap_data::inspect::{DatasetFormat, InspectOptions, inspect_with};
 use matmap_data::materials;
 use matmap_data::taxonomy::Material;
 use matmap_data::washington::cloud::DepthToCloud;
-use matmap_data::washington::crop::{check_headers, load_crop};
+use matmap_data::washington::crop::{check_all, check_headers, load_crop};
 use matmap_data::washington::{self, WashingtonOptions, read_loc, trials};
 
 use crate::fixtures::{self, Group};
@@ -182,6 +182,8 @@ fn crop_reads_16_bit_depth_mask_and_back_projects_like_depth_to_cloud() {
     let dir = tempfile::tempdir().unwrap();
     let s = one_group(dir.path());
     let c = load_crop(&s).unwrap();
+    let ds = washington::load(dir.path(), &map(), &WashingtonOptions::default()).unwrap().dataset;
+    check_all(&ds).unwrap();
     assert_eq!(c.rgb.dimensions(), (5, 4));
     assert_eq!(c.depth.get_pixel(3, 2)[0], 1302);
     assert_eq!(c.mask.get_pixel(0, 0)[0], 0);
@@ -222,6 +224,9 @@ fn bad_crops_are_errors_naming_the_file() {
     assert!(e.contains("depthcrop.png") && e.contains("6x4") && e.contains("5x4"), "{e}");
     let e = check_headers(&s).unwrap_err().to_string();
     assert!(e.contains("depthcrop.png") && e.contains("6x4"), "{e}");
+    let ds = washington::load(dir.path(), &map(), &WashingtonOptions::default()).unwrap().dataset;
+    let e = check_all(&ds).unwrap_err().to_string();
+    assert!(e.contains("sponge_1_1_1_depthcrop.png"), "{e}");
     // Truncated RGB PNG.
     write_png(&depth, &DynamicImage::ImageLuma16(Depth16::new(5, 4))).unwrap();
     let bytes = std::fs::read(&s.rgb).unwrap();
