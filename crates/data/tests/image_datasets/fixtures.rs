@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use image::{DynamicImage, GrayImage, ImageBuffer, Luma, Rgb, RgbImage};
-use matmap_data::image_io::{Depth16, write_png};
+use matmap_data::image_io::Depth16;
 
 pub fn mkdir(p: &Path) {
     std::fs::create_dir_all(p).unwrap();
@@ -29,16 +29,22 @@ pub fn gray_jpeg(p: &Path, img: &GrayImage) {
     img.save_with_format(p, image::ImageFormat::Jpeg).unwrap();
 }
 
+/// Plain PNG write (no fsync: fixtures are many tiny files).
+fn png(p: &Path, img: DynamicImage) {
+    mkdir(p.parent().unwrap());
+    img.save_with_format(p, image::ImageFormat::Png).unwrap();
+}
+
 pub fn png_rgb(p: &Path, img: &RgbImage) {
-    write_png(p, &DynamicImage::ImageRgb8(img.clone())).unwrap();
+    png(p, DynamicImage::ImageRgb8(img.clone()));
 }
 
 pub fn png_depth(p: &Path, d: &Depth16) {
-    write_png(p, &DynamicImage::ImageLuma16(d.clone())).unwrap();
+    png(p, DynamicImage::ImageLuma16(d.clone()));
 }
 
 pub fn png_gray(p: &Path, g: &GrayImage) {
-    write_png(p, &DynamicImage::ImageLuma8(g.clone())).unwrap();
+    png(p, DynamicImage::ImageLuma8(g.clone()));
 }
 
 /// Writes a MINC-2500 folder: `categories.txt` in the given (non-alphabetical) order, `n` images
