@@ -16,6 +16,9 @@ pub enum EvalCommand {
     /// Relative pose error over pose pairs `--delta` apart (TUM's `--fixed_delta`, or all pairs
     /// with `--all-pairs`): translational (m) and rotational (degrees) error statistics.
     Rpe(RpeArgs),
+    /// Semantic map against a synthetic sequence's ground truth: per-material voxel IoU, mean IoU,
+    /// coverage, and object AP/mAP at 3D IoU 0.25 and 0.5 (the paper's Tables III and IV).
+    Map(super::eval_map::EvalMapArgs),
 }
 
 #[derive(Args, Debug)]
@@ -64,6 +67,7 @@ pub struct RpeArgs {
 
 pub fn run(cmd: EvalCommand) -> anyhow::Result<()> {
     match cmd {
+        EvalCommand::Map(a) => super::eval_map::run(a),
         EvalCommand::Ate(a) => {
             let (gt, est) = read_both(&a.gt, &a.est)?;
             let opts = AteOptions { offset: a.offset, max_difference: a.max_difference };

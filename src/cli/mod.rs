@@ -2,6 +2,7 @@
 
 mod data;
 mod eval;
+mod eval_map;
 mod map;
 mod progress;
 mod sequence;

@@ -35,7 +35,10 @@ fn list_by_stamp(path: &Path) -> Result<HashMap<i64, std::path::PathBuf>> {
     let root = path.parent().unwrap_or(Path::new("."));
     let mut out = HashMap::new();
     for e in tum_text::read_list(path)? {
-        let f = e.fields.first().ok_or_else(|| MappingError::invalid(path, format!("line {}: no file name", e.line)))?;
+        let f = e
+            .fields
+            .first()
+            .ok_or_else(|| MappingError::invalid(path, format!("line {}: no file name", e.line)))?;
         out.insert(stamp_key(e.timestamp), root.join(f));
     }
     Ok(out)
@@ -50,7 +53,11 @@ fn read_instances(path: &Path) -> Result<ImageBuffer<Luma<u16>, Vec<u16>>> {
     let bytes = std::fs::read(path).map_err(|e| MappingError::io(path, e))?;
     match image_io::decode(&bytes, path)? {
         DynamicImage::ImageLuma16(i) => Ok(i),
-        other => Err(DataError::image(path, format!("expected a 16-bit instance image, found {:?}", other.color())).into()),
+        other => Err(DataError::image(
+            path,
+            format!("expected a 16-bit instance image, found {:?}", other.color()),
+        )
+        .into()),
     }
 }
 
@@ -61,7 +68,9 @@ pub fn load_ground_truth(seq: &Path, frame_stride: usize, pixel_stride: u32) -> 
     let gt = sequence
         .groundtruth()
         .filter(|g| !g.is_empty())
-        .ok_or_else(|| MappingError::invalid(seq, "no groundtruth.txt: cannot evaluate a map without ground-truth poses"))?
+        .ok_or_else(|| {
+            MappingError::invalid(seq, "no groundtruth.txt: cannot evaluate a map without ground-truth poses")
+        })?
         .to_vec();
     let labels = list_by_stamp(&seq.join("labels.txt"))?;
     let instances = list_by_stamp(&seq.join("instances.txt"))?;
@@ -71,7 +80,12 @@ pub fn load_ground_truth(seq: &Path, frame_stride: usize, pixel_stride: u32) -> 
         serde_json::from_str(&text).map_err(|e| MappingError::invalid(&objects_path, e.to_string()))?;
     let objects = objs
         .into_iter()
-        .map(|o| EvalObject { class: o.class, material: o.material, aabb: Aabb::new(o.aabb_min, o.aabb_max), score: 1.0 })
+        .map(|o| EvalObject {
+            class: o.class,
+            material: o.material,
+            aabb: Aabb::new(o.aabb_min, o.aabb_max),
+            score: 1.0,
+        })
         .collect();
     let mut gt_sorted = gt.clone();
     gt_sorted.sort_by(|a, b| a.timestamp.total_cmp(&b.timestamp));
@@ -87,7 +101,9 @@ pub fn load_ground_truth(seq: &Path, frame_stride: usize, pixel_stride: u32) -> 
             .flatten()
             .map(|k| &gt_sorted[k])
             .filter(|p| (p.timestamp - frame.timestamp).abs() <= 0.02)
-            .min_by(|a, b| (a.timestamp - frame.timestamp).abs().total_cmp(&(b.timestamp - frame.timestamp).abs()));
+            .min_by(|a, b| {
+                (a.timestamp - frame.timestamp).abs().total_cmp(&(b.timestamp - frame.timestamp).abs())
+            });
         let Some(pose) = pose else { continue };
         let lab = image_io::read_gray8(lp)?;
         let ins = read_instances(ip)?;

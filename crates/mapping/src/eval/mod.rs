@@ -49,6 +49,7 @@ mod ate;
 mod error;
 pub mod ground_truth;
 pub mod map;
+pub mod map_folder;
 mod py_random;
 mod rpe;
 mod stamped;
