@@ -257,8 +257,8 @@ pub fn inspect(path: &Path, format: Option<DatasetFormat>) -> Result<InspectRepo
         Some(f) => f,
         None => DatasetFormat::detect(path)?,
     };
-    #[allow(clippy::match_single_binding)] // each reader adds its arm here
     match format {
+        DatasetFormat::Rosbag => crate::rosbag::inspect(path),
         other => Err(DataError::format(path, format!("no reader for {} in this build", other.name()))),
     }
 }

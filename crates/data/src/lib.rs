@@ -8,6 +8,7 @@ pub mod frame;
 pub mod fsutil;
 pub mod image_io;
 pub mod inspect;
+pub mod rosbag;
 pub mod sample;
 pub mod taxonomy;
 pub mod trajectory;
