@@ -153,7 +153,7 @@ pub fn decode_image(data: &[u8], origin: &Path, what: &str) -> Result<RosImage> 
             r.err(format!("step {step} is shorter than a row of {width} {encoding} pixels ({row} bytes)"))
         );
     }
-    let need = step * (height as u64 - 1) + row;
+    let need = step.checked_mul(height as u64 - 1).and_then(|n| n.checked_add(row)).unwrap_or(u64::MAX);
     if (bytes.len() as u64) < need {
         return Err(r.err(format!(
             "{width}x{height} {encoding} image with step {step} needs {need} bytes of data, message has {}",
@@ -256,4 +256,91 @@ pub fn decode_compressed(data: &[u8], origin: &Path, what: &str) -> Result<RosIm
         }
     };
     Ok(RosImage { header, width, height, encoding: format.clone(), pixels })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Serializes a `sensor_msgs/Image` by hand, following the ROS1 layout.
+    fn image_msg(h: u32, w: u32, enc: &str, big: bool, step: u32, data: &[u8]) -> Vec<u8> {
+        let mut m = vec![0, 0, 0, 0];
+        m.extend_from_slice(&1311868164u32.to_le_bytes());
+        m.extend_from_slice(&5000u32.to_le_bytes());
+        m.extend_from_slice(&3u32.to_le_bytes());
+        m.extend_from_slice(b"cam");
+        m.extend_from_slice(&h.to_le_bytes());
+        m.extend_from_slice(&w.to_le_bytes());
+        m.extend_from_slice(&(enc.len() as u32).to_le_bytes());
+        m.extend_from_slice(enc.as_bytes());
+        m.push(big as u8);
+        m.extend_from_slice(&step.to_le_bytes());
+        m.extend_from_slice(&(data.len() as u32).to_le_bytes());
+        m.extend_from_slice(data);
+        m
+    }
+
+    #[test]
+    fn research_test_vector_16uc1() {
+        // 4x6 16UC1, values 500, 600, …, 2800: 93 bytes (research/datasets.md §5).
+        let vals: Vec<u16> = (0..24).map(|i| 500 + 100 * i).collect();
+        let data: Vec<u8> = vals.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let m = image_msg(4, 6, "16UC1", false, 12, &data);
+        assert_eq!(m.len(), 93);
+        assert_eq!(&m[..12], &[0, 0, 0, 0, 0x04, 0x85, 0x31, 0x4e, 0x88, 0x13, 0, 0]);
+        let img = decode_image(&m, Path::new("v.bag"), "Image on /d").unwrap();
+        assert_eq!(img.header.frame_id, "cam");
+        assert_eq!((img.width, img.height), (6, 4));
+        let Pixels::DepthMm(d) = &img.pixels else { panic!("16UC1 is millimetres") };
+        assert_eq!(d.as_raw(), &vals);
+        assert_eq!(img.to_depth_m(Path::new("v.bag")).unwrap()[1], 0.6);
+        assert_eq!(img.depth_scale(), Some(1000.0));
+        assert!(img.to_rgb(Path::new("v.bag")).is_err());
+    }
+
+    #[test]
+    fn bad_images_are_errors_naming_bag_and_topic() {
+        let o = Path::new("e.bag");
+        let cases = [
+            (image_msg(2, 2, "rgb8", false, 5, &[0; 12]), "step 5 is shorter"),
+            (image_msg(2, 2, "rgb8", false, 6, &[0; 11]), "needs 12 bytes"),
+            (image_msg(2, 2, "yuv422", false, 4, &[0; 8]), "unsupported image encoding `yuv422`"),
+            (image_msg(0, 2, "mono8", false, 2, &[]), "empty image"),
+            (image_msg(1, 1, "mono8", false, 1, &[])[..40].to_vec(), "cut short"),
+        ];
+        for (m, want) in cases {
+            let e = decode_image(&m, o, "sensor_msgs/Image on /cam").unwrap_err().to_string();
+            assert!(e.starts_with("e.bag: ") && e.contains("/cam") && e.contains(want), "{e}");
+        }
+        // A huge `step` or size cannot overflow or allocate: it is checked against the data.
+        let e = decode_image(&image_msg(u32::MAX, u32::MAX, "mono8", false, u32::MAX, &[0; 4]), o, "x")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("needs"), "{e}");
+    }
+
+    fn compressed_msg(format: &str, data: &[u8]) -> Vec<u8> {
+        let mut m = vec![0u8; 12];
+        m.extend_from_slice(&0u32.to_le_bytes());
+        m.extend_from_slice(&(format.len() as u32).to_le_bytes());
+        m.extend_from_slice(format.as_bytes());
+        m.extend_from_slice(&(data.len() as u32).to_le_bytes());
+        m.extend_from_slice(data);
+        m
+    }
+
+    #[test]
+    fn bad_compressed_images_are_errors() {
+        let o = Path::new("c.bag");
+        let cases = [
+            (compressed_msg("32FC1; compressedDepth rvl", &[0; 40]), "`rvl` is not supported"),
+            (compressed_msg("16UC1; compressedDepth", &[0; 12]), "12-byte header"),
+            (compressed_msg("16UC1; compressedDepth png", &[0; 30]), "compressedDepth PNG"),
+            (compressed_msg("jpeg", b"not a jpeg at all"), "jpeg"),
+        ];
+        for (m, want) in cases {
+            let e = decode_compressed(&m, o, "CompressedImage on /z").unwrap_err().to_string();
+            assert!(e.contains("c.bag") && e.contains("/z") && e.contains(want), "{e}");
+        }
+    }
 }
