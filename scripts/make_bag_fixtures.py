@@ -126,7 +126,55 @@ def compressed_msg(stamp_ns, fmt, data):
     return CompressedImage(header=header(stamp_ns), format=fmt, data=np.frombuffer(data, dtype=np.uint8))
 
 
-def compressed_depth32(stamp_ns, d):
+def rvl_encode(px):
+    """RVL (Wilson 2017), as compressed_depth_image_transport's `rvl` codec writes it:
+    alternating (zero count, non-zero count, zigzag deltas of the non-zeros) as variable-length
+    3-bit nibbles with a continuation bit, packed eight per little-endian 32-bit word from the
+    most significant nibble down."""
+    words, state = [], {"word": 0, "n": 0}
+
+    def put(v):
+        while True:
+            nibble = v & 7
+            v >>= 3
+            if v:
+                nibble |= 8
+            state["word"] = ((state["word"] << 4) | nibble) & 0xFFFFFFFF
+            state["n"] += 1
+            if state["n"] == 8:
+                words.append(state["word"])
+                state["word"], state["n"] = 0, 0
+            if not v:
+                break
+
+    px = [int(v) for v in px.reshape(-1)]
+    i, prev = 0, 0
+    while i < len(px):
+        z = 0
+        while i + z < len(px) and px[i + z] == 0:
+            z += 1
+        put(z)
+        i += z
+        nz = 0
+        while i + nz < len(px) and px[i + nz] != 0:
+            nz += 1
+        put(nz)
+        for v in px[i : i + nz]:
+            d = v - prev
+            put(((d << 1) ^ (d >> 31)) & 0xFFFFFFFF)
+            prev = v
+        i += nz
+    if state["n"]:
+        words.append((state["word"] << (4 * (8 - state["n"]))) & 0xFFFFFFFF)
+    return struct.pack(f"<{len(words)}I", *words)
+
+
+def rvl_payload(arr):
+    """compressedDepth rvl data after the 12-byte header: u32 width, u32 height, RVL stream."""
+    return struct.pack("<II", arr.shape[1], arr.shape[0]) + rvl_encode(arr)
+
+
+def compressed_depth32(stamp_ns, d, codec="png"):
     """`32FC1; compressedDepth` as compressed_depth_image_transport's encoder writes it.
 
     Quantisation (codec.cpp): A = z0 (z0 + 1), B = 1 - A / depth_max, v = A / d + B truncated to
@@ -145,13 +193,13 @@ def compressed_depth32(stamp_ns, d):
     cfg = struct.pack("<iff", 0, a, b)
     with np.errstate(divide="ignore"):
         expect = np.where(v != 0, a / (v.astype(np.float32) - b), np.float32(np.nan)).astype(np.float32)
-    return cfg + png16_bytes(v), expect
+    return cfg + (png16_bytes(v) if codec == "png" else rvl_payload(v)), expect
 
 
-def compressed_depth16(stamp_ns, d):
-    """`16UC1; compressedDepth`: the same 12-byte header (unused), then the raw mm PNG."""
+def compressed_depth16(stamp_ns, d, codec="png"):
+    """`16UC1; compressedDepth`: the same 12-byte header (unused), then the raw mm image."""
     cfg = struct.pack("<iff", 0, 0.0, 0.0)
-    return cfg + png16_bytes(d)
+    return cfg + (png16_bytes(d) if codec == "png" else rvl_payload(d))
 
 
 def camera_info(stamp_ns):
@@ -252,6 +300,12 @@ def write_bag(path, compression):
             dict(stamp_ns=t, encoding="16UC1", width=W, height=H, channels=1, pixels=flat(dmm)))
         data32, expect32 = compressed_depth32(t, dm)
         put("/compressed_depth_m", cmp_t, rec, compressed_msg(t, "32FC1; compressedDepth png", data32),
+            dict(stamp_ns=t, encoding="32FC1", width=W, height=H, channels=1, pixels=flat(expect32)))
+        put("/compressed_depth_rvl_mm", cmp_t, rec,
+            compressed_msg(t, "16UC1; compressedDepth rvl", compressed_depth16(t, dmm, "rvl")),
+            dict(stamp_ns=t, encoding="16UC1", width=W, height=H, channels=1, pixels=flat(dmm)))
+        data32, expect32 = compressed_depth32(t, dm, "rvl")
+        put("/compressed_depth_rvl_m", cmp_t, rec, compressed_msg(t, "32FC1; compressedDepth rvl", data32),
             dict(stamp_ns=t, encoding="32FC1", width=W, height=H, channels=1, pixels=flat(expect32)))
     w.close()
     return messages

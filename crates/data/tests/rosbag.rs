@@ -284,7 +284,7 @@ fn inspect_reports_a_bag() {
     let r = inspect(&fixtures().join("images_lz4_unindexed.bag"), None).unwrap();
     assert_eq!(r.format, Some(DatasetFormat::Rosbag));
     assert_eq!(r.indexed, Some(false));
-    assert_eq!(r.topics.as_ref().unwrap().len(), 15);
+    assert_eq!(r.topics.as_ref().unwrap().len(), 17);
     assert_eq!(r.compression.as_ref().unwrap().get("lz4"), Some(&r.chunks.unwrap()));
     let j = serde_json::to_value(&r).unwrap();
     assert_eq!(j["format"], "rosbag");
@@ -409,4 +409,28 @@ fn cut_and_flipped_bags_never_panic() {
             b[at] = bytes[at];
         }
     }
+}
+
+#[test]
+fn a_different_message_definition_is_refused() {
+    // Same length md5 text, other value: patch the Image md5 in the CONNECTION records.
+    let mut bytes = std::fs::read(fixtures().join("images_none.bag")).unwrap();
+    let md5 = b"060021388200f6f0f447d0fcd9c64743";
+    let mut n = 0;
+    let mut i = 0;
+    while i + md5.len() <= bytes.len() {
+        if &bytes[i..i + md5.len()] == md5 {
+            bytes[i..i + md5.len()].copy_from_slice(b"ffffffffffffffffffffffffffffffff");
+            n += 1;
+        }
+        i += 1;
+    }
+    assert!(n > 0);
+    let mut bag = Bag::from_bytes(&bytes, Path::new("md5.bag")).unwrap();
+    let msg = bag.messages(Some(&["/camera/rgb/image_color"])).next().unwrap().unwrap();
+    let e = decode_message(&msg, Path::new("md5.bag")).unwrap_err().to_string();
+    assert!(
+        e.contains("md5.bag") && e.contains("/camera/rgb/image_color") && e.contains("definition differs"),
+        "{e}"
+    );
 }

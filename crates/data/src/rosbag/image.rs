@@ -16,8 +16,9 @@
 //! `codec.cpp` (ros-perception/image_transport_plugins, noetic): the fixture bag's
 //! `/compressed_depth_m` topic is written by `scripts/make_bag_fixtures.py` with exactly that
 //! encoder in float32 and the decoded depths are compared bit for bit. No bag recorded by the
-//! real ROS node was available offline to check against. The `rvl` variant is not supported
-//! (a clear error says so).
+//! real ROS node was available offline to check against. The `rvl` variant (u32 width, u32
+//! height, then an RVL stream of the same values) is decoded by [`super::rvl`], checked the
+//! same way against the script's RVL encoder.
 
 use std::path::Path;
 
@@ -27,7 +28,7 @@ use crate::error::{DataError, Result};
 use crate::image_io::{Depth16, Gray8, decode};
 
 use super::reader::BagMessage;
-use super::ros1::{Ros1Reader, RosHeader};
+use super::ros1::{Ros1Reader, RosHeader, check_md5};
 
 pub const IMAGE_TYPE: &str = "sensor_msgs/Image";
 pub const COMPRESSED_IMAGE_TYPE: &str = "sensor_msgs/CompressedImage";
@@ -103,6 +104,7 @@ impl RosImage {
 
 /// Decodes an Image or CompressedImage message by its connection type.
 pub fn decode_message(msg: &BagMessage, origin: &Path) -> Result<RosImage> {
+    check_md5(&msg.connection, origin)?;
     let what = format!("{} on {}", msg.connection.msg_type, msg.connection.topic);
     match msg.connection.msg_type.as_str() {
         IMAGE_TYPE => decode_image(&msg.data, origin, &what),
@@ -199,7 +201,27 @@ pub fn decode_image(data: &[u8], origin: &Path, what: &str) -> Result<RosImage> 
     Ok(RosImage { header, width, height, encoding, pixels })
 }
 
-/// Decodes a `sensor_msgs/CompressedImage` (JPEG, PNG or compressedDepth PNG).
+/// RVL payload of compressedDepth: u32 width, u32 height, then the RVL stream.
+fn rvl_image(data: &[u8]) -> std::result::Result<Depth16, String> {
+    if data.len() < 8 {
+        return Err(format!("{} bytes, too short for its width and height", data.len()));
+    }
+    let width = u32::from_le_bytes([data[0], data[1], data[2], data[3]]);
+    let height = u32::from_le_bytes([data[4], data[5], data[6], data[7]]);
+    let count = width as u64 * height as u64;
+    if width == 0 || height == 0 {
+        return Err(format!("empty image ({width}x{height})"));
+    }
+    // One nibble can stand for a whole run of zeros, so the stream length does not bound the
+    // image size; 2^25 pixels (64 MiB, four 4K frames) does.
+    if count > 1 << 25 {
+        return Err(format!("{width}x{height} is implausibly large"));
+    }
+    let px = super::rvl::decode(&data[8..], count as usize)?;
+    Ok(Depth16::from_raw(width, height, px).expect("decode returns width*height pixels"))
+}
+
+/// Decodes a `sensor_msgs/CompressedImage` (JPEG, PNG, or compressedDepth PNG or RVL).
 pub fn decode_compressed(data: &[u8], origin: &Path, what: &str) -> Result<RosImage> {
     let mut r = Ros1Reader::new(data, origin, what);
     let header = r.header()?;
@@ -212,20 +234,30 @@ pub fn decode_compressed(data: &[u8], origin: &Path, what: &str) -> Result<RosIm
     let err = |m: String| DataError::image(origin, format!("{what}: {m}"));
     if rest.starts_with("compressedDepth") || encoding == "compressedDepth" {
         let codec = rest.strip_prefix("compressedDepth").unwrap_or("").trim();
-        if !(codec.is_empty() || codec == "png") {
-            return Err(err(format!("compressedDepth codec `{codec}` is not supported (only png)")));
-        }
         if bytes.len() <= 12 {
             return Err(err(format!(
-                "compressedDepth data of {} bytes has no room for its 12-byte header and PNG",
+                "compressedDepth data of {} bytes has no room for its 12-byte header and image",
                 bytes.len()
             )));
         }
         let quant_a = f32::from_le_bytes([bytes[4], bytes[5], bytes[6], bytes[7]]);
         let quant_b = f32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
-        let png = decode(&bytes[12..], origin).map_err(|e| err(format!("compressedDepth PNG: {e}")))?;
-        let DynamicImage::ImageLuma16(v) = png else {
-            return Err(err(format!("compressedDepth PNG is {:?}, expected 16-bit grey", png.color())));
+        let v = match codec {
+            "" | "png" => {
+                let png =
+                    decode(&bytes[12..], origin).map_err(|e| err(format!("compressedDepth PNG: {e}")))?;
+                let DynamicImage::ImageLuma16(v) = png else {
+                    return Err(err(format!(
+                        "compressedDepth PNG is {:?}, expected 16-bit grey",
+                        png.color()
+                    )));
+                };
+                v
+            }
+            "rvl" => rvl_image(&bytes[12..]).map_err(|m| err(format!("compressedDepth RVL: {m}")))?,
+            other => {
+                return Err(err(format!("compressedDepth codec `{other}` is not supported (png or rvl)")));
+            }
         };
         let (width, height) = v.dimensions();
         let pixels = match encoding {
@@ -333,7 +365,9 @@ mod tests {
     fn bad_compressed_images_are_errors() {
         let o = Path::new("c.bag");
         let cases = [
-            (compressed_msg("32FC1; compressedDepth rvl", &[0; 40]), "`rvl` is not supported"),
+            (compressed_msg("32FC1; compressedDepth zstd", &[0; 40]), "`zstd` is not supported"),
+            (compressed_msg("16UC1; compressedDepth rvl", &[0; 16]), "too short"),
+            (compressed_msg("16UC1; compressedDepth rvl", &[0; 20]), "empty image"),
             (compressed_msg("16UC1; compressedDepth", &[0; 12]), "12-byte header"),
             (compressed_msg("16UC1; compressedDepth png", &[0; 30]), "compressedDepth PNG"),
             (compressed_msg("jpeg", b"not a jpeg at all"), "jpeg"),

@@ -14,6 +14,7 @@ pub mod reader;
 pub mod record;
 pub mod rgbd;
 pub mod ros1;
+pub mod rvl;
 
 pub use camera_info::CameraInfo;
 pub use chunk::Compression;

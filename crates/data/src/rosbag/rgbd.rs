@@ -16,7 +16,7 @@ use crate::frame::{Camera, RgbdFrame, RgbdSource};
 use super::camera_info::{CAMERA_INFO_TYPE, CameraInfo};
 use super::image::{COMPRESSED_IMAGE_TYPE, IMAGE_TYPE, decode_message};
 use super::reader::{Bag, IndexEntry};
-use super::ros1::read_header;
+use super::ros1::{check_md5, read_header};
 
 /// TUM's association window (`associate.py --max_difference`).
 pub const MAX_DIFFERENCE_S: f64 = 0.02;
@@ -149,6 +149,7 @@ impl<R: Read + Seek> BagRgbdSource<R> {
             ));
         };
         let m = bag.read(&entry)?;
+        check_md5(&m.connection, &path)?;
         let info = CameraInfo::decode(&m.data, &path, &format!("{CAMERA_INFO_TYPE} on {topic}"))?;
         let scale = match first_depth {
             Some(e) => {

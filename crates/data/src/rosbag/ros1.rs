@@ -6,7 +6,34 @@ use std::path::Path;
 
 use crate::error::DataError;
 
+use super::reader::Connection;
 use super::record::Time;
+
+/// MD5 sums of the message definitions this module decodes (ROS1 noetic; verified against
+/// rosbags and real bags, research/datasets.md §5).
+pub const KNOWN_MD5: [(&str, &str); 3] = [
+    ("sensor_msgs/Image", "060021388200f6f0f447d0fcd9c64743"),
+    ("sensor_msgs/CompressedImage", "8f7a12909da2c9d3332d540a0977563f"),
+    ("sensor_msgs/CameraInfo", "c9a58c1b0b154e0e6da7578cb991d214"),
+];
+
+/// A connection whose type is one of [`KNOWN_MD5`] but whose md5sum differs was recorded
+/// with another definition of that type: decoding it with this layout would give garbage, so
+/// it is an error. An empty or `*` md5sum (wildcard) is accepted.
+pub fn check_md5(conn: &Connection, origin: &Path) -> Result<(), DataError> {
+    let Some((_, want)) = KNOWN_MD5.iter().find(|(t, _)| *t == conn.msg_type) else { return Ok(()) };
+    if conn.md5sum.is_empty() || conn.md5sum == "*" || conn.md5sum == *want {
+        Ok(())
+    } else {
+        Err(DataError::format(
+            origin,
+            format!(
+                "topic {} has type {} with md5sum {}, not the standard {want}: its message definition differs",
+                conn.topic, conn.msg_type, conn.md5sum
+            ),
+        ))
+    }
+}
 
 /// A cursor over one serialized message; errors name the bag, topic and field.
 pub struct Ros1Reader<'a> {
