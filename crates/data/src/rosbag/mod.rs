@@ -10,6 +10,7 @@
 pub mod camera_info;
 pub mod chunk;
 pub mod image;
+mod index;
 pub mod reader;
 pub mod record;
 pub mod rgbd;

@@ -16,13 +16,16 @@ use std::sync::Arc;
 use crate::error::{DataError, Result};
 use crate::inspect::TopicInfo;
 
-use super::chunk::{Compression, MAX_CHUNK_SIZE, count_kinds, decompress};
-use super::record::{Op, Place, RecordHeader, Time, parse_fields, read_slice_record};
+use super::chunk::{Compression, count_kinds, decompress};
+use super::record::{Op, Place, RecordHeader, Time, read_slice_record};
 
 /// The magic line of bag format 2.0.
 pub const MAGIC: &[u8; 13] = b"#ROSBAG V2.0\n";
 /// Record headers hold a few short fields; anything longer is corruption.
 const MAX_HEADER_LEN: u64 = 1 << 20;
+/// Data of records other than CHUNK (message definitions, index entries at 12 bytes per
+/// message of a chunk) stays far below this; a longer length is corruption, not allocated.
+const MAX_RECORD_DATA: u64 = 64 << 20;
 /// Bytes of decompressed chunks kept by default. Time-ordered reading needs every chunk whose
 /// time span covers the current time: one or two in a bag recorded live, all of them in a bag
 /// written topic by topic (evo's `ROS_example.bag` has five fully overlapping chunks). Past
@@ -77,17 +80,17 @@ pub struct BagMessage {
 /// An open bag. Opening reads only the index (or, for an unindexed bag, scans the chunks once,
 /// one at a time); messages are read on demand.
 pub struct Bag<R> {
-    src: R,
-    path: PathBuf,
-    file_len: u64,
-    indexed: bool,
-    connections: BTreeMap<u32, Arc<Connection>>,
-    chunks: Vec<ChunkInfo>,
+    pub(super) src: R,
+    pub(super) path: PathBuf,
+    pub(super) file_len: u64,
+    pub(super) indexed: bool,
+    pub(super) connections: BTreeMap<u32, Arc<Connection>>,
+    pub(super) chunks: Vec<ChunkInfo>,
     /// Every message, sorted by (record time, chunk, offset).
-    index: Vec<IndexEntry>,
+    pub(super) index: Vec<IndexEntry>,
     /// Decompressed chunks, least recently used first.
-    cache: Vec<(u64, Arc<[u8]>)>,
-    cache_budget: usize,
+    pub(super) cache: Vec<(u64, Arc<[u8]>)>,
+    pub(super) cache_budget: usize,
 }
 
 impl Bag<BufReader<File>> {
@@ -106,10 +109,10 @@ impl<'a> Bag<std::io::Cursor<&'a [u8]>> {
 }
 
 /// A top-level record: its header and where its data is in the file.
-struct FileRecord {
-    header: RecordHeader,
-    data_pos: u64,
-    data_len: u64,
+pub(super) struct FileRecord {
+    pub(super) header: RecordHeader,
+    pub(super) data_pos: u64,
+    pub(super) data_len: u64,
 }
 
 impl<R: Read + Seek> Bag<R> {
@@ -171,7 +174,7 @@ impl<R: Read + Seek> Bag<R> {
         Ok(bag)
     }
 
-    fn place(&self, offset: u64) -> Place<'_> {
+    pub(super) fn place(&self, offset: u64) -> Place<'_> {
         Place { path: &self.path, chunk: None, offset }
     }
 
@@ -210,7 +213,7 @@ impl<R: Read + Seek> Bag<R> {
 
     /// Reads the header of the top-level record at `pos` and checks its data length against
     /// the file, leaving the source positioned at the start of the data.
-    fn read_file_record(&mut self, pos: u64) -> Result<FileRecord> {
+    pub(super) fn read_file_record(&mut self, pos: u64) -> Result<FileRecord> {
         self.src.seek(SeekFrom::Start(pos)).map_err(|e| DataError::io(&self.path, e))?;
         let header_len = self.read_u32_at(pos, "header length")? as u64;
         let left = self.file_len.saturating_sub(pos + 4);
@@ -240,8 +243,8 @@ impl<R: Read + Seek> Bag<R> {
     }
 
     /// Reads the data of a non-chunk record (bounded by the file length, already checked).
-    fn read_data(&mut self, pos: u64, rec: &FileRecord) -> Result<Vec<u8>> {
-        if rec.data_len > MAX_CHUNK_SIZE {
+    pub(super) fn read_data(&mut self, pos: u64, rec: &FileRecord) -> Result<Vec<u8>> {
+        if rec.data_len > MAX_RECORD_DATA {
             return Err(self.place(pos).err(format!(
                 "{} data of {} bytes is implausibly long",
                 rec.header.op.name(),
@@ -253,7 +256,7 @@ impl<R: Read + Seek> Bag<R> {
         Ok(data)
     }
 
-    fn chunk_data(&mut self, pos: u64, rec: &FileRecord) -> Result<(Vec<u8>, Compression)> {
+    pub(super) fn chunk_data(&mut self, pos: u64, rec: &FileRecord) -> Result<(Vec<u8>, Compression)> {
         let place = self.place(pos);
         let compression = Compression::parse(
             rec.header
@@ -270,189 +273,6 @@ impl<R: Read + Seek> Bag<R> {
             &Place { path: &self.path, chunk: None, offset: pos },
         )?;
         Ok((data, compression))
-    }
-
-    fn add_connection(&mut self, header: &RecordHeader, data: &[u8], place: &Place<'_>) -> Result<()> {
-        let id = header.u32("conn", place)?;
-        let topic = header.string("topic", place)?;
-        let fields = parse_fields(data, place)?;
-        let get = |name: &str| -> Option<String> {
-            fields
-                .iter()
-                .find(|(n, _)| n == name.as_bytes())
-                .map(|(_, v)| String::from_utf8_lossy(v).into_owned())
-        };
-        let msg_type =
-            get("type").ok_or_else(|| place.err(format!("connection {id} ({topic}) has no `type`")))?;
-        let conn = Connection {
-            id,
-            topic,
-            msg_type,
-            md5sum: get("md5sum").unwrap_or_default(),
-            message_definition: get("message_definition").unwrap_or_default(),
-            callerid: get("callerid"),
-            latching: get("latching").is_some_and(|v| v == "1"),
-        };
-        self.connections.entry(id).or_insert_with(|| Arc::new(conn));
-        Ok(())
-    }
-
-    /// Indexed open: connections and chunk infos at `index_pos`, then the INDEX_DATA records
-    /// that follow each chunk (the chunks themselves are not read).
-    fn read_index(&mut self, index_pos: u64, conn_count: u32, chunk_count: u32) -> Result<()> {
-        let path = self.path.clone();
-        let at_file = |offset| Place { path: &path, chunk: None, offset };
-        let mut pos = index_pos;
-        let mut infos = Vec::new();
-        while pos < self.file_len {
-            let rec = self.read_file_record(pos)?;
-            let data = self.read_data(pos, &rec)?;
-            let place = at_file(pos);
-            match rec.header.op {
-                Op::Connection => self.add_connection(&rec.header, &data, &place)?,
-                Op::ChunkInfo => infos.push(parse_chunk_info(&rec.header, &data, &place)?),
-                other => {
-                    return Err(place.err(format!("unexpected {} record in the index section", other.name())));
-                }
-            }
-            pos = rec.data_pos + rec.data_len;
-        }
-        if self.connections.len() != conn_count as usize || infos.len() != chunk_count as usize {
-            return Err(self.place(index_pos).err(format!(
-                "index holds {} connections and {} chunk infos but the bag header promises {conn_count} and {chunk_count}: truncated bag?",
-                self.connections.len(),
-                infos.len()
-            )));
-        }
-        for (pos, start, end, mut counts) in infos {
-            counts.sort_unstable();
-            if pos >= index_pos {
-                return Err(self
-                    .place(pos)
-                    .err(format!("chunk position {pos} lies past index_pos {index_pos}")));
-            }
-            let rec = self.read_file_record(pos)?;
-            let place = self.place(pos);
-            if rec.header.op != Op::Chunk {
-                return Err(
-                    place.err(format!("chunk info points at a {} record, not a CHUNK", rec.header.op.name()))
-                );
-            }
-            let compression = Compression::parse(
-                rec.header
-                    .get("compression")
-                    .ok_or_else(|| place.err("CHUNK record header has no `compression` field"))?,
-                &place,
-            )?;
-            let size = rec.header.u32("size", &place)? as u64;
-            let mut at = rec.data_pos + rec.data_len;
-            for _ in 0..counts.len() {
-                let idx = self.read_file_record(at)?;
-                let place = at_file(at);
-                if idx.header.op != Op::IndexData {
-                    return Err(place.err(format!(
-                        "expected INDEX_DATA after the chunk at {pos}, found {}",
-                        idx.header.op.name()
-                    )));
-                }
-                let ver = idx.header.u32("ver", &place)?;
-                if ver != 1 {
-                    return Err(place.err(format!("INDEX_DATA version {ver} (only 1 exists)")));
-                }
-                let conn = idx.header.u32("conn", &place)?;
-                let count = idx.header.u32("count", &place)? as u64;
-                if idx.data_len != count * 12 {
-                    return Err(place.err(format!(
-                        "INDEX_DATA of {count} entries has {} bytes, expected {}",
-                        idx.data_len,
-                        count * 12
-                    )));
-                }
-                let data = self.read_data(at, &idx)?;
-                for e in data.chunks_exact(12) {
-                    let time = Time::from_le_bytes(e[..8].try_into().expect("8-byte slice"));
-                    let offset = u32::from_le_bytes(e[8..].try_into().expect("4-byte slice"));
-                    if offset as u64 >= size {
-                        return Err(place.err(format!(
-                            "index entry offset {offset} lies outside the chunk ({size} bytes)"
-                        )));
-                    }
-                    self.index.push(IndexEntry { time, conn, chunk_pos: pos, offset });
-                }
-                at = idx.data_pos + idx.data_len;
-            }
-            self.chunks.push(ChunkInfo { pos, start, end, compression, size, message_counts: counts });
-        }
-        Ok(())
-    }
-
-    /// Unindexed open: every record from `first` to the end of the file, decompressing each
-    /// chunk once (one at a time) to find its connections and messages.
-    fn scan(&mut self, first: u64) -> Result<()> {
-        let mut pos = first;
-        while pos < self.file_len {
-            let rec = self.read_file_record(pos)?;
-            match rec.header.op {
-                Op::Chunk => {
-                    let (data, compression) = self.chunk_data(pos, &rec)?;
-                    let path = self.path.clone();
-                    let mut counts: BTreeMap<u32, u32> = BTreeMap::new();
-                    let (mut start, mut end) = (None::<Time>, None::<Time>);
-                    let mut off = 0usize;
-                    while off < data.len() {
-                        let place = Place { path: &path, chunk: Some(pos), offset: off as u64 };
-                        let r = read_slice_record(&data, off, &place)?;
-                        match r.header.op {
-                            Op::Connection => self.add_connection(&r.header, r.data, &place)?,
-                            Op::MessageData => {
-                                let conn = r.header.u32("conn", &place)?;
-                                let time = r.header.time("time", &place)?;
-                                *counts.entry(conn).or_insert(0) += 1;
-                                start = Some(start.map_or(time, |s| s.min(time)));
-                                end = Some(end.map_or(time, |e| e.max(time)));
-                                self.index.push(IndexEntry {
-                                    time,
-                                    conn,
-                                    chunk_pos: pos,
-                                    offset: off as u32,
-                                });
-                            }
-                            other => {
-                                return Err(
-                                    place.err(format!("unexpected {} record inside a chunk", other.name()))
-                                );
-                            }
-                        }
-                        off = r.end;
-                    }
-                    self.chunks.push(ChunkInfo {
-                        pos,
-                        start: start.unwrap_or_default(),
-                        end: end.unwrap_or_default(),
-                        compression,
-                        size: data.len() as u64,
-                        message_counts: counts.into_iter().collect(),
-                    });
-                }
-                Op::Connection => {
-                    let data = self.read_data(pos, &rec)?;
-                    let path = self.path.clone();
-                    self.add_connection(
-                        &rec.header,
-                        &data,
-                        &Place { path: &path, chunk: None, offset: pos },
-                    )?;
-                }
-                Op::IndexData | Op::ChunkInfo => {}
-                other => {
-                    return Err(self
-                        .place(pos)
-                        .err(format!("unexpected {} record at the top level of the bag", other.name())));
-                }
-            }
-            pos = rec.data_pos + rec.data_len;
-        }
-        Ok(())
     }
 
     pub fn path(&self) -> &Path {
@@ -546,8 +366,13 @@ impl<R: Read + Seek> Bag<R> {
         Ok(data)
     }
 
-    /// Reads the message an index entry points at.
-    pub fn read(&mut self, entry: &IndexEntry) -> Result<BagMessage> {
+    /// Runs `f` on the connection, record time and serialized bytes of the message an index
+    /// entry points at, without copying them out of the chunk.
+    pub fn with_message<T>(
+        &mut self,
+        entry: &IndexEntry,
+        f: impl FnOnce(&Arc<Connection>, Time, &[u8]) -> T,
+    ) -> Result<T> {
         let chunk = self.chunk(entry.chunk_pos)?;
         let place = Place { path: &self.path, chunk: Some(entry.chunk_pos), offset: entry.offset as u64 };
         let r = read_slice_record(&chunk, entry.offset as usize, &place)?;
@@ -563,12 +388,18 @@ impl<R: Read + Seek> Bag<R> {
             );
         }
         let time = r.header.time("time", &place)?;
-        let connection = self
-            .connections
-            .get(&conn)
-            .cloned()
-            .ok_or_else(|| place.err(format!("unknown connection {conn}")))?;
-        Ok(BagMessage { time, connection, data: r.data.to_vec() })
+        let connection =
+            self.connections.get(&conn).ok_or_else(|| place.err(format!("unknown connection {conn}")))?;
+        Ok(f(connection, time, r.data))
+    }
+
+    /// Reads the message an index entry points at.
+    pub fn read(&mut self, entry: &IndexEntry) -> Result<BagMessage> {
+        self.with_message(entry, |c, time, data| BagMessage {
+            time,
+            connection: c.clone(),
+            data: data.to_vec(),
+        })
     }
 
     /// Messages in time order, all of them or those on `topics`.
@@ -596,37 +427,6 @@ impl<R: Read + Seek> Iterator for Messages<'_, R> {
     fn size_hint(&self) -> (usize, Option<usize>) {
         self.entries.size_hint()
     }
-}
-
-/// A CHUNK_INFO record: `(chunk_pos, start, end, [(conn, count)])`.
-type RawChunkInfo = (u64, Time, Time, Vec<(u32, u32)>);
-
-fn parse_chunk_info(h: &RecordHeader, data: &[u8], place: &Place<'_>) -> Result<RawChunkInfo> {
-    let ver = h.u32("ver", place)?;
-    if ver != 1 {
-        return Err(place.err(format!("CHUNK_INFO version {ver} (only 1 exists)")));
-    }
-    let pos = h.u64("chunk_pos", place)?;
-    let start = h.time("start_time", place)?;
-    let end = h.time("end_time", place)?;
-    let count = h.u32("count", place)? as usize;
-    if data.len() != count.saturating_mul(8) {
-        return Err(place.err(format!(
-            "CHUNK_INFO of {count} connections has {} bytes, expected {}",
-            data.len(),
-            count * 8
-        )));
-    }
-    let counts = data
-        .chunks_exact(8)
-        .map(|c| {
-            (
-                u32::from_le_bytes(c[..4].try_into().expect("4 bytes")),
-                u32::from_le_bytes(c[4..].try_into().expect("4 bytes")),
-            )
-        })
-        .collect();
-    Ok((pos, start, end, counts))
 }
 
 /// Like `read_exact` but returns how much was read when the source ends early.

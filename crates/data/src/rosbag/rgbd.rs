@@ -97,13 +97,15 @@ impl<R: Read + Seek> BagRgbdSource<R> {
         let (mut rgb, mut depth) = (Vec::new(), Vec::new());
         let entries = bag.entries_on(&[&topics.rgb, &topics.depth]);
         for e in entries {
-            let m = bag.read(&e)?;
-            let what = format!("{} on {}", m.connection.msg_type, m.connection.topic);
-            let stamp = read_header(&m.data, &path, &what)?.stamp.as_secs_f64();
-            if m.connection.topic == topics.rgb {
+            let (topic, stamp) = bag.with_message(&e, |c, _, data| {
+                let what = format!("{} on {}", c.msg_type, c.topic);
+                (c.topic.clone(), read_header(data, &path, &what).map(|h| h.stamp.as_secs_f64()))
+            })?;
+            let stamp = stamp?;
+            if topic == topics.rgb {
                 rgb.push((e, stamp));
             }
-            if m.connection.topic == topics.depth {
+            if topic == topics.depth {
                 depth.push((e, stamp));
             }
         }
