@@ -434,3 +434,22 @@ fn a_different_message_definition_is_refused() {
         "{e}"
     );
 }
+
+#[test]
+fn an_empty_indexed_bag_opens() {
+    // The bag header of a bag with no connections: index_pos = end of file, counts 0.
+    let mut bytes = std::fs::read(fixtures().join("images_none_unindexed.bag")).unwrap()[..4109].to_vec();
+    let at = bytes.windows(10).position(|w| w == b"index_pos=").unwrap() + 10;
+    bytes[at..at + 8].copy_from_slice(&4109u64.to_le_bytes());
+    let cc = bytes.windows(12).position(|w| w == b"chunk_count=").unwrap() + 12;
+    let nc = bytes.windows(11).position(|w| w == b"conn_count=").unwrap() + 11;
+    bytes[cc..cc + 4].copy_from_slice(&0u32.to_le_bytes());
+    bytes[nc..nc + 4].copy_from_slice(&0u32.to_le_bytes());
+    let bag = Bag::from_bytes(&bytes, Path::new("empty.bag")).unwrap();
+    assert!(bag.is_indexed());
+    assert_eq!((bag.message_count(), bag.chunks().len(), bag.start_time()), (0, 0, None));
+    // The same header promising one chunk is a truncated bag.
+    bytes[cc..cc + 4].copy_from_slice(&1u32.to_le_bytes());
+    let e = Bag::from_bytes(&bytes, Path::new("empty.bag")).err().unwrap().to_string();
+    assert!(e.contains("index_pos 4109") && e.contains("truncated"), "{e}");
+}

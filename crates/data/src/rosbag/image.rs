@@ -163,8 +163,11 @@ pub fn decode_image(data: &[u8], origin: &Path, what: &str) -> Result<RosImage> 
         )));
     }
     // Every row is in bounds now, and the output is never larger than the data.
-    let rows = (0..height as usize).map(|y| &bytes[y * step as usize..y * step as usize + row as usize]);
-    let packed: Vec<u8> = rows.flatten().copied().collect();
+    let (step, row) = (step as usize, row as usize);
+    let mut packed = Vec::with_capacity(row * height as usize);
+    for y in 0..height as usize {
+        packed.extend_from_slice(&bytes[y * step..y * step + row]);
+    }
     let u16s = || -> Vec<u16> {
         packed
             .chunks_exact(2)

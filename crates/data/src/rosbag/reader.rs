@@ -156,7 +156,9 @@ impl<R: Read + Seek> Bag<R> {
         if index_pos == 0 || force_linear {
             bag.scan(first)?;
         } else {
-            if index_pos < first || index_pos >= file_len {
+            // An empty bag's index is empty and ends the file.
+            let empty = conn_count == 0 && chunk_count == 0;
+            if index_pos < first || index_pos > file_len || (index_pos == file_len && !empty) {
                 return Err(place.err(format!(
                     "index_pos {index_pos} lies outside the bag's records ({first}..{file_len}): truncated bag?"
                 )));
