@@ -13,6 +13,9 @@ use super::reader::{Bag, ChunkInfo, Connection, IndexEntry};
 use super::record::{Op, Place, RecordHeader, Time, parse_fields, read_slice_record};
 
 impl<R: Read + Seek> Bag<R> {
+    /// Records a CONNECTION (header: `conn`, `topic`; data: a header-format block with `type`,
+    /// `md5sum`, `message_definition`, optional `callerid` and `latching`). The first record of
+    /// an id wins: the copies in chunks and in the index are the same.
     fn add_connection(&mut self, header: &RecordHeader, data: &[u8], place: &Place<'_>) -> Result<()> {
         let id = header.u32("conn", place)?;
         let topic = header.string("topic", place)?;
