@@ -283,6 +283,6 @@ pub fn inspect_with(
         DatasetFormat::Minc => image_inspect::inspect_minc(path, opts),
         DatasetFormat::Fmd => image_inspect::inspect_fmd(path, opts),
         DatasetFormat::Washington => image_inspect::inspect_washington(path, opts),
-        other => Err(DataError::format(path, format!("no reader for {} in this build", other.name()))),
+        DatasetFormat::Rosbag => crate::rosbag::inspect(path),
     }
 }

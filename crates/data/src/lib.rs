@@ -13,6 +13,7 @@ pub mod image_io;
 pub mod inspect;
 pub mod materials;
 pub mod minc;
+pub mod rosbag;
 pub mod sample;
 pub mod splits;
 pub mod taxonomy;
