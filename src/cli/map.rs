@@ -6,7 +6,10 @@ use anyhow::{Context, bail};
 use clap::{Args, ValueEnum};
 use matmap_data::detections::read_detections;
 use matmap_mapping::semantic::MappingConfig;
-use matmap_mapping::semantic::pipeline::{FileDetections, GroundTruthPoses, run_mapping, write_map_folder};
+use matmap_mapping::semantic::pipeline::{
+    FileDetections, GroundTruthPoses, RunOptions, run_mapping, write_map_folder,
+};
+use matmap_mapping::semantic::state::MapState;
 
 use super::progress::Progress;
 use super::sequence::{self, SequenceArgs};
@@ -28,6 +31,12 @@ pub struct MapArgs {
     /// Mapping configuration (default: the shipped configs/mapping/default.toml).
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Continue an interrupted run from `<out>/map.state` (written every few keyframes).
+    #[arg(long)]
+    pub resume: bool,
+    /// Write `map.state` after every n-th keyframe.
+    #[arg(long, default_value_t = 5)]
+    pub checkpoint_every: usize,
     /// Print the run summary as JSON.
     #[arg(long)]
     pub json: bool,
@@ -56,14 +65,28 @@ pub fn run(a: MapArgs) -> anyhow::Result<()> {
     };
     let dets = read_detections(&a.detections)?;
     let mut detector = FileDetections::new(dets, config.keyframes.detection_time_tolerance);
+    let state_path = a.out.join("map.state");
+    let resume = if a.resume {
+        if !state_path.is_file() {
+            bail!("{}: nothing to resume (no map.state; run without --resume first)", a.out.display());
+        }
+        Some(MapState::load(&state_path)?)
+    } else {
+        None
+    };
+    // The folder is only created once the inputs have been read without error.
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let options = RunOptions { resume, checkpoint: Some((state_path, a.checkpoint_every)) };
     let mut progress = Progress::new("map", opened.source.len_hint());
-    let run =
-        run_mapping(opened.source.as_mut(), &mut poses, &mut detector, config, |i, n| progress.set(i, n))?;
+    let run = run_mapping(opened.source.as_mut(), &mut poses, &mut detector, config, options, |i, n| {
+        progress.set(i, n)
+    })?;
     progress.finish();
     write_map_folder(&a.out, &run).with_context(|| format!("writing {}", a.out.display()))?;
     let summary = serde_json::json!({
         "frames": run.frames,
         "frames_without_pose": run.frames_without_pose,
+        "frames_resumed": run.frames_resumed,
         "keyframes": run.map.keyframes.len(),
         "points": run.cloud.points.len(),
         "objects": run.cloud.objects.len(),

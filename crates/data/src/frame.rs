@@ -89,4 +89,19 @@ pub trait RgbdSource {
     fn len_hint(&self) -> Option<usize>;
     /// The next frame, `None` at the end. Errors name the file or message that failed.
     fn next_frame(&mut self) -> Option<Result<RgbdFrame>>;
+    /// Skips `n` frames (used by `--resume`); sources that can seek override this to avoid
+    /// decoding them. Returns how many were skipped.
+    fn skip_frames(&mut self, n: usize) -> Result<usize> {
+        let mut skipped = 0;
+        while skipped < n {
+            match self.next_frame() {
+                Some(f) => {
+                    f?;
+                    skipped += 1;
+                }
+                None => break,
+            }
+        }
+        Ok(skipped)
+    }
 }

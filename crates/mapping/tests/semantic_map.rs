@@ -211,7 +211,7 @@ fn online_loop_writes_the_map_folder() {
     use matmap_data::detections::FrameDetections;
     use matmap_data::trajectory::StampedPose;
     use matmap_mapping::semantic::pipeline::{
-        FileDetections, GroundTruthPoses, run_mapping, write_map_folder,
+        FileDetections, GroundTruthPoses, RunOptions, run_mapping, write_map_folder,
     };
 
     let cam = camera();
@@ -238,8 +238,15 @@ fn online_loop_writes_the_map_folder() {
     let mut poses = GroundTruthPoses::new(gt, 0.02);
     let mut detector = FileDetections::new(dets, 0.005);
     let mut seen = 0;
-    let run = run_mapping(&mut source, &mut poses, &mut detector, MappingConfig::default(), |i, _| seen = i)
-        .unwrap();
+    let run = run_mapping(
+        &mut source,
+        &mut poses,
+        &mut detector,
+        MappingConfig::default(),
+        RunOptions::default(),
+        |i, _| seen = i,
+    )
+    .unwrap();
     assert_eq!(seen, 12);
     assert_eq!(run.frames, 12);
     assert_eq!(run.trajectory.len(), 12);
@@ -262,4 +269,59 @@ fn online_loop_writes_the_map_folder() {
     // Nearest-rank p95 of four keyframes is their maximum.
     assert!(profile["voxm"]["p95"].as_f64().unwrap() >= profile["voxm"]["mean"].as_f64().unwrap());
     assert!(profile["total"]["mean"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn a_resumed_run_ends_with_the_same_map() {
+    use matmap_data::detections::FrameDetections;
+    use matmap_data::trajectory::StampedPose;
+    use matmap_mapping::semantic::pipeline::{FileDetections, GroundTruthPoses, RunOptions, run_mapping};
+    use matmap_mapping::semantic::state::MapState;
+
+    let cam = camera();
+    let scene = [
+        Cuboid { min: [-0.25, -0.1, 0.0], max: [-0.05, 0.1, 0.2], colour: [200, 40, 40] },
+        Cuboid { min: [0.05, -0.1, 0.0], max: [0.25, 0.1, 0.12], colour: [40, 40, 200] },
+    ];
+    let (mut frames, mut gt, mut dets) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..12 {
+        let ts = 10.0 + k as f64 / 30.0;
+        let pose = pose_at([-0.15 + 0.03 * k as f64, 0.02 * k as f64, 1.2]);
+        frames.push(render(&cam, &pose, &scene, ts));
+        gt.push(StampedPose::new(ts, pose));
+        let detections = scene
+            .iter()
+            .zip([("box", Material::Paper), ("tray", Material::Plastic)])
+            .map(|(b, (c, m))| Detection {
+                bbox: project_box(&cam, &pose, b),
+                class: c.into(),
+                score: 0.8,
+                material: m,
+                material_probs: None,
+            })
+            .collect();
+        dets.push(FrameDetections { timestamp: ts, detections });
+    }
+    let run = |frames: Vec<RgbdFrame>, options: RunOptions| {
+        let mut source = VecSource { cam, frames: frames.into_iter() };
+        let mut poses = GroundTruthPoses::new(gt.clone(), 0.02);
+        let mut detector = FileDetections::new(dets.clone(), 0.005);
+        run_mapping(&mut source, &mut poses, &mut detector, MappingConfig::default(), options, |_, _| {})
+            .unwrap()
+    };
+    let whole = run(frames.clone(), RunOptions::default());
+    let dir = tempfile::tempdir().unwrap();
+    let state = dir.path().join("map.state");
+    // The "killed" run sees only the first 7 frames and checkpoints after every keyframe.
+    let _ = run(frames[..7].to_vec(), RunOptions { resume: None, checkpoint: Some((state.clone(), 1)) });
+    let saved = MapState::load(&state).unwrap();
+    assert_eq!(saved.frames_done, 7);
+    let resumed = run(frames, RunOptions { resume: Some(saved), checkpoint: None });
+    assert_eq!(resumed.frames_resumed, 7);
+    assert_eq!(resumed.map.keyframes.len(), whole.map.keyframes.len());
+    assert_eq!(resumed.cloud.points, whole.cloud.points);
+    assert_eq!(resumed.cloud.instance, whole.cloud.instance);
+    assert_eq!(resumed.cloud.material, whole.cloud.material);
+    assert_eq!(resumed.trajectory.len(), whole.trajectory.len());
+    assert_eq!(resumed.cloud.objects, whole.cloud.objects);
 }

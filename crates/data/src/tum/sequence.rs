@@ -143,4 +143,9 @@ impl RgbdSource for TumSequence {
         self.cursor += 1;
         Some(f)
     }
+    fn skip_frames(&mut self, n: usize) -> Result<usize> {
+        let k = n.min(self.len() - self.cursor.min(self.len()));
+        self.cursor += k;
+        Ok(k)
+    }
 }

@@ -91,6 +91,30 @@ impl SemanticMap {
         }
     }
 
+    /// Rebuilds a map from saved keyframes and objects (`--resume`).
+    pub fn restore(
+        config: MappingConfig,
+        camera: Camera,
+        keyframes: Vec<Keyframe>,
+        tracks: Vec<ObjectTrack>,
+        classes: Vec<String>,
+    ) -> Self {
+        let mut map = SemanticMap::new(config, camera);
+        map.keyframes = keyframes;
+        map.tracks = tracks;
+        if !classes.is_empty() {
+            map.classes = classes;
+        }
+        let poses: Vec<Isometry3<f64>> = map.keyframes.iter().map(|k| k.pose).collect();
+        map.update_poses(&poses);
+        map
+    }
+
+    /// Object class names; index 0 is `none`.
+    pub fn classes(&self) -> &[String] {
+        &self.classes
+    }
+
     /// Adds a keyframe with its pose (camera → map) and its frame's detections (Algorithm 1's
     /// loop body up to "Generate a sparse 3D point cloud").
     pub fn add_keyframe(&mut self, frame: &RgbdFrame, pose: Isometry3<f64>, detections: &[Detection]) {

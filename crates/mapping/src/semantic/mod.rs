@@ -10,6 +10,7 @@ pub mod mscc;
 pub mod pipeline;
 pub mod ply;
 pub mod profile;
+pub mod state;
 pub mod voxel;
 pub mod voxm;
 

@@ -5,7 +5,7 @@
 //! Poses and detections come through two small traits so that ground truth, SLAM, a
 //! `detections.jsonl` file or the detector + classifier checkpoints can drive the same loop.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use matmap_data::detections::{Detection, FrameDetections};
 use matmap_data::trajectory::{StampedPose, write_trajectory};
@@ -16,6 +16,7 @@ use super::config::{KeyframeConfig, MappingConfig};
 use super::map::{LabelledCloud, SemanticMap};
 use super::ply::write_ply;
 use super::profile::{KeyframeTimes, Profile};
+use super::state::{MapState, StateView};
 use crate::error::{MappingError, Result};
 
 /// The camera pose of one frame, and whether the pose source made it a keyframe.
@@ -137,6 +138,23 @@ pub struct MapRun {
     pub profile: Profile,
     pub frames: usize,
     pub frames_without_pose: usize,
+    /// Frames skipped because a resumed state had already consumed them.
+    pub frames_resumed: usize,
+}
+
+/// Resume and checkpoint settings of a run.
+#[derive(Default)]
+pub struct RunOptions {
+    /// State of an interrupted run to continue from.
+    pub resume: Option<MapState>,
+    /// Where to write `map.state`, and after how many keyframes.
+    pub checkpoint: Option<(PathBuf, usize)>,
+}
+
+/// A fingerprint of the mapping config, so a state is only resumed with the config that made it.
+pub fn config_hash(config: &MappingConfig) -> u64 {
+    let text = toml::to_string(config).unwrap_or_default();
+    text.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
 }
 
 /// Runs the online loop over `source` until it ends. `progress(frame_index, frames_hint)` is called
@@ -146,15 +164,32 @@ pub fn run_mapping(
     poses: &mut dyn PoseProvider,
     detector: &mut dyn DetectionProvider,
     config: MappingConfig,
+    options: RunOptions,
     mut progress: impl FnMut(usize, Option<usize>),
 ) -> Result<MapRun> {
     let hint = source.len_hint();
+    let hash = config_hash(&config);
     let mut policy = KeyframePolicy { cfg: config.keyframes.clone(), last: None };
-    let mut map = SemanticMap::new(config, source.camera());
-    let mut trajectory = Vec::new();
-    let mut times = Vec::new();
-    let (mut frames, mut lost) = (0usize, 0usize);
-    let mut cloud = LabelledCloud::default();
+    let camera = source.camera();
+    let (mut map, mut trajectory, mut times, mut frames, mut lost, resumed) = match options.resume {
+        Some(st) => {
+            if st.config_hash != hash {
+                return Err(MappingError::Config("the saved map state was made with a different mapping config; remove map.state or use the same --config".into()));
+            }
+            let skipped = source.skip_frames(st.frames_done)?;
+            if skipped != st.frames_done {
+                return Err(MappingError::Config(format!(
+                    "the saved state consumed {} frames but the sequence has only {skipped}",
+                    st.frames_done
+                )));
+            }
+            policy.last = st.policy_last;
+            let map = SemanticMap::restore(config, camera, st.keyframes, st.tracks, st.classes);
+            (map, st.trajectory, st.times, st.frames_done, st.frames_without_pose, st.frames_done)
+        }
+        None => (SemanticMap::new(config, camera), Vec::new(), Vec::new(), 0, 0, 0),
+    };
+    let mut cloud = if map.keyframes.is_empty() { LabelledCloud::default() } else { map.label().0 };
     while let Some(frame) = source.next_frame() {
         let frame = frame?;
         let index = frames;
@@ -181,6 +216,22 @@ pub fn run_mapping(
                 voxm: stage.voxm_ms,
                 propagation: stage.propagation_ms,
             });
+            if let Some((path, every)) = &options.checkpoint
+                && map.keyframes.len() % (*every).max(1) == 0
+            {
+                let view = StateView {
+                    frames_done: frames,
+                    frames_without_pose: lost,
+                    keyframes: &map.keyframes,
+                    tracks: &map.tracks,
+                    classes: map.classes(),
+                    trajectory: &trajectory,
+                    times: &times,
+                    policy_last: policy.last,
+                    config_hash: hash,
+                };
+                view.save(path)?;
+            }
         }
         progress(frames, hint);
     }
@@ -196,6 +247,7 @@ pub fn run_mapping(
         trajectory,
         frames,
         frames_without_pose: lost,
+        frames_resumed: resumed,
     })
 }
 
