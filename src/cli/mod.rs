@@ -1,6 +1,7 @@
 //! Subcommands of `matmap`, one file each.
 
 mod data;
+mod synth;
 
 use clap::{Parser, Subcommand};
 
@@ -16,11 +17,15 @@ pub enum Command {
     /// Inspect datasets (MINC-2500, FMD, Washington RGB-D, TUM RGB-D, ROS1 bags).
     #[command(subcommand)]
     Data(data::DataCommand),
+    /// Write the synthetic RGB-D world: a TUM sequence with exact ground truth, Washington-layout
+    /// crops, MINC-layout patches and a YOLO detection set.
+    Synth(synth::SynthArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Data(cmd) => data::run(cmd),
+        Command::Synth(args) => synth::run(args),
     }
 }
 

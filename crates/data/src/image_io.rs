@@ -96,6 +96,14 @@ pub fn write_png(path: &Path, img: &DynamicImage) -> Result<()> {
     crate::fsutil::write_atomic(path, &buf)
 }
 
+/// As [`write_png`] without `fsync` (see [`crate::fsutil::write_atomic_nosync`]): for bulk frames.
+pub fn write_png_nosync(path: &Path, img: &DynamicImage) -> Result<()> {
+    let mut buf = Vec::new();
+    img.write_to(&mut Cursor::new(&mut buf), ImageFormat::Png)
+        .map_err(|e| DataError::image(path, e.to_string()))?;
+    crate::fsutil::write_atomic_nosync(path, &buf)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

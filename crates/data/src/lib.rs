@@ -9,6 +9,7 @@ pub mod fsutil;
 pub mod image_io;
 pub mod inspect;
 pub mod sample;
+pub mod synth;
 pub mod taxonomy;
 pub mod trajectory;
 pub mod tum_text;

@@ -1,0 +1,381 @@
+//! The synthetic world's configuration (`configs/synth/*.toml`): camera, sequence, room, sensor,
+//! renderer and dataset sizes, plus the catalogue of materials and object classes.
+//!
+//! Everything that shapes the world is data. A config that omits `[materials]` or `[[classes]]`
+//! takes them from `configs/synth/catalogue.toml`, embedded at build time so the binary works
+//! from any folder.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{DataError, Result};
+use crate::frame::Camera;
+use crate::taxonomy::Material;
+
+const DEFAULT_CONFIG: &str = include_str!("../../../../configs/synth/default.toml");
+const CATALOGUE: &str = include_str!("../../../../configs/synth/catalogue.toml");
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SynthConfig {
+    /// Name recorded in `synth.json`.
+    pub name: String,
+    /// Default seed (overridden by `--seed`).
+    #[serde(default)]
+    pub seed: u64,
+    /// Pinhole intrinsics of the sequence camera (default freiburg2, 640×480, depth scale 5000).
+    pub camera: Camera,
+    pub sequence: SequenceConfig,
+    pub trajectory: TrajectoryConfig,
+    pub room: RoomConfig,
+    pub render: RenderConfig,
+    pub sensor: SensorConfig,
+    pub textures: TextureConfig,
+    pub washington: WashingtonConfig,
+    pub minc: MincConfig,
+    pub yolo: YoloConfig,
+    #[serde(default)]
+    pub materials: BTreeMap<String, MaterialLook>,
+    #[serde(default)]
+    pub classes: Vec<ClassSpec>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SequenceConfig {
+    /// Length of the sequence in seconds (a replayed trajectory is cut to it).
+    pub duration_s: f64,
+    /// Frame rate of RGB and depth (TUM cameras: 30 Hz).
+    pub fps: f64,
+    /// Timestamp of the first frame of a generated trajectory (seconds since the epoch).
+    pub start_time: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrajectoryConfig {
+    /// `handheld` (orbit with hand jitter and roll) or `robot` (planar, fixed height, no roll).
+    pub kind: String,
+    /// Mean camera speed along the path (fr2_desk: about 0.2 m/s).
+    pub speed_mps: f64,
+    /// Camera height range above the floor (m).
+    pub height_m: [f64; 2],
+    /// Orbit radius range around the focus table (m).
+    pub radius_m: [f64; 2],
+    /// Amplitude of the hand jitter (m) and its frequency range (Hz).
+    pub jitter_m: f64,
+    pub jitter_hz: [f64; 2],
+    /// Roll jitter amplitude (degrees).
+    pub roll_deg: f64,
+    /// How far the look-at point wanders around the table centre (m).
+    pub look_wander_m: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoomConfig {
+    /// Room extent ranges (m): x, y and height.
+    pub size_x: [f64; 2],
+    pub size_y: [f64; 2],
+    pub height: [f64; 2],
+    /// Number of objects per room besides the tables (inclusive range; the issue asks 10–30).
+    pub objects: [usize; 2],
+    /// Number of tables/desks (the first stands where the camera looks).
+    pub tables: [usize; 2],
+    /// Looks of the room structure: floor, walls, ceiling (keys of `[materials]`-like looks).
+    pub floor: SurfaceLook,
+    pub walls: SurfaceLook,
+    pub ceiling: SurfaceLook,
+}
+
+/// Appearance of a structural surface (not an object, so labelled 255 / instance 0).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurfaceLook {
+    /// Procedural texture kind (see `textures::Procedural`).
+    pub procedural: String,
+    /// GIMP patterns tried first, by file stem.
+    #[serde(default)]
+    pub patterns: Vec<String>,
+    pub colour: [u8; 3],
+    pub tile_m: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RenderConfig {
+    /// Ambient light fraction.
+    pub ambient: f64,
+    /// Number of ceiling point lights.
+    pub lights: usize,
+    /// Light intensity (radiance at 1 m).
+    pub light_intensity: f64,
+    /// Cast shadow rays towards the first light.
+    pub shadows: bool,
+    /// Exposure multiplier before tone mapping.
+    pub exposure: f64,
+}
+
+/// Depth and colour sensor model (research/datasets.md §7.2–7.3).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorConfig {
+    /// Valid depth range (m); outside it the sensor reports 0.
+    pub min_range_m: f64,
+    pub max_range_m: f64,
+    /// Axial noise σ(z, θ) = a + b (z − z0)² + c / √z · θ² / (π/2 − θ)² (Nguyen et al. 2012).
+    pub sigma_a: f64,
+    pub sigma_b: f64,
+    pub sigma_z0: f64,
+    pub sigma_angle: f64,
+    /// Kinect disparity quantisation: focal·baseline (px·m) and step (px); 0 disables it.
+    pub focal_baseline: f64,
+    pub disparity_step: f64,
+    /// Depth discontinuity (m) above which an edge pixel may become a flying pixel, and its probability.
+    pub flying_edge_m: f64,
+    pub flying_prob: f64,
+    /// Random speckle holes (probability per pixel).
+    pub speckle_prob: f64,
+    /// Dropout on dark surfaces: albedo luminance below `dark_albedo` drops with
+    /// probability `dark_dropout · z / max_range`.
+    pub dark_albedo: f64,
+    pub dark_dropout: f64,
+    /// Surfaces seen at grazing angles (cos θ below this) drop out.
+    pub grazing_cos: f64,
+    /// Colour sensor: read noise σ (of full scale), shot-noise gain, vignetting strength.
+    pub read_noise: f64,
+    pub shot_noise: f64,
+    pub vignetting: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TextureConfig {
+    /// Folder of GIMP `.pat` tiles (Debian `gimp-data`, `gimp-data-extras`); read at run time.
+    pub gimp_dir: String,
+    /// Use the tiles when present (false: procedural only, as on a machine without gimp-data).
+    pub use_gimp: bool,
+    /// Fraction of objects that take a real tile when one exists for their material.
+    pub tile_fraction: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WashingtonConfig {
+    /// Rooms generated for the crop datasets (instances differ across rooms).
+    pub rooms: usize,
+    /// Camera of the crop views: Washington's Kinect is focal 570.3 px, centre (320, 240) in
+    /// 1-based pixels, 640×480 (depthToCloud.m); the centre is (width/2 − 1, height/2 − 1) 0-based.
+    pub focal_px: f64,
+    pub width: u32,
+    pub height: u32,
+    /// Fraction of the image height the object's bounding sphere spans in a view.
+    pub object_fill: f64,
+    /// Camera elevations (degrees) of the three "videos"; ids 1, 2, 4 as in the real dataset.
+    pub elevations_deg: Vec<f64>,
+    /// Views per video around the object.
+    pub frames_per_video: usize,
+    /// Smallest visible object mask (pixels) for a view to be kept.
+    pub min_pixels: usize,
+    /// Margin (pixels) around the mask's bounding box.
+    pub margin_px: u32,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MincConfig {
+    /// Patch side (MINC-2500: 362).
+    pub patch: u32,
+    /// Number of random train/validate/test splits (MINC-2500: 5) and their ratios (85:5:10).
+    pub splits: usize,
+    pub ratios: [f64; 3],
+    /// JPEG quality of the patches.
+    pub jpeg_quality: u8,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct YoloConfig {
+    /// Full-frame views per crop room.
+    pub views_per_room: usize,
+    /// Fraction of views in `val`.
+    pub val_fraction: f64,
+    /// Boxes smaller than this (pixels of visible mask) are not labelled.
+    pub min_pixels: usize,
+}
+
+/// How one taxonomy material looks and measures.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialLook {
+    /// Procedural texture kind used when no tile is at hand.
+    pub procedural: String,
+    /// GIMP pattern file stems (searched recursively under `gimp_dir`).
+    #[serde(default)]
+    pub patterns: Vec<String>,
+    /// Palette of base colours (sRGB); each object picks one.
+    pub colours: Vec<[u8; 3]>,
+    /// Texture tile size on the surface (m).
+    pub tile_m: f64,
+    /// Blinn-Phong specular strength and exponent.
+    pub specular: f64,
+    pub shininess: f64,
+    /// Surface relief amplitude (m) and its period (m): corrugation, weave, pores.
+    pub relief_m: f64,
+    pub relief_period_m: f64,
+    /// Transparency (glass): fraction of light transmitted, and the probability that the depth
+    /// sensor sees through the surface (else it drops out or, rarely, returns the surface).
+    #[serde(default)]
+    pub transmission: f64,
+    #[serde(default)]
+    pub see_through: f64,
+    /// Base dropout probability and dropout at specular highlights.
+    #[serde(default)]
+    pub dropout: f64,
+    #[serde(default)]
+    pub specular_dropout: f64,
+}
+
+/// One object class: its shape, allowed materials, size and where it stands.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClassSpec {
+    pub name: String,
+    /// Shape builder: box, cylinder, sphere, chair, table, monitor, bottle, bin, cupboard, robot, mug.
+    pub shape: String,
+    pub materials: Vec<Material>,
+    /// Size ranges (m): width (x), depth (y), height (z).
+    pub size: [[f64; 2]; 3],
+    /// floor, table, wall or door.
+    pub place: String,
+    /// Relative frequency.
+    pub weight: f64,
+}
+
+impl SynthConfig {
+    /// The embedded default config (`configs/synth/default.toml`).
+    pub fn default_config() -> Result<SynthConfig> {
+        Self::from_toml_str(DEFAULT_CONFIG, Path::new("configs/synth/default.toml"))
+    }
+
+    pub fn load(path: &Path) -> Result<SynthConfig> {
+        let text = std::fs::read_to_string(path).map_err(|e| DataError::io(path, e))?;
+        Self::from_toml_str(&text, path)
+    }
+
+    pub fn from_toml_str(text: &str, origin: &Path) -> Result<SynthConfig> {
+        let mut cfg: SynthConfig =
+            toml::from_str(text).map_err(|e| DataError::parse(origin, e.to_string()))?;
+        if cfg.materials.is_empty() || cfg.classes.is_empty() {
+            let cat: Catalogue = toml::from_str(CATALOGUE)
+                .map_err(|e| DataError::parse("configs/synth/catalogue.toml", e.to_string()))?;
+            if cfg.materials.is_empty() {
+                cfg.materials = cat.materials;
+            }
+            if cfg.classes.is_empty() {
+                cfg.classes = cat.classes;
+            }
+        }
+        cfg.validate(origin)?;
+        Ok(cfg)
+    }
+
+    /// The look of a material (validated to exist for all ten classes).
+    pub fn look(&self, m: Material) -> &MaterialLook {
+        &self.materials[m.name()]
+    }
+
+    fn validate(&self, origin: &Path) -> Result<()> {
+        let bad = |m: String| Err(DataError::parse(origin, m));
+        self.camera.validate(origin)?;
+        let s = &self.sequence;
+        if !(s.duration_s > 0.0 && s.fps > 0.0 && s.duration_s.is_finite() && s.fps.is_finite()) {
+            return bad(format!(
+                "sequence: duration_s and fps must be positive, found {} and {}",
+                s.duration_s, s.fps
+            ));
+        }
+        if !matches!(self.trajectory.kind.as_str(), "handheld" | "robot") {
+            return bad(format!("trajectory.kind `{}` is not handheld or robot", self.trajectory.kind));
+        }
+        let r = &self.room;
+        for (name, v) in [("size_x", r.size_x), ("size_y", r.size_y), ("height", r.height)] {
+            if !(v[0] >= 2.0 && v[1] >= v[0]) {
+                return bad(format!("room.{name} = {v:?}: need 2 m ≤ min ≤ max"));
+            }
+        }
+        if r.objects[0] > r.objects[1] || r.tables[0] == 0 || r.tables[0] > r.tables[1] {
+            return bad("room.objects/tables: need min ≤ max and at least one table".into());
+        }
+        let sn = &self.sensor;
+        if !(sn.min_range_m > 0.0 && sn.max_range_m > sn.min_range_m) {
+            return bad("sensor: need 0 < min_range_m < max_range_m".into());
+        }
+        for m in Material::CLASSES {
+            let Some(look) = self.materials.get(m.name()) else {
+                return bad(format!("materials: no entry for `{m}`"));
+            };
+            if look.colours.is_empty()
+                || look.tile_m.is_nan()
+                || look.tile_m <= 0.0
+                || look.relief_period_m.is_nan()
+                || look.relief_period_m <= 0.0
+            {
+                return bad(format!("materials.{m}: needs colours, tile_m > 0 and relief_period_m > 0"));
+            }
+            crate::synth::textures::Procedural::parse(&look.procedural)
+                .map_err(|e| DataError::parse(origin, format!("materials.{m}: {e}")))?;
+        }
+        for look in [&r.floor, &r.walls, &r.ceiling] {
+            crate::synth::textures::Procedural::parse(&look.procedural)
+                .map_err(|e| DataError::parse(origin, format!("room: {e}")))?;
+        }
+        if self.classes.iter().filter(|c| c.place == "table").count() == 0 && r.objects[1] > 0 {
+            // Not fatal: table-top objects are optional.
+        }
+        for c in &self.classes {
+            crate::synth::scene::ShapeKind::parse(&c.shape)
+                .map_err(|e| DataError::parse(origin, format!("class `{}`: {e}", c.name)))?;
+            if !matches!(c.place.as_str(), "floor" | "table" | "wall" | "door") {
+                return bad(format!(
+                    "class `{}`: place `{}` is not floor, table, wall or door",
+                    c.name, c.place
+                ));
+            }
+            if c.materials.is_empty() || c.materials.iter().any(|m| m.index() >= 10) {
+                return bad(format!("class `{}`: materials must be taxonomy classes", c.name));
+            }
+            if c.size.iter().any(|s| s[0].is_nan() || s[0] <= 0.0 || s[1].is_nan() || s[1] < s[0])
+                || c.weight.is_nan()
+                || c.weight <= 0.0
+            {
+                return bad(format!("class `{}`: sizes need 0 < min ≤ max and weight > 0", c.name));
+            }
+        }
+        if !self.classes.iter().any(|c| c.shape == "table") {
+            return bad("classes: need a class with shape `table` (the focus desk)".into());
+        }
+        let w = &self.washington;
+        if w.elevations_deg.is_empty() || w.elevations_deg.len() > 3 {
+            return bad("washington.elevations_deg: one to three elevations (videos 1, 2, 4)".into());
+        }
+        let m = &self.minc;
+        if m.patch == 0
+            || m.splits == 0
+            || m.ratios.iter().any(|r| *r < 0.0)
+            || m.ratios.iter().sum::<f64>() <= 0.0
+        {
+            return bad("minc: need patch > 0, splits > 0 and non-negative ratios".into());
+        }
+        Ok(())
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Catalogue {
+    materials: BTreeMap<String, MaterialLook>,
+    classes: Vec<ClassSpec>,
+}

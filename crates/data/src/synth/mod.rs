@@ -1,0 +1,137 @@
+//! The synthetic RGB-D world with exact ground truth (`matmap synth`, issue 3): rooms generated
+//! from a seed and a config, a CPU ray caster with per-material reflectance, a Kinect-like depth
+//! sensor model, generated or replayed camera paths, and writers for the formats of SPEC §5 (TUM
+//! sequence with labels/instances/objects/detections, Washington crops, MINC patches, YOLO text).
+//!
+//! Same seed and config give byte-identical files: every random choice draws from a stream keyed
+//! by (seed, purpose, item), never from thread order.
+
+pub mod config;
+pub mod contact;
+pub mod crops;
+pub mod geometry;
+pub mod materials;
+pub mod minc;
+pub mod noise;
+pub mod path;
+pub mod render;
+pub mod scene;
+pub mod sequence;
+pub mod textures;
+pub mod views;
+pub mod washington;
+pub mod world;
+pub mod yolo;
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+pub use config::SynthConfig;
+
+use crate::error::{DataError, Result};
+use crate::fsutil::write_atomic;
+use crate::synth::materials::TextureLibrary;
+
+/// What to write and where.
+#[derive(Debug, Clone)]
+pub struct SynthOptions {
+    pub out: PathBuf,
+    pub seed: u64,
+    /// A TUM `groundtruth.txt` to replay instead of a generated path.
+    pub trajectory: Option<PathBuf>,
+    pub sequence: bool,
+    pub crops: bool,
+    pub yolo: bool,
+}
+
+/// Figures of a run (also written, without timings, to `sequence/synth.json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct SynthSummary {
+    pub generator: String,
+    pub config: String,
+    pub seed: u64,
+    pub camera: crate::frame::Camera,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub path: Option<world::PathSource>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sequence: Option<sequence::SequenceStats>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub crops: Option<crops::CropStats>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub yolo: Option<yolo::YoloStats>,
+    /// Real tiles found (stem → file) and missing, and per material the textures the sequence's
+    /// objects wear.
+    pub textures_found: BTreeMap<String, String>,
+    pub textures_missing: Vec<String>,
+    pub textures_unreadable: Vec<String>,
+    pub textures_used: BTreeMap<String, BTreeSet<String>>,
+    /// Wall-clock seconds of the sequence stage and ms per frame (not written to synth.json).
+    #[serde(skip)]
+    pub sequence_wall_s: f64,
+}
+
+/// Progress callback: (stage, done, total).
+pub type Progress<'a> = &'a (dyn Fn(&str, usize, usize) + Sync);
+
+/// Generates the world and writes the requested parts under `opts.out`:
+/// `sequence/`, `washington/`, `minc/`, `yolo/`.
+pub fn synthesize(cfg: &SynthConfig, opts: &SynthOptions, progress: Progress) -> Result<SynthSummary> {
+    let lib = TextureLibrary::load(cfg);
+    std::fs::create_dir_all(&opts.out).map_err(|e| DataError::io(&opts.out, e))?;
+    let mut summary = SynthSummary {
+        generator: format!("matmap synth {}", env!("CARGO_PKG_VERSION")),
+        config: cfg.name.clone(),
+        seed: opts.seed,
+        camera: cfg.camera,
+        path: None,
+        sequence: None,
+        crops: None,
+        yolo: None,
+        textures_found: lib.found.clone(),
+        textures_missing: lib.missing.clone(),
+        textures_unreadable: lib.unreadable.clone(),
+        textures_used: BTreeMap::new(),
+        sequence_wall_s: 0.0,
+    };
+    let seq_dir = opts.out.join("sequence");
+    if opts.sequence {
+        let w = world::sequence_world(cfg, &lib, opts.seed, opts.trajectory.as_deref())?;
+        for o in &w.scene.objects {
+            summary
+                .textures_used
+                .entry(o.material.name().to_string())
+                .or_default()
+                .insert(o.look.albedo.describe());
+        }
+        let stats =
+            sequence::write_sequence(cfg, &w, &seq_dir, opts.seed, &|d, t| progress("sequence", d, t))?;
+        summary.sequence_wall_s = stats.wall_s;
+        summary.sequence = Some(stats);
+        summary.path = Some(w.source);
+    }
+    if opts.crops {
+        summary.crops = Some(crops::write_crop_datasets(
+            cfg,
+            &lib,
+            opts.seed,
+            &opts.out.join("washington"),
+            &opts.out.join("minc"),
+            &|d, t| progress("crops", d, t),
+        )?);
+    }
+    if opts.yolo {
+        summary.yolo = Some(yolo::write_yolo(cfg, &lib, opts.seed, &opts.out.join("yolo"), &|d, t| {
+            progress("yolo", d, t)
+        })?);
+    }
+    let meta_dir = if opts.sequence { seq_dir } else { opts.out.clone() };
+    write_metadata(&meta_dir.join("synth.json"), &summary)?;
+    Ok(summary)
+}
+
+fn write_metadata(path: &Path, summary: &SynthSummary) -> Result<()> {
+    let text = serde_json::to_string_pretty(summary).map_err(|e| DataError::parse(path, e.to_string()))?;
+    write_atomic(path, text.as_bytes())
+}

@@ -1,0 +1,197 @@
+//! The RGB-D sensor model (research/datasets.md §7.2–7.3): Kinect/RealSense-like axial noise
+//! σ(z, θ) = a + b (z − z0)² + c/√z · θ²/(π/2 − θ)² (Nguyen, Izadi, Lovell 2012), disparity
+//! quantisation (1/8 px, f·b = 580 px · 7.5 cm), range limits, dropouts on glass, dark and
+//! specular surfaces and at grazing angles, flying pixels at depth edges, speckle holes, and a
+//! colour sensor with shot and read noise and vignetting.
+
+use image::RgbImage;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use crate::frame::Camera;
+use crate::synth::config::SensorConfig;
+use crate::synth::render::Rendered;
+use crate::synth::scene::Scene;
+use crate::synth::textures::linear_to_srgb;
+
+/// Axial depth noise σ (m) at depth `z` (m) and incidence angle `theta` (rad).
+pub fn axial_sigma(cfg: &SensorConfig, z: f64, theta: f64) -> f64 {
+    let th = theta.clamp(0.0, 1.4);
+    let half_pi = std::f64::consts::FRAC_PI_2;
+    cfg.sigma_a
+        + cfg.sigma_b * (z - cfg.sigma_z0).powi(2)
+        + cfg.sigma_angle / z.max(1e-3).sqrt() * th * th / ((half_pi - th) * (half_pi - th))
+}
+
+/// Depth after Kinect disparity quantisation (steps of `disparity_step` px of f·b/z).
+pub fn quantise_disparity(cfg: &SensorConfig, z: f64) -> f64 {
+    if cfg.focal_baseline <= 0.0 || cfg.disparity_step <= 0.0 || z <= 0.0 {
+        return z;
+    }
+    let d = cfg.focal_baseline / z;
+    let q = (d / cfg.disparity_step).round() * cfg.disparity_step;
+    if q > 0.0 { cfg.focal_baseline / q } else { 0.0 }
+}
+
+/// A standard normal sample (Box–Muller).
+pub fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
+    let u1 = rng.random::<f64>().max(1e-300);
+    let u2 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// What the sensor measured for one window.
+#[derive(Debug, Clone)]
+pub struct Measured {
+    pub rgb: RgbImage,
+    /// Metres, 0.0 = no return.
+    pub depth: Vec<f32>,
+}
+
+/// Applies the sensor to a rendered window. Every row draws from its own generator seeded by
+/// (`seed`, row), so the result is the same whatever the thread count.
+pub fn measure(
+    r: &Rendered,
+    scene: &Scene,
+    cfg: &SensorConfig,
+    cam: &Camera,
+    exposure: f64,
+    seed: u64,
+) -> Measured {
+    let (w, h) = (r.width(), r.height());
+    let [x0, y0, _, _] = r.window;
+    let (hw, hh) = (cam.width as f64 / 2.0, cam.height as f64 / 2.0);
+    let diag2 = hw * hw + hh * hh;
+    let rows: Vec<(Vec<[u8; 3]>, Vec<f32>)> = (0..h)
+        .into_par_iter()
+        .map(|j| {
+            let mut rng =
+                ChaCha8Rng::seed_from_u64(seed ^ ((y0 + j) as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            let mut rgb = Vec::with_capacity(w as usize);
+            let mut dep = Vec::with_capacity(w as usize);
+            for i in 0..w {
+                let (x, y) = (x0 + i, y0 + j);
+                let p = r.at(x, y);
+                // Colour: vignetting, shot + read noise, sRGB.
+                let rr = ((x as f64 - hw).powi(2) + (y as f64 - hh).powi(2)) / diag2;
+                let vig = (1.0 - cfg.vignetting * rr) * exposure;
+                let mut c = [0u8; 3];
+                for (ck, rad) in c.iter_mut().zip(p.radiance) {
+                    let lin = (rad as f64 * vig).max(0.0);
+                    let sd = (cfg.shot_noise * lin + cfg.read_noise * cfg.read_noise).sqrt();
+                    *ck = linear_to_srgb((lin + sd * gaussian(&mut rng)) as f32);
+                }
+                rgb.push(c);
+                dep.push(measure_depth(r, scene, cfg, x, y, &mut rng));
+            }
+            (rgb, dep)
+        })
+        .collect();
+    let mut img = RgbImage::new(w, h);
+    let mut depth = Vec::with_capacity((w * h) as usize);
+    for (j, (rgb, dep)) in rows.into_iter().enumerate() {
+        for (i, c) in rgb.into_iter().enumerate() {
+            img.put_pixel(i as u32, j as u32, image::Rgb(c));
+        }
+        depth.extend(dep);
+    }
+    Measured { rgb: img, depth }
+}
+
+fn measure_depth(
+    r: &Rendered,
+    scene: &Scene,
+    cfg: &SensorConfig,
+    x: u32,
+    y: u32,
+    rng: &mut ChaCha8Rng,
+) -> f32 {
+    let p = r.at(x, y);
+    let mut z = p.depth as f64;
+    if z <= 0.0 {
+        return 0.0;
+    }
+    let look = if p.object > 0 { Some(&scene.objects[p.object as usize - 1].look) } else { None };
+    // Transparent surfaces: the sensor drops out or sees what is behind.
+    if let Some(l) = look
+        && l.see_through > 0.0
+    {
+        let u = rng.random::<f32>();
+        if u < l.dropout {
+            return 0.0;
+        }
+        if u < l.dropout + l.see_through {
+            z = p.behind as f64;
+            if z <= 0.0 {
+                return 0.0;
+            }
+        }
+    } else if let Some(l) = look
+        && rng.random::<f32>() < l.dropout
+    {
+        return 0.0;
+    }
+    // Flying pixels: mix with the farthest-differing 4-neighbour across a depth edge.
+    let [x0, y0, x1, y1] = r.window;
+    let mut edge = 0.0f64;
+    for (dx, dy) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+        let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+        if nx < x0 as i64 || ny < y0 as i64 || nx >= x1 as i64 || ny >= y1 as i64 {
+            continue;
+        }
+        let nz = r.at(nx as u32, ny as u32).depth as f64;
+        if nz > 0.0 && (nz - z).abs() > edge.abs() {
+            edge = nz - z;
+        }
+    }
+    if edge.abs() > cfg.flying_edge_m && rng.random::<f64>() < cfg.flying_prob {
+        z += edge * rng.random_range(0.2..0.8);
+    }
+    z += p.relief as f64;
+    if let Some(l) = look
+        && p.highlight > 0.5
+        && rng.random::<f32>() < l.specular_dropout
+    {
+        return 0.0;
+    }
+    if (p.albedo_lum as f64) < cfg.dark_albedo && rng.random::<f64>() < cfg.dark_dropout * z / cfg.max_range_m
+    {
+        return 0.0;
+    }
+    if (p.cos as f64) < cfg.grazing_cos || rng.random::<f64>() < cfg.speckle_prob {
+        return 0.0;
+    }
+    let theta = (p.cos as f64).clamp(0.0, 1.0).acos();
+    z += axial_sigma(cfg, z, theta) * gaussian(rng);
+    z = quantise_disparity(cfg, z);
+    if z < cfg.min_range_m || z > cfg.max_range_m { 0.0 } else { z as f32 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::config::SynthConfig;
+
+    #[test]
+    fn sigma_and_quantisation_follow_the_model() {
+        let cfg = SynthConfig::default_config().unwrap().sensor;
+        assert!((axial_sigma(&cfg, 0.4, 0.0) - 0.0012).abs() < 1e-12);
+        assert!((axial_sigma(&cfg, 2.4, 0.0) - (0.0012 + 0.0019 * 4.0)).abs() < 1e-12);
+        assert!(axial_sigma(&cfg, 1.0, 1.2) > axial_sigma(&cfg, 1.0, 0.2));
+        // 1/8 px disparity steps: about z²/(8 f b) ≈ 2.9 mm at 1 m and 26 mm at 3 m.
+        let step = |z: f64| cfg.focal_baseline / (cfg.focal_baseline / z - cfg.disparity_step) - z;
+        assert!((step(1.0) - 0.0029).abs() < 3e-4 && (step(3.0) - 0.026).abs() < 3e-3);
+        let q = quantise_disparity(&cfg, 1.2345);
+        assert!((q - 1.2345).abs() < step(1.3) && quantise_disparity(&cfg, q) == q);
+    }
+
+    #[test]
+    fn gaussian_has_unit_variance() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let xs: Vec<f64> = (0..20000).map(|_| gaussian(&mut rng)).collect();
+        let m = xs.iter().sum::<f64>() / xs.len() as f64;
+        let v = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / xs.len() as f64;
+        assert!(m.abs() < 0.03 && (v - 1.0).abs() < 0.05, "{m} {v}");
+    }
+}

@@ -1,0 +1,254 @@
+//! Camera paths: smooth hand-held or robot-like trajectories generated from the seed, or a real
+//! TUM `groundtruth.txt` replayed (lerp + slerp to the frame times) and re-expressed in the room
+//! frame, so that the scene stands where that camera actually looks (research/datasets.md §7.4).
+
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+
+use crate::synth::config::TrajectoryConfig;
+use crate::synth::geometry::V3;
+use crate::trajectory::StampedPose;
+
+/// Camera-to-world rotation looking from `pos` at `target` with world `up`, turned by `roll`
+/// about the optical axis. Camera frame as TUM: x right, y down, z forward.
+pub fn look_at(pos: &V3, target: &V3, up: &V3, roll: f64) -> UnitQuaternion<f64> {
+    let z = (target - pos).normalize();
+    let mut x = z.cross(up);
+    if x.norm() < 1e-9 {
+        x = z.cross(&V3::new(1.0, 0.0, 0.0));
+    }
+    let x = x.normalize();
+    let y = z.cross(&x);
+    let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+    UnitQuaternion::from_rotation_matrix(&r) * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll)
+}
+
+/// Frame times `start + k / fps` for a sequence of `duration` seconds, rounded to the microsecond
+/// so that file names (`{:.6}`), lists, ground truth and detections carry the same stamps.
+pub fn frame_times(start: f64, duration: f64, fps: f64) -> Vec<f64> {
+    let n = (duration * fps).round().max(1.0) as usize;
+    (0..n).map(|k| ((start + k as f64 / fps) * 1e6).round() / 1e6).collect()
+}
+
+/// Poses at `times` by linear interpolation of position and spherical interpolation of rotation
+/// between the bracketing poses; times outside the trajectory take the end pose. `traj` must be
+/// sorted by time and non-empty.
+pub fn interpolate(traj: &[StampedPose], times: &[f64]) -> Vec<StampedPose> {
+    let mut j = 0usize;
+    times
+        .iter()
+        .map(|&t| {
+            while j + 1 < traj.len() && traj[j + 1].timestamp <= t {
+                j += 1;
+            }
+            let a = &traj[j];
+            let pose = if j + 1 >= traj.len() || t <= a.timestamp {
+                a.pose
+            } else {
+                let b = &traj[j + 1];
+                let s = ((t - a.timestamp) / (b.timestamp - a.timestamp)).clamp(0.0, 1.0);
+                let p = a.pose.translation.vector.lerp(&b.pose.translation.vector, s);
+                let q = a.pose.rotation.try_slerp(&b.pose.rotation, s, 1e-12).unwrap_or(a.pose.rotation);
+                Isometry3::from_parts(Translation3::from(p), q)
+            };
+            StampedPose::new(t, pose)
+        })
+        .collect()
+}
+
+/// A generated path orbiting the focus point `focus` (the desk top centre) inside a room of
+/// extent `room` (x, y). Hand-held: radius and height breathe, jitter of a few sinusoids and a
+/// little roll; robot: planar at the lowest configured height, no roll.
+pub fn generate(
+    cfg: &TrajectoryConfig,
+    times: &[f64],
+    room: [f64; 2],
+    focus: V3,
+    rng: &mut ChaCha8Rng,
+) -> Vec<StampedPose> {
+    use std::f64::consts::TAU;
+    let robot = cfg.kind == "robot";
+    let max_r = ((focus.x).min(room[0] - focus.x).min(focus.y).min(room[1] - focus.y) - 0.45).max(0.6);
+    let r0 = rng.random_range(cfg.radius_m[0]..=cfg.radius_m[1].max(cfg.radius_m[0])).min(max_r);
+    let h0 = if robot {
+        cfg.height_m[0]
+    } else {
+        rng.random_range(cfg.height_m[0]..=cfg.height_m[1].max(cfg.height_m[0]))
+    };
+    let theta0 = rng.random::<f64>() * TAU;
+    let dir = if rng.random::<bool>() { 1.0 } else { -1.0 };
+    let omega = dir * cfg.speed_mps / r0;
+    let mut phase = || rng.random::<f64>() * TAU;
+    let (p1, p2, p3, p4, p5) = (phase(), phase(), phase(), phase(), phase());
+    let jit_scale = if robot { 0.2 } else { 1.0 };
+    let jitter: Vec<(f64, f64, [f64; 3])> = (0..3)
+        .map(|_| {
+            let f = rng.random_range(cfg.jitter_hz[0]..=cfg.jitter_hz[1].max(cfg.jitter_hz[0]));
+            (
+                f,
+                cfg.jitter_m * jit_scale / 3.0,
+                [rng.random::<f64>() * TAU, rng.random::<f64>() * TAU, rng.random::<f64>() * TAU],
+            )
+        })
+        .collect();
+    let t0 = times.first().copied().unwrap_or(0.0);
+    let up = V3::z();
+    times
+        .iter()
+        .map(|&ts| {
+            let t = ts - t0;
+            let theta = theta0 + omega * t;
+            let r = r0 * (1.0 + 0.06 * (0.3 * t + p1).sin());
+            let z = if robot { h0 } else { h0 + 0.06 * (0.45 * t + p2).sin() };
+            let mut pos = V3::new(focus.x + r * theta.cos(), focus.y + r * theta.sin(), z);
+            for (f, a, ph) in &jitter {
+                for k in 0..3 {
+                    pos[k] += a * (TAU * f * t + ph[k]).sin();
+                }
+            }
+            let w = cfg.look_wander_m;
+            let target = focus + V3::new(w * (0.21 * t + p3).sin(), w * (0.17 * t + p4).cos(), 0.0);
+            let roll = if robot { 0.0 } else { cfg.roll_deg.to_radians() * (TAU * 0.3 * t + p5).sin() };
+            let q = look_at(&pos, &target, &up, roll);
+            StampedPose::new(ts, Isometry3::from_parts(Translation3::from(pos), q))
+        })
+        .collect()
+}
+
+/// Where a replayed camera looks: the world "up" (mean of the cameras' −y axes) and the point
+/// nearest to all optical axes in the least-squares sense (falls back to 1.5 m ahead of the mean
+/// camera when the axes are near parallel).
+pub fn focus_of(poses: &[StampedPose]) -> (V3, V3) {
+    let n = poses.len().max(1) as f64;
+    let mut up = V3::zeros();
+    let mut a = Matrix3::zeros();
+    let mut b = V3::zeros();
+    let mut mean_c = V3::zeros();
+    let mut mean_d = V3::zeros();
+    for p in poses {
+        let r = p.pose.rotation.to_rotation_matrix();
+        let d = r.matrix().column(2).into_owned();
+        up -= r.matrix().column(1).into_owned();
+        let c = p.pose.translation.vector;
+        let m = Matrix3::identity() - d * d.transpose();
+        a += m;
+        b += m * c;
+        mean_c += c;
+        mean_d += d;
+    }
+    mean_c /= n;
+    let fallback = mean_c + mean_d.normalize() * 1.5;
+    let up = if up.norm() > 1e-9 { up.normalize() } else { V3::z() };
+    let eig = a.symmetric_eigen();
+    let focus = if eig.eigenvalues.min() / n > 0.02 {
+        a.lu()
+            .solve(&b)
+            .filter(|f| (f - mean_c).norm() < 5.0 && (f - mean_c).dot(&mean_d) > 0.0)
+            .unwrap_or(fallback)
+    } else {
+        fallback
+    };
+    (up, focus)
+}
+
+/// The rigid transform room ← world for a replayed path: z along `up`, the focus point above the
+/// floor at `table_h`, the room corner at the origin so that the room spans [0, size]. Returns
+/// the transform and the room size (at least `min_size`, with `margin` around every camera).
+pub fn room_from_world(
+    poses: &[StampedPose],
+    up: &V3,
+    focus: &V3,
+    table_h: f64,
+    min_size: V3,
+    margin: f64,
+) -> (Isometry3<f64>, V3) {
+    let mut x = V3::x() - up * up.x;
+    if x.norm() < 1e-6 {
+        x = V3::y() - up * up.y;
+    }
+    let x = x.normalize();
+    let y = up.cross(&x);
+    let rot =
+        Rotation3::from_matrix_unchecked(Matrix3::from_rows(&[x.transpose(), y.transpose(), up.transpose()]));
+    let q = UnitQuaternion::from_rotation_matrix(&rot);
+    let local = |p: &V3| q * (p - focus);
+    let cams: Vec<V3> = poses.iter().map(|p| local(&p.pose.translation.vector)).collect();
+    let (mut lo, mut hi) = (V3::new(-0.9, -0.9, 0.0), V3::new(0.9, 0.9, 0.0));
+    for c in &cams {
+        lo = lo.inf(c);
+        hi = hi.sup(c);
+    }
+    // Floor `table_h` below the focus, or lower so every camera is at least 0.3 m above it.
+    let floor = (-table_h).min(lo.z - 0.3);
+    let mut size = V3::new(hi.x - lo.x + 2.0 * margin, hi.y - lo.y + 2.0 * margin, hi.z - floor + 0.4);
+    let mut corner = V3::new(lo.x - margin, lo.y - margin, floor);
+    for k in 0..3 {
+        if size[k] < min_size[k] {
+            if k < 2 {
+                corner[k] -= (min_size[k] - size[k]) / 2.0;
+            }
+            size[k] = min_size[k];
+        }
+    }
+    let t = Isometry3::from_parts(Translation3::from(-corner), UnitQuaternion::identity())
+        * Isometry3::from_parts(Translation3::from(q * (-focus)), q);
+    (t, size)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn look_at_points_optical_axis_at_target_and_keeps_image_upright() {
+        let pos = V3::new(1.0, 2.0, 1.5);
+        let q = look_at(&pos, &V3::new(3.0, 2.0, 0.75), &V3::z(), 0.0);
+        let z = q * V3::z();
+        assert!((z - (V3::new(2.0, 0.0, -0.75)).normalize()).norm() < 1e-12);
+        let y = q * V3::y();
+        assert!(y.z < 0.0, "image y must point down: {y}");
+    }
+
+    #[test]
+    fn interpolation_lerps_and_slerps() {
+        let a = StampedPose::new(0.0, Isometry3::identity());
+        let b = StampedPose::new(
+            1.0,
+            Isometry3::from_parts(
+                Translation3::new(2.0, 0.0, 0.0),
+                UnitQuaternion::from_euler_angles(0.0, 0.0, 1.0),
+            ),
+        );
+        let p = interpolate(&[a, b], &[-1.0, 0.25, 0.5, 2.0]);
+        assert_eq!(p[0].pose, a.pose);
+        assert!((p[1].pose.translation.vector.x - 0.5).abs() < 1e-12);
+        assert!((p[2].pose.rotation.angle() - 0.5).abs() < 1e-12);
+        assert_eq!(p[3].pose, b.pose);
+    }
+
+    #[test]
+    fn focus_is_where_the_cameras_look() {
+        let target = V3::new(0.3, -0.2, 0.8);
+        let poses: Vec<StampedPose> = (0..20)
+            .map(|k| {
+                let a = k as f64 * 0.1;
+                let pos = V3::new(1.5 * a.cos(), 1.5 * a.sin(), 1.5);
+                StampedPose::new(
+                    k as f64,
+                    Isometry3::from_parts(Translation3::from(pos), look_at(&pos, &target, &V3::z(), 0.0)),
+                )
+            })
+            .collect();
+        let (up, focus) = focus_of(&poses);
+        assert!((focus - target).norm() < 1e-6, "{focus}");
+        assert!(up.z > 0.8);
+        let (t, size) = room_from_world(&poses, &V3::z(), &focus, 0.75, V3::new(4.0, 4.0, 2.5), 0.8);
+        for p in &poses {
+            let c = t * nalgebra::Point3::from(p.pose.translation.vector);
+            assert!((0..3).all(|k| c[k] > 0.0 && c[k] < size[k]), "{c} outside {size}");
+        }
+        let f = t * nalgebra::Point3::from(focus);
+        assert!((f.z - 0.75).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,154 @@
+//! Object-centred views for the crop datasets, as the Washington RGB-D turntable recorded them:
+//! per object three "videos" at rising camera elevation (ids 1, 2, 4), a few frames around it,
+//! with the Washington Kinect (focal 570.3 px, centre (320, 240) 1-based). Only the window the
+//! object projects into is rendered.
+
+use nalgebra::{Isometry3, Point3};
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+
+use crate::frame::Camera;
+use crate::synth::config::SynthConfig;
+use crate::synth::geometry::V3;
+use crate::synth::noise::{Measured, measure};
+use crate::synth::render::{Rendered, Window, render};
+use crate::synth::scene::Scene;
+use crate::synth::world::{camera_free, pose_looking_at};
+
+/// Washington video ids by elevation index (the real dataset has no video 3).
+pub const VIDEO_IDS: [u32; 3] = [1, 2, 4];
+
+/// The crop-view camera of the config; 0-based centre (w/2 − 1, h/2 − 1) equals depthToCloud.m's
+/// 1-based (w/2, h/2).
+pub fn view_camera(cfg: &SynthConfig) -> Camera {
+    let w = &cfg.washington;
+    Camera {
+        fx: w.focal_px,
+        fy: w.focal_px,
+        cx: w.width as f64 / 2.0 - 1.0,
+        cy: w.height as f64 / 2.0 - 1.0,
+        width: w.width,
+        height: w.height,
+        depth_scale: 1000.0,
+    }
+}
+
+/// One planned view of object `object` (index into the scene).
+#[derive(Debug, Clone)]
+pub struct ViewPlan {
+    pub object: usize,
+    pub video: u32,
+    pub frame: u32,
+    pub pose: Isometry3<f64>,
+    pub window: Window,
+}
+
+/// Plans the views of one object; views whose camera would stand outside the room or inside an
+/// object are tried from the opposite side, then dropped.
+pub fn plan_views(cfg: &SynthConfig, scene: &Scene, object: usize, rng: &mut ChaCha8Rng) -> Vec<ViewPlan> {
+    let cam = view_camera(cfg);
+    let o = &scene.objects[object];
+    let centre = o.aabb.centre();
+    let radius = ((o.aabb.max - o.aabb.min).norm() / 2.0).max(0.02);
+    let half_fov = ((cam.height as f64 / 2.0) / cam.fx).atan();
+    let dist =
+        (radius / (cfg.washington.object_fill * half_fov).tan()).max(cfg.sensor.min_range_m + radius + 0.05);
+    let a0 = rng.random::<f64>() * std::f64::consts::TAU;
+    let n = cfg.washington.frames_per_video.max(1);
+    let mut plans = Vec::new();
+    for (vi, elev) in cfg.washington.elevations_deg.iter().enumerate() {
+        let e = elev.to_radians();
+        for k in 0..n {
+            let a = a0 + std::f64::consts::TAU * k as f64 / n as f64 + 0.3 * vi as f64;
+            let chosen = [a, a + std::f64::consts::PI].into_iter().find_map(|az| {
+                let pos = centre + V3::new(e.cos() * az.cos(), e.cos() * az.sin(), e.sin()) * dist;
+                camera_free(scene, &pos, 0.05).then_some(pos)
+            });
+            let Some(pos) = chosen else { continue };
+            let pose = pose_looking_at(pos, centre);
+            let Some(window) = project_bounds(&cam, &pose, o.aabb.min, o.aabb.max, cfg.washington.margin_px)
+            else {
+                continue;
+            };
+            plans.push(ViewPlan { object, video: VIDEO_IDS[vi], frame: k as u32 + 1, pose, window });
+        }
+    }
+    plans
+}
+
+/// Pixel window covering the projection of a box (plus margin), clipped to the image.
+pub fn project_bounds(cam: &Camera, pose: &Isometry3<f64>, min: V3, max: V3, margin: u32) -> Option<Window> {
+    let inv = pose.inverse();
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for k in 0..8 {
+        let c = V3::new(
+            if k & 1 == 0 { min.x } else { max.x },
+            if k & 2 == 0 { min.y } else { max.y },
+            if k & 4 == 0 { min.z } else { max.z },
+        );
+        let p = inv * Point3::from(c);
+        let uv = cam.project([p.x, p.y, p.z])?;
+        for j in 0..2 {
+            lo[j] = lo[j].min(uv[j]);
+            hi[j] = hi[j].max(uv[j]);
+        }
+    }
+    let m = margin as f64;
+    let x0 = (lo[0] - m).floor().max(0.0) as u32;
+    let y0 = (lo[1] - m).floor().max(0.0) as u32;
+    let x1 = ((hi[0] + m).ceil().max(0.0) as u32 + 1).min(cam.width);
+    let y1 = ((hi[1] + m).ceil().max(0.0) as u32 + 1).min(cam.height);
+    (x1 > x0 + 1 && y1 > y0 + 1).then_some([x0, y0, x1, y1])
+}
+
+/// A rendered and measured view with the object's mask and its crop box.
+pub struct ObjectView {
+    pub rendered: Rendered,
+    pub measured: Measured,
+    /// Mask of the object within the window.
+    pub mask: Vec<bool>,
+    pub pixels: usize,
+    /// Crop `[x0, y0, x1, y1)` in full-image pixels (mask bounds + margin, inside the window).
+    pub crop: Window,
+    /// Mask centroid in full-image pixels.
+    pub centroid: [f64; 2],
+}
+
+/// Renders a planned view; `None` when fewer than `washington.min_pixels` object pixels are visible.
+pub fn shoot(cfg: &SynthConfig, scene: &Scene, plan: &ViewPlan, seed: u64) -> Option<ObjectView> {
+    let cam = view_camera(cfg);
+    let rendered = render(scene, &cfg.render, &cam, &plan.pose, plan.window);
+    let id = scene.objects[plan.object].id;
+    let mask: Vec<bool> = rendered.pixels.iter().map(|p| p.instance == id).collect();
+    let pixels = mask.iter().filter(|m| **m).count();
+    if pixels < cfg.washington.min_pixels.max(1) {
+        return None;
+    }
+    let w = rendered.width();
+    let [wx0, wy0, wx1, wy1] = plan.window;
+    let (mut lo, mut hi) = ([u32::MAX; 2], [0u32; 2]);
+    let (mut sx, mut sy) = (0.0, 0.0);
+    for (k, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
+        let (x, y) = (wx0 + k as u32 % w, wy0 + k as u32 / w);
+        lo = [lo[0].min(x), lo[1].min(y)];
+        hi = [hi[0].max(x), hi[1].max(y)];
+        sx += x as f64;
+        sy += y as f64;
+    }
+    let m = cfg.washington.margin_px;
+    let crop = [
+        lo[0].saturating_sub(m).max(wx0),
+        lo[1].saturating_sub(m).max(wy0),
+        (hi[0] + 1 + m).min(wx1),
+        (hi[1] + 1 + m).min(wy1),
+    ];
+    let measured = measure(&rendered, scene, &cfg.sensor, &cam, cfg.render.exposure, seed);
+    Some(ObjectView {
+        rendered,
+        measured,
+        mask,
+        pixels,
+        crop,
+        centroid: [sx / pixels as f64, sy / pixels as f64],
+    })
+}
