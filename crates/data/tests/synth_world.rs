@@ -187,7 +187,9 @@ fn same_seed_is_byte_identical_and_another_seed_differs() {
     let (a, b, c) =
         (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     synthesize(&cfg, &opts(a.path(), 3, [true, true, true]), &quiet).unwrap();
-    synthesize(&cfg, &opts(b.path(), 3, [true, true, true]), &quiet).unwrap();
+    // The second run on one thread: the output must not depend on the thread count or order.
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    pool.install(|| synthesize(&cfg, &opts(b.path(), 3, [true, true, true]), &quiet)).unwrap();
     let (fa, fb) = (files(a.path()), files(b.path()));
     assert!(fa.len() > 20);
     assert_eq!(fa.keys().collect::<Vec<_>>(), fb.keys().collect::<Vec<_>>());

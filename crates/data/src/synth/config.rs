@@ -217,6 +217,10 @@ pub struct MaterialLook {
     pub patterns: Vec<String>,
     /// Palette of base colours (sRGB); each object picks one.
     pub colours: Vec<[u8; 3]>,
+    /// Re-colour real tiles to the palette colour (keeping their luminance pattern): for tiles
+    /// whose own colour is not the material's (a crumpled-paper tile as brown cardboard).
+    #[serde(default)]
+    pub tint_tiles: bool,
     /// Texture tile size on the surface (m).
     pub tile_m: f64,
     /// Blinn-Phong specular strength and exponent.

@@ -102,9 +102,10 @@ pub fn object_appearance(
     let use_tile = !tiles.is_empty() && rng.random::<f64>() < cfg.textures.tile_fraction;
     let albedo = if use_tile {
         let tile = tiles[rng.random_range(0..tiles.len())].clone();
-        // Keep the tile's own colour, vary brightness a little between instances.
+        // Vary brightness a little between instances; re-colour where the material asks for it.
         let g = 0.85 + 0.3 * rng.random::<f32>();
-        Albedo::Tile { tile, tint: [g, g, g], tile_m: look.tile_m, offset }
+        let tint = if look.tint_tiles { base.map(|c| g * c / tile.mean) } else { [g, g, g] };
+        Albedo::Tile { tile, tint, tile_m: look.tile_m, offset }
     } else {
         Albedo::Procedural { kind, colour: base, tile_m: look.tile_m, offset, seed }
     };

@@ -116,20 +116,48 @@ pub fn generate(
         .collect()
 }
 
-/// Where a replayed camera looks: the world "up" (mean of the cameras' −y axes) and the point
-/// nearest to all optical axes in the least-squares sense (falls back to 1.5 m ahead of the mean
-/// camera when the axes are near parallel).
-pub fn focus_of(poses: &[StampedPose]) -> (V3, V3) {
+/// The world "up" of a recorded path. Hand-held and robot cameras barely roll, so their x axes
+/// are horizontal: up is the direction most orthogonal to all of them (smallest eigenvector of
+/// Σ x xᵀ), signed to agree with the cameras' −y axes. This is unbiased by the camera's pitch,
+/// unlike the mean −y axis. When the camera never turns (all x axes parallel), up is taken in the
+/// plane orthogonal to them, nearest to the source frame's +z (motion-capture frames are z-up),
+/// or else nearest to the mean −y axis.
+pub fn up_of(poses: &[StampedPose]) -> V3 {
+    let mut m = Matrix3::zeros();
+    let mut minus_y = V3::zeros();
+    for p in poses {
+        let r = p.pose.rotation.to_rotation_matrix();
+        let x = r.matrix().column(0).into_owned();
+        m += x * x.transpose();
+        minus_y -= r.matrix().column(1).into_owned();
+    }
     let n = poses.len().max(1) as f64;
-    let mut up = V3::zeros();
+    let eig = m.symmetric_eigen();
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+    let e0 = eig.eigenvectors.column(order[0]).into_owned();
+    let e1 = eig.eigenvectors.column(order[1]).into_owned();
+    let up = if eig.eigenvalues[order[1]] / n > 0.05 {
+        e0
+    } else {
+        let in_plane = |v: V3| e0 * e0.dot(&v) + e1 * e1.dot(&v);
+        let z = in_plane(V3::z());
+        if z.norm() > 0.7 { z } else { in_plane(minus_y) }
+    };
+    let up = if up.norm() > 1e-9 { up.normalize() } else { V3::z() };
+    if up.dot(&minus_y) < 0.0 { -up } else { up }
+}
+
+/// Where a replayed camera looks: the point nearest to all optical axes in the least-squares
+/// sense; 1.5 m ahead of the mean camera when the axes are near parallel or meet behind it.
+pub fn focus_of(poses: &[StampedPose]) -> V3 {
+    let n = poses.len().max(1) as f64;
     let mut a = Matrix3::zeros();
     let mut b = V3::zeros();
     let mut mean_c = V3::zeros();
     let mut mean_d = V3::zeros();
     for p in poses {
-        let r = p.pose.rotation.to_rotation_matrix();
-        let d = r.matrix().column(2).into_owned();
-        up -= r.matrix().column(1).into_owned();
+        let d = p.pose.rotation * V3::z();
         let c = p.pose.translation.vector;
         let m = Matrix3::identity() - d * d.transpose();
         a += m;
@@ -139,17 +167,15 @@ pub fn focus_of(poses: &[StampedPose]) -> (V3, V3) {
     }
     mean_c /= n;
     let fallback = mean_c + mean_d.normalize() * 1.5;
-    let up = if up.norm() > 1e-9 { up.normalize() } else { V3::z() };
     let eig = a.symmetric_eigen();
-    let focus = if eig.eigenvalues.min() / n > 0.02 {
+    if eig.eigenvalues.min() / n > 0.02 {
         a.lu()
             .solve(&b)
             .filter(|f| (f - mean_c).norm() < 5.0 && (f - mean_c).dot(&mean_d) > 0.0)
             .unwrap_or(fallback)
     } else {
         fallback
-    };
-    (up, focus)
+    }
 }
 
 /// The rigid transform room ← world for a replayed path: z along `up`, the focus point above the
@@ -240,9 +266,10 @@ mod tests {
                 )
             })
             .collect();
-        let (up, focus) = focus_of(&poses);
+        let (up, focus) = (up_of(&poses), focus_of(&poses));
         assert!((focus - target).norm() < 1e-6, "{focus}");
-        assert!(up.z > 0.8);
+        // The cameras look down at the target, yet up is found exactly.
+        assert!((up - V3::z()).norm() < 1e-9, "{up}");
         let (t, size) = room_from_world(&poses, &V3::z(), &focus, 0.75, V3::new(4.0, 4.0, 2.5), 0.8);
         for p in &poses {
             let c = t * nalgebra::Point3::from(p.pose.translation.vector);

@@ -16,11 +16,23 @@ pub fn srgb_to_linear(c: u8) -> f32 {
     if x <= 0.04045 { x / 12.92 } else { ((x + 0.055) / 1.055).powf(2.4) }
 }
 
-/// Linear → sRGB 8-bit.
-pub fn linear_to_srgb(x: f32) -> u8 {
+/// Linear → sRGB 8-bit, exact.
+pub fn linear_to_srgb_exact(x: f32) -> u8 {
     let x = x.clamp(0.0, 1.0);
     let s = if x <= 0.0031308 { 12.92 * x } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 };
     (s * 255.0 + 0.5) as u8
+}
+
+const SRGB_LUT_SIZE: usize = 1 << 16;
+
+/// Linear → sRGB 8-bit through a 65,536-entry table (the renderer calls it three times per
+/// pixel; `powf` was a tenth of the frame time).
+pub fn linear_to_srgb(x: f32) -> u8 {
+    static LUT: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    let lut = LUT.get_or_init(|| {
+        (0..=SRGB_LUT_SIZE).map(|i| linear_to_srgb_exact(i as f32 / SRGB_LUT_SIZE as f32)).collect()
+    });
+    lut[(x.clamp(0.0, 1.0) * SRGB_LUT_SIZE as f32 + 0.5) as usize]
 }
 
 /// A decoded tile in linear RGB.
@@ -320,6 +332,9 @@ mod tests {
             assert_eq!(vals[17], procedural(k, 17.0 * 0.013, 17.0 * 0.007, 5));
         }
         assert!(Procedural::parse("velvet").is_err());
-        assert_eq!(linear_to_srgb(srgb_to_linear(200)), 200);
+        for c in 0..=255u8 {
+            assert_eq!(linear_to_srgb(srgb_to_linear(c)), c);
+            assert_eq!(linear_to_srgb_exact(srgb_to_linear(c)), c);
+        }
     }
 }

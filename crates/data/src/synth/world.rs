@@ -13,7 +13,7 @@ use crate::error::{DataError, Result};
 use crate::synth::config::SynthConfig;
 use crate::synth::geometry::V3;
 use crate::synth::materials::TextureLibrary;
-use crate::synth::path::{focus_of, frame_times, generate, interpolate, room_from_world};
+use crate::synth::path::{focus_of, frame_times, generate, interpolate, room_from_world, up_of};
 use crate::synth::scene::{RoomLayout, Scene, generate_scene};
 use crate::trajectory::{StampedPose, read_trajectory};
 
@@ -114,7 +114,7 @@ pub fn sequence_world(
             let span = gt[gt.len() - 1].timestamp - start;
             let times = frame_times(start, cfg.sequence.duration_s.min(span), cfg.sequence.fps);
             let world_poses = interpolate(&gt, &times);
-            let (up, focus) = focus_of(&world_poses);
+            let (up, focus) = (up_of(&world_poses), focus_of(&world_poses));
             let min_size = V3::new(cfg.room.size_x[0], cfg.room.size_y[0], cfg.room.height[0]);
             let (t, size) = room_from_world(&world_poses, &up, &focus, table_h, min_size, 1.0);
             let poses: Vec<StampedPose> =
