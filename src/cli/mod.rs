@@ -6,6 +6,7 @@ mod eval_map;
 mod map;
 mod progress;
 mod sequence;
+mod synth;
 
 use clap::{Parser, Subcommand};
 
@@ -26,6 +27,9 @@ pub enum Command {
     Eval(eval::EvalCommand),
     /// Build the semantic material map of a sequence (VOXM + MSCC over the RGB-D point cloud).
     Map(map::MapArgs),
+    /// Write the synthetic RGB-D world: a TUM sequence with exact ground truth, Washington-layout
+    /// crops, MINC-layout patches and a YOLO detection set.
+    Synth(synth::SynthArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -33,6 +37,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Data(cmd) => data::run(cmd),
         Command::Eval(cmd) => eval::run(cmd),
         Command::Map(a) => map::run(a),
+        Command::Synth(args) => synth::run(args),
     }
 }
 
