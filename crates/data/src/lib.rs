@@ -2,6 +2,7 @@
 //! splits and folds, Burn datasets, and the synthetic RGB-D world.
 
 pub mod associate;
+pub mod crops;
 pub mod detections;
 pub mod error;
 pub mod frame;

@@ -1,0 +1,165 @@
+//! Resizing a crop of any size to the square network input, for RGB, depth and mask together.
+//!
+//! RGB is filtered (triangle / bilinear, area-aware when shrinking); depth and mask use nearest
+//! neighbour so that invalid depth (0) and the mask's edge are never blended into "flying pixels"
+//! halfway between an object and its background. The intrinsics follow the same transform so
+//! normals and HHA stay metrically correct after resizing.
+
+use image::RgbImage;
+use image::imageops::{self, FilterType};
+
+use super::config::ResizeMethod;
+use super::depth_map::{CropIntrinsics, DepthMap};
+use crate::image_io::Gray8;
+
+/// Where a `src_w`×`src_h` crop lands inside the `size`×`size` input.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Layout {
+    pub size: usize,
+    pub src_w: usize,
+    pub src_h: usize,
+    /// Size of the resized image inside the input.
+    pub w: usize,
+    pub h: usize,
+    /// Top-left offset of the resized image (padding on the left/top).
+    pub ox: usize,
+    pub oy: usize,
+}
+
+impl Layout {
+    pub fn new(method: ResizeMethod, src_w: usize, src_h: usize, size: usize) -> Layout {
+        let (w, h) = match method {
+            ResizeMethod::Stretch => (size, size),
+            ResizeMethod::Pad => {
+                let s = size as f64 / src_w.max(src_h) as f64;
+                let w = ((src_w as f64 * s).round() as usize).clamp(1, size);
+                let h = ((src_h as f64 * s).round() as usize).clamp(1, size);
+                (w, h)
+            }
+        };
+        Layout { size, src_w, src_h, w, h, ox: (size - w) / 2, oy: (size - h) / 2 }
+    }
+
+    fn scale(&self) -> (f32, f32) {
+        (self.w as f32 / self.src_w as f32, self.h as f32 / self.src_h as f32)
+    }
+
+    /// Intrinsics of the resized, padded input: pixel centres map as `(u + ½)·s − ½ + offset`.
+    pub fn intrinsics(&self, k: CropIntrinsics) -> CropIntrinsics {
+        let (sx, sy) = self.scale();
+        CropIntrinsics {
+            fx: k.fx * sx,
+            fy: k.fy * sy,
+            cx: (k.cx + 0.5) * sx - 0.5 + self.ox as f32,
+            cy: (k.cy + 0.5) * sy - 0.5 + self.oy as f32,
+        }
+    }
+
+    /// Source pixel of output pixel (x, y) inside the resized area (nearest neighbour).
+    fn source(&self, x: usize, y: usize) -> (usize, usize) {
+        // floor((x' + ½) · src / w): the source pixel whose area holds the output pixel's centre.
+        let sx = ((2 * (x - self.ox) + 1) * self.src_w) / (2 * self.w);
+        let sy = ((2 * (y - self.oy) + 1) * self.src_h) / (2 * self.h);
+        (sx.min(self.src_w - 1), sy.min(self.src_h - 1))
+    }
+
+    /// Whether output pixel (x, y) shows the image (not padding).
+    pub fn contains(&self, x: usize, y: usize) -> bool {
+        x >= self.ox && x < self.ox + self.w && y >= self.oy && y < self.oy + self.h
+    }
+
+    /// The inside-the-image map of the whole input.
+    pub fn inside_map(&self) -> Vec<bool> {
+        let n = self.size;
+        (0..n * n).map(|i| self.contains(i % n, i / n)).collect()
+    }
+}
+
+/// RGB in [0, 1], planar `[3][size][size]`, zero in the padding.
+pub fn resize_rgb(img: &RgbImage, layout: &Layout) -> Vec<f32> {
+    let resized;
+    let src = if img.width() as usize == layout.w && img.height() as usize == layout.h {
+        img
+    } else {
+        resized = imageops::resize(img, layout.w as u32, layout.h as u32, FilterType::Triangle);
+        &resized
+    };
+    let n = layout.size;
+    let mut out = vec![0.0f32; 3 * n * n];
+    let raw = src.as_raw();
+    for y in 0..layout.h {
+        for x in 0..layout.w {
+            let p = 3 * (y * layout.w + x);
+            let o = (y + layout.oy) * n + x + layout.ox;
+            for c in 0..3 {
+                out[c * n * n + o] = raw[p + c] as f32 / 255.0;
+            }
+        }
+    }
+    out
+}
+
+/// Depth in metres, `[size][size]`, nearest neighbour, 0 (invalid) in the padding.
+pub fn resize_depth(depth: &DepthMap, layout: &Layout) -> Vec<f32> {
+    let n = layout.size;
+    let mut out = vec![0.0f32; n * n];
+    for y in layout.oy..layout.oy + layout.h {
+        for x in layout.ox..layout.ox + layout.w {
+            let (sx, sy) = layout.source(x, y);
+            out[y * n + x] = depth.data[sy * depth.width + sx];
+        }
+    }
+    out
+}
+
+/// Foreground map `[size][size]`, nearest neighbour, background in the padding. The mask has
+/// already been thresholded (non-zero = foreground).
+pub fn resize_mask(mask: &Gray8, layout: &Layout) -> Vec<bool> {
+    let n = layout.size;
+    let mut out = vec![false; n * n];
+    for y in layout.oy..layout.oy + layout.h {
+        for x in layout.ox..layout.ox + layout.w {
+            let (sx, sy) = layout.source(x, y);
+            out[y * n + x] = mask.get_pixel(sx as u32, sy as u32)[0] != 0;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pad_keeps_aspect_and_centres() {
+        let l = Layout::new(ResizeMethod::Pad, 200, 100, 64);
+        assert_eq!((l.w, l.h, l.ox, l.oy), (64, 32, 0, 16));
+        assert!(!l.contains(10, 15) && l.contains(10, 16) && l.contains(63, 47) && !l.contains(63, 48));
+        let s = Layout::new(ResizeMethod::Stretch, 200, 100, 64);
+        assert_eq!((s.w, s.h, s.ox, s.oy), (64, 64, 0, 0));
+    }
+
+    #[test]
+    fn intrinsics_follow_the_resize() {
+        // A 100×50 crop with its principal point at the centre stays centred after padding.
+        let k = CropIntrinsics::centred(500.0, 100, 50);
+        let l = Layout::new(ResizeMethod::Pad, 100, 50, 64);
+        let r = l.intrinsics(k);
+        assert!((r.fx - 320.0).abs() < 1e-4 && (r.fy - 320.0).abs() < 1e-4);
+        assert!((r.cx - 31.5).abs() < 1e-4 && (r.cy - 31.5).abs() < 1e-4, "{r:?}");
+    }
+
+    #[test]
+    fn nearest_depth_keeps_values_and_pads_invalid() {
+        let d = DepthMap::from_fn(4, 2, |x, y| 1.0 + x as f32 + 10.0 * y as f32);
+        let l = Layout::new(ResizeMethod::Pad, 4, 2, 8);
+        let r = resize_depth(&d, &l);
+        // 4×2 → 8×4 at offset (0, 2): every source value appears as a 2×2 block.
+        assert_eq!(r[0], 0.0);
+        assert_eq!(r[2 * 8], 1.0);
+        assert_eq!(r[2 * 8 + 1], 1.0);
+        assert_eq!(r[3 * 8 + 7], 4.0);
+        assert_eq!(r[5 * 8 + 7], 14.0);
+        assert_eq!(r[6 * 8], 0.0);
+    }
+}
