@@ -17,6 +17,7 @@ pub mod dataset;
 pub mod depth_map;
 pub mod encoding;
 pub mod fixture;
+pub mod frame_crop;
 pub mod normals;
 pub mod preprocess;
 pub mod resize;
@@ -32,4 +33,5 @@ pub use config::{
 };
 pub use dataset::{CropDataset, CropItem, CropMode};
 pub use depth_map::{CropIntrinsics, DepthMap};
+pub use frame_crop::FrameCrop;
 pub use preprocess::{CropInput, CropPreprocessor, PreparedCrop};
