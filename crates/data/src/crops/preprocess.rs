@@ -317,6 +317,38 @@ mod tests {
     }
 
     #[test]
+    fn plane_normals_survive_resizing_with_the_intrinsics() {
+        // A 40×30 crop of a tilted plane, padded up to 64²: the intrinsics are rescaled with the
+        // pixels, so the normals of the resized crop are still the plane's.
+        let (w, h) = (40usize, 30usize);
+        let k = CropIntrinsics { fx: 60.0, fy: 60.0, cx: 25.0, cy: 12.0 };
+        let n = {
+            let v = [0.3f32, -0.5, -1.0];
+            let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            [v[0] / l, v[1] / l, v[2] / l]
+        };
+        let depth = DepthMap::from_fn(w, h, |x, y| {
+            let r = [(x as f32 - k.cx) / k.fx, (y as f32 - k.cy) / k.fy, 1.0];
+            n[2] * 1.5 / (n[0] * r[0] + n[1] * r[1] + n[2] * r[2])
+        });
+        let rgb = RgbImage::new(w as u32, h as u32);
+        let cfg = CropConfig { crop_size: 64, resize: ResizeMethod::Pad, ..config(DepthEncoding::Normals) };
+        let input =
+            CropInput { rgb: &rgb, depth: Some(&depth), mask: None, intrinsics: k, origin: Path::new("m") };
+        let out = CropPreprocessor::new(cfg).prepare(input, None).unwrap();
+        // 40×30 → 64×48 at rows 8..56; check away from the image border.
+        for y in 10..54 {
+            for x in 2..62 {
+                for (c, nc) in n.iter().enumerate() {
+                    let got = out.depth[c * 4096 + y * 64 + x];
+                    assert!((got - (nc + 1.0) / 2.0).abs() < 2e-3, "({x},{y}) channel {c}: {got}");
+                }
+            }
+        }
+        assert!((0..3).all(|c| out.depth[c * 4096] == 0.0), "padding has no normal");
+    }
+
+    #[test]
     fn mismatched_sizes_name_the_origin() {
         let (rgb, _, _) = input_images(16, 16);
         let depth = DepthMap::from_fn(8, 8, |_, _| 1.0);

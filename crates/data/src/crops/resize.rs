@@ -1,9 +1,11 @@
 //! Resizing a crop of any size to the square network input, for RGB, depth and mask together.
 //!
-//! RGB is filtered (triangle / bilinear, area-aware when shrinking); depth and mask use nearest
-//! neighbour so that invalid depth (0) and the mask's edge are never blended into "flying pixels"
-//! halfway between an object and its background. The intrinsics follow the same transform so
-//! normals and HHA stay metrically correct after resizing.
+//! RGB is filtered (triangle / bilinear, area-aware when shrinking). Depth is bilinear where the
+//! four source neighbours are valid and on one surface (relative spread at most
+//! [`MAX_BLEND_SPREAD`]), nearest neighbour elsewhere, so invalid depth (0) and depth edges are
+//! never blended into "flying pixels" between an object and its background, while smooth surfaces
+//! stay smooth (a staircase would give noisy normals). The mask is nearest neighbour. The
+//! intrinsics follow the same transform so normals and HHA stay metrically correct.
 
 use image::RgbImage;
 use image::imageops::{self, FilterType};
@@ -11,6 +13,10 @@ use image::imageops::{self, FilterType};
 use super::config::ResizeMethod;
 use super::depth_map::{CropIntrinsics, DepthMap};
 use crate::image_io::Gray8;
+
+/// Largest `(max − min) / min` of four depth neighbours that are still interpolated: 3 % is well
+/// above the Kinect's noise at object range (≈ 1 % at 2 m) and well below an object/background step.
+pub const MAX_BLEND_SPREAD: f32 = 0.03;
 
 /// Where a `src_w`×`src_h` crop lands inside the `size`×`size` input.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -99,14 +105,33 @@ pub fn resize_rgb(img: &RgbImage, layout: &Layout) -> Vec<f32> {
     out
 }
 
-/// Depth in metres, `[size][size]`, nearest neighbour, 0 (invalid) in the padding.
+/// Depth in metres, `[size][size]`, 0 (invalid) in the padding; bilinear on smooth valid
+/// surfaces, nearest neighbour elsewhere (see the module docs).
 pub fn resize_depth(depth: &DepthMap, layout: &Layout) -> Vec<f32> {
     let n = layout.size;
     let mut out = vec![0.0f32; n * n];
+    let (rx, ry) = (layout.src_w as f32 / layout.w as f32, layout.src_h as f32 / layout.h as f32);
+    let at = |x: usize, y: usize| depth.data[y * depth.width + x];
     for y in layout.oy..layout.oy + layout.h {
+        // Continuous source coordinate of the output pixel centre, clamped to the pixel centres.
+        let fy = (((y - layout.oy) as f32 + 0.5) * ry - 0.5).clamp(0.0, (layout.src_h - 1) as f32);
+        let (y0, ty) = (fy.floor() as usize, fy - fy.floor());
+        let y1 = (y0 + 1).min(layout.src_h - 1);
         for x in layout.ox..layout.ox + layout.w {
-            let (sx, sy) = layout.source(x, y);
-            out[y * n + x] = depth.data[sy * depth.width + sx];
+            let fx = (((x - layout.ox) as f32 + 0.5) * rx - 0.5).clamp(0.0, (layout.src_w - 1) as f32);
+            let (x0, tx) = (fx.floor() as usize, fx - fx.floor());
+            let x1 = (x0 + 1).min(layout.src_w - 1);
+            let q = [at(x0, y0), at(x1, y0), at(x0, y1), at(x1, y1)];
+            let lo = q.iter().cloned().fold(f32::INFINITY, f32::min);
+            let hi = q.iter().cloned().fold(0.0, f32::max);
+            out[y * n + x] = if lo > 0.0 && hi - lo <= MAX_BLEND_SPREAD * lo {
+                let top = q[0] + (q[1] - q[0]) * tx;
+                let bottom = q[2] + (q[3] - q[2]) * tx;
+                top + (bottom - top) * ty
+            } else {
+                let (sx, sy) = layout.source(x, y);
+                at(sx, sy)
+            };
         }
     }
     out
@@ -147,6 +172,31 @@ mod tests {
         let r = l.intrinsics(k);
         assert!((r.fx - 320.0).abs() < 1e-4 && (r.fy - 320.0).abs() < 1e-4);
         assert!((r.cx - 31.5).abs() < 1e-4 && (r.cy - 31.5).abs() < 1e-4, "{r:?}");
+    }
+
+    #[test]
+    fn smooth_depth_is_interpolated_and_edges_are_not() {
+        // A gentle ramp (1 mm per pixel at 1 m) is resampled linearly ...
+        let d = DepthMap::from_fn(8, 8, |x, _| 1.0 + 0.001 * x as f32);
+        let l = Layout::new(ResizeMethod::Stretch, 8, 8, 16);
+        let r = resize_depth(&d, &l);
+        for x in 1..15 {
+            let want = 1.0 + 0.001 * ((x as f32 + 0.5) / 2.0 - 0.5);
+            assert!((r[5 * 16 + x] - want).abs() < 1e-6, "x = {x}: {}", r[5 * 16 + x]);
+        }
+        // ... while a hole and a 1 m step stay crisp: no value between the two surfaces.
+        let e = DepthMap::from_fn(8, 8, |x, y| {
+            if x == 2 && y == 2 {
+                0.0
+            } else if x < 4 {
+                1.0
+            } else {
+                2.0
+            }
+        });
+        let r = resize_depth(&e, &l);
+        assert!(r.iter().all(|z| *z == 0.0 || *z == 1.0 || *z == 2.0));
+        assert!(r.contains(&0.0));
     }
 
     #[test]
