@@ -4,6 +4,7 @@ use std::sync::Arc;
 
 use burn::data::dataloader::batcher::Batcher;
 use burn::data::dataloader::{DataLoader, DataLoaderBuilder};
+use burn::data::dataset::Dataset;
 use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 
 use super::config::LoaderConfig;
@@ -75,11 +76,27 @@ pub fn crop_dataloader(
     loader: &LoaderConfig,
     device: &Device,
 ) -> Arc<dyn DataLoader<CropBatch>> {
+    let shuffle = dataset.mode() == CropMode::Train;
+    crop_loader_over(dataset, loader, shuffle, device)
+}
+
+/// The same loader over any dataset of crops, e.g. a `ComposedDataset` of several
+/// [`CropDataset`]s built with one config (RGB-D and RGB-only datasets can be mixed: `has_depth`
+/// says which rows have depth).
+pub fn crop_loader_over<D>(
+    dataset: D,
+    loader: &LoaderConfig,
+    shuffle: bool,
+    device: &Device,
+) -> Arc<dyn DataLoader<CropBatch>>
+where
+    D: Dataset<CropItem> + 'static,
+{
     let mut builder = DataLoaderBuilder::new(CropBatcher)
         .batch_size(loader.batch_size)
         .num_workers(loader.num_workers)
         .set_device(device.clone());
-    if dataset.mode() == CropMode::Train {
+    if shuffle {
         builder = builder.shuffle(loader.shuffle_seed);
     }
     builder.build(dataset)

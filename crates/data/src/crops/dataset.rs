@@ -10,7 +10,8 @@
 //! the run with it.
 //!
 //! Augmentation is reproducible: item `i` in epoch `e` uses the RNG of
-//! `(augment_seed, e, sample index)`. The epoch of an item is the number of times it has been
+//! `(augment_seed ⊕ hash(dataset format), e, sample index)` (the format keeps two datasets
+//! composed into one loader, e.g. with Burn's `ComposedDataset`, on separate streams). The epoch of an item is the number of times it has been
 //! fetched before (every item is fetched exactly once per pass), so it needs no hook into the
 //! training loop and does not depend on loader threads; [`CropDataset::set_epoch`] sets it for a
 //! resumed run.
@@ -69,6 +70,8 @@ pub struct CropDataset {
     preprocessor: CropPreprocessor,
     io: DatasetIo,
     mode: CropMode,
+    /// `augment_seed` mixed with the dataset's format name.
+    seed: u64,
     /// Per item, how many times it has been fetched: the epoch of its next augmentation.
     fetches: Arc<Vec<AtomicU64>>,
 }
@@ -135,6 +138,7 @@ impl CropDataset {
             preprocessor: CropPreprocessor::new(config.clone()),
             io,
             mode,
+            seed: config.loader.augment_seed ^ fnv1a(dataset.format.as_bytes()),
             fetches,
         })
     }
@@ -193,7 +197,7 @@ impl CropDataset {
             origin: &src.rgb,
         };
         let mut rng = match self.mode {
-            CropMode::Train => Some(item_rng(self.config().loader.augment_seed, epoch, src.sample as u64)),
+            CropMode::Train => Some(item_rng(self.seed, epoch, src.sample as u64)),
             CropMode::Eval => None,
         };
         let crop = self.preprocessor.prepare(input, rng.as_mut())?;
@@ -208,6 +212,11 @@ impl CropDataset {
         };
         self.load(index, epoch)
     }
+}
+
+/// FNV-1a: a hash that is stable across Rust versions, unlike `DefaultHasher`.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
 }
 
 fn with_more(e: DataError, more: usize) -> DataError {

@@ -27,7 +27,7 @@ pub mod validate;
 mod tests;
 
 #[cfg(feature = "burn")]
-pub use batcher::{CropBatch, CropBatcher, crop_dataloader};
+pub use batcher::{CropBatch, CropBatcher, crop_dataloader, crop_loader_over};
 pub use config::{
     AugmentConfig, CropConfig, DatasetIo, DepthEncoding, LoaderConfig, ResizeMethod, RgbNormalization,
 };

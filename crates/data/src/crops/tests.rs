@@ -165,3 +165,30 @@ fn a_truncated_file_is_an_error_from_the_loader_not_a_panic() {
     assert!(!errors.is_empty());
     assert!(errors.iter().any(|e| e.contains("_5_crop.png")), "{errors:?}");
 }
+
+#[test]
+fn rgb_d_and_rgb_only_datasets_compose_into_one_loader() {
+    use burn::data::dataset::transform::ComposedDataset;
+    let (_a, washington) = fixture(6);
+    let (_b, mut minc) = fixture(6);
+    minc.format = "minc".into();
+    for s in &mut minc.samples {
+        s.depth = None;
+    }
+    let cfg = small_config(DepthEncoding::Normals);
+    let all: Vec<usize> = (0..6).collect();
+    let a = CropDataset::new(&washington, &all, &cfg, CropMode::Train).unwrap();
+    let b = CropDataset::new(&minc, &all, &cfg, CropMode::Train).unwrap();
+    // Same sample index, different dataset: different augmentation streams.
+    assert_ne!(a.load(0, 0).unwrap().crop.rgb, b.load(0, 0).unwrap().crop.rgb);
+    let loader = crop_loader_over(ComposedDataset::new(vec![a, b]), &cfg.loader, true, &Device::flex());
+    let (mut with, mut without) = (0, 0);
+    for batch in loader.iter() {
+        let batch = batch.unwrap();
+        assert_eq!(batch.depth.dims()[1..], [3, 16, 16]);
+        for h in batch.has_depth.into_data().try_to_vec::<bool>().unwrap() {
+            if h { with += 1 } else { without += 1 }
+        }
+    }
+    assert_eq!((with, without), (6, 6));
+}
