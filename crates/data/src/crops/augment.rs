@@ -106,19 +106,40 @@ pub fn depth_noise(depth: &mut [f32], scale: f32, seed: u64) {
     if scale <= 0.0 {
         return;
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut normal = NormalSampler::new(seed);
     for z in depth.iter_mut().filter(|z| **z > 0.0) {
         let sigma = scale * (0.0012 + 0.0019 * (*z - 0.4) * (*z - 0.4));
-        let v = *z + sigma * standard_normal(&mut rng);
+        let v = *z + sigma * normal.sample();
         *z = if v > 0.0 { v } else { 0.0 };
     }
 }
 
-/// One N(0, 1) draw (Box–Muller).
-fn standard_normal(rng: &mut ChaCha8Rng) -> f32 {
-    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
-    let u2: f64 = rng.random();
-    ((-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()) as f32
+/// N(0, 1) draws by Marsaglia's polar method: two values per accepted pair, no trigonometry.
+struct NormalSampler {
+    rng: ChaCha8Rng,
+    spare: Option<f32>,
+}
+
+impl NormalSampler {
+    fn new(seed: u64) -> Self {
+        NormalSampler { rng: ChaCha8Rng::seed_from_u64(seed), spare: None }
+    }
+
+    fn sample(&mut self) -> f32 {
+        if let Some(v) = self.spare.take() {
+            return v;
+        }
+        loop {
+            let u = self.rng.random::<f32>() * 2.0 - 1.0;
+            let v = self.rng.random::<f32>() * 2.0 - 1.0;
+            let s = u * u + v * v;
+            if s > 0.0 && s < 1.0 {
+                let f = (-2.0 * s.ln() / s).sqrt();
+                self.spare = Some(v * f);
+                return u * f;
+            }
+        }
+    }
 }
 
 /// Sets the dropout rectangles to invalid depth.

@@ -16,18 +16,20 @@ pub fn surface_normals(
     height: usize,
     k: &CropIntrinsics,
 ) -> Vec<Option<[f32; 3]>> {
-    let point = |x: usize, y: usize| -> Option<[f32; 3]> {
-        let z = depth[y * width + x];
-        (z > 0.0).then(|| k.back_project(x as f32, y as f32, z))
-    };
+    let points: Vec<Option<[f32; 3]>> = depth
+        .iter()
+        .enumerate()
+        .map(|(i, &z)| (z > 0.0).then(|| k.back_project((i % width) as f32, (i / width) as f32, z)))
+        .collect();
     let mut out = vec![None; width * height];
     for y in 0..height {
         for x in 0..width {
-            let Some(p) = point(x, y) else { continue };
-            let left = if x > 0 { point(x - 1, y) } else { None };
-            let right = if x + 1 < width { point(x + 1, y) } else { None };
-            let up = if y > 0 { point(x, y - 1) } else { None };
-            let down = if y + 1 < height { point(x, y + 1) } else { None };
+            let i = y * width + x;
+            let Some(p) = points[i] else { continue };
+            let left = if x > 0 { points[i - 1] } else { None };
+            let right = if x + 1 < width { points[i + 1] } else { None };
+            let up = if y > 0 { points[i - width] } else { None };
+            let down = if y + 1 < height { points[i + width] } else { None };
             let (Some(tu), Some(tv)) = (tangent(left, p, right), tangent(up, p, down)) else { continue };
             let mut n = cross(tu, tv);
             let len = dot(n, n).sqrt();
@@ -38,7 +40,7 @@ pub fn surface_normals(
             if dot(n, p) > 0.0 {
                 n = [-n[0], -n[1], -n[2]];
             }
-            out[y * width + x] = Some(n);
+            out[i] = Some(n);
         }
     }
     out

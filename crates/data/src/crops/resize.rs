@@ -1,6 +1,6 @@
 //! Resizing a crop of any size to the square network input, for RGB, depth and mask together.
 //!
-//! RGB is filtered (triangle / bilinear, area-aware when shrinking). Depth is bilinear where the
+//! RGB is filtered (separable triangle filter: bilinear when enlarging, area-aware when shrinking). Depth is bilinear where the
 //! four source neighbours are valid and on one surface (relative spread at most
 //! [`MAX_BLEND_SPREAD`]), nearest neighbour elsewhere, so invalid depth (0) and depth edges are
 //! never blended into "flying pixels" between an object and its background, while smooth surfaces
@@ -8,7 +8,6 @@
 //! intrinsics follow the same transform so normals and HHA stay metrically correct.
 
 use image::RgbImage;
-use image::imageops::{self, FilterType};
 
 use super::config::ResizeMethod;
 use super::depth_map::{CropIntrinsics, DepthMap};
@@ -81,28 +80,73 @@ impl Layout {
     }
 }
 
-/// RGB in [0, 1], planar `[3][size][size]`, zero in the padding.
+/// RGB in [0, 1], planar `[3][size][size]`, zero in the padding. Separable triangle filter whose
+/// support widens with the shrink factor (area-aware when shrinking, bilinear when enlarging),
+/// written straight into the planar output without an intermediate 8-bit image.
 pub fn resize_rgb(img: &RgbImage, layout: &Layout) -> Vec<f32> {
-    let resized;
-    let src = if img.width() as usize == layout.w && img.height() as usize == layout.h {
-        img
-    } else {
-        resized = imageops::resize(img, layout.w as u32, layout.h as u32, FilterType::Triangle);
-        &resized
-    };
+    let (sw, sh) = (img.width() as usize, img.height() as usize);
     let n = layout.size;
+    let wx = filter_weights(sw, layout.w);
+    let wy = filter_weights(sh, layout.h);
+    let raw = img.as_raw();
+    // Horizontal pass: [sh][w][3].
+    let mut tmp = vec![0.0f32; sh * layout.w * 3];
+    for y in 0..sh {
+        let row = &raw[y * sw * 3..(y + 1) * sw * 3];
+        for (x, (start, weights)) in wx.iter().enumerate() {
+            let mut acc = [0.0f32; 3];
+            for (k, w) in weights.iter().enumerate() {
+                let p = 3 * (start + k);
+                acc[0] += w * row[p] as f32;
+                acc[1] += w * row[p + 1] as f32;
+                acc[2] += w * row[p + 2] as f32;
+            }
+            tmp[(y * layout.w + x) * 3..(y * layout.w + x) * 3 + 3].copy_from_slice(&acc);
+        }
+    }
+    // Vertical pass into the padded planar output.
     let mut out = vec![0.0f32; 3 * n * n];
-    let raw = src.as_raw();
-    for y in 0..layout.h {
+    for (y, (start, weights)) in wy.iter().enumerate() {
+        let o = (y + layout.oy) * n + layout.ox;
         for x in 0..layout.w {
-            let p = 3 * (y * layout.w + x);
-            let o = (y + layout.oy) * n + x + layout.ox;
-            for c in 0..3 {
-                out[c * n * n + o] = raw[p + c] as f32 / 255.0;
+            let mut acc = [0.0f32; 3];
+            for (k, w) in weights.iter().enumerate() {
+                let p = ((start + k) * layout.w + x) * 3;
+                acc[0] += w * tmp[p];
+                acc[1] += w * tmp[p + 1];
+                acc[2] += w * tmp[p + 2];
+            }
+            for (c, a) in acc.iter().enumerate() {
+                out[c * n * n + o + x] = (a / 255.0).clamp(0.0, 1.0);
             }
         }
     }
     out
+}
+
+/// For each of `dst` output pixels, the first source pixel and the normalised triangle-filter
+/// weights of the source pixels from there on.
+fn filter_weights(src: usize, dst: usize) -> Vec<(usize, Vec<f32>)> {
+    let ratio = src as f32 / dst as f32;
+    let support = ratio.max(1.0);
+    (0..dst)
+        .map(|i| {
+            let centre = (i as f32 + 0.5) * ratio - 0.5;
+            let lo = ((centre - support).floor() + 1.0).max(0.0) as usize;
+            let hi = ((centre + support).ceil() as usize).min(src - 1);
+            let mut weights: Vec<f32> =
+                (lo..=hi).map(|j| (1.0 - (j as f32 - centre).abs() / support).max(0.0)).collect();
+            let sum: f32 = weights.iter().sum();
+            if sum > 0.0 {
+                weights.iter_mut().for_each(|w| *w /= sum);
+            } else {
+                // Only reachable at the very edge: take the nearest pixel.
+                weights = vec![1.0];
+                return (centre.round().clamp(0.0, (src - 1) as f32) as usize, weights);
+            }
+            (lo, weights)
+        })
+        .collect()
 }
 
 /// Depth in metres, `[size][size]`, 0 (invalid) in the padding; bilinear on smooth valid
@@ -111,26 +155,33 @@ pub fn resize_depth(depth: &DepthMap, layout: &Layout) -> Vec<f32> {
     let n = layout.size;
     let mut out = vec![0.0f32; n * n];
     let (rx, ry) = (layout.src_w as f32 / layout.w as f32, layout.src_h as f32 / layout.h as f32);
+    // Continuous source coordinate of each output pixel centre, clamped to the pixel centres:
+    // (first neighbour, second neighbour, weight of the second, nearest).
+    let taps = |count: usize, ratio: f32, src: usize| -> Vec<(usize, usize, f32, usize)> {
+        (0..count)
+            .map(|i| {
+                let f = ((i as f32 + 0.5) * ratio - 0.5).clamp(0.0, (src - 1) as f32);
+                let a = f.floor() as usize;
+                let nearest = (((2 * i + 1) * src) / (2 * count)).min(src - 1);
+                (a, (a + 1).min(src - 1), f - a as f32, nearest)
+            })
+            .collect()
+    };
+    let cols = taps(layout.w, rx, layout.src_w);
+    let rows = taps(layout.h, ry, layout.src_h);
     let at = |x: usize, y: usize| depth.data[y * depth.width + x];
-    for y in layout.oy..layout.oy + layout.h {
-        // Continuous source coordinate of the output pixel centre, clamped to the pixel centres.
-        let fy = (((y - layout.oy) as f32 + 0.5) * ry - 0.5).clamp(0.0, (layout.src_h - 1) as f32);
-        let (y0, ty) = (fy.floor() as usize, fy - fy.floor());
-        let y1 = (y0 + 1).min(layout.src_h - 1);
-        for x in layout.ox..layout.ox + layout.w {
-            let fx = (((x - layout.ox) as f32 + 0.5) * rx - 0.5).clamp(0.0, (layout.src_w - 1) as f32);
-            let (x0, tx) = (fx.floor() as usize, fx - fx.floor());
-            let x1 = (x0 + 1).min(layout.src_w - 1);
+    for (y, &(y0, y1, ty, yn)) in rows.iter().enumerate() {
+        let o = (y + layout.oy) * n + layout.ox;
+        for (x, &(x0, x1, tx, xn)) in cols.iter().enumerate() {
             let q = [at(x0, y0), at(x1, y0), at(x0, y1), at(x1, y1)];
-            let lo = q.iter().cloned().fold(f32::INFINITY, f32::min);
-            let hi = q.iter().cloned().fold(0.0, f32::max);
-            out[y * n + x] = if lo > 0.0 && hi - lo <= MAX_BLEND_SPREAD * lo {
+            let lo = q[0].min(q[1]).min(q[2]).min(q[3]);
+            let hi = q[0].max(q[1]).max(q[2]).max(q[3]);
+            out[o + x] = if lo > 0.0 && hi - lo <= MAX_BLEND_SPREAD * lo {
                 let top = q[0] + (q[1] - q[0]) * tx;
                 let bottom = q[2] + (q[3] - q[2]) * tx;
                 top + (bottom - top) * ty
             } else {
-                let (sx, sy) = layout.source(x, y);
-                at(sx, sy)
+                at(xn, yn)
             };
         }
     }
@@ -172,6 +223,32 @@ mod tests {
         let r = l.intrinsics(k);
         assert!((r.fx - 320.0).abs() < 1e-4 && (r.fy - 320.0).abs() < 1e-4);
         assert!((r.cx - 31.5).abs() < 1e-4 && (r.cy - 31.5).abs() < 1e-4, "{r:?}");
+    }
+
+    #[test]
+    fn rgb_resize_is_exact_on_constants_and_ramps_and_averages_when_shrinking() {
+        // Identity size: pixels unchanged.
+        let img = RgbImage::from_fn(9, 7, |x, y| image::Rgb([(x * 20) as u8, (y * 30) as u8, 77]));
+        let l = Layout::new(ResizeMethod::Stretch, 9, 7, 9);
+        let l = Layout { h: 7, ..l };
+        let out = resize_rgb(&img, &l);
+        assert!(
+            (out[3 * 9 + 4] - 80.0 / 255.0).abs() < 1e-6 && (out[81 + 3 * 9 + 4] - 90.0 / 255.0).abs() < 1e-6
+        );
+        // Enlarging a horizontal ramp gives a ramp (bilinear) inside the image.
+        let ramp = RgbImage::from_fn(8, 8, |x, _| image::Rgb([(x * 30) as u8, 0, 0]));
+        let out = resize_rgb(&ramp, &Layout::new(ResizeMethod::Stretch, 8, 8, 16));
+        for x in 1..15 {
+            let want = 30.0 * ((x as f32 + 0.5) / 2.0 - 0.5) / 255.0;
+            assert!((out[5 * 16 + x] - want).abs() < 1e-5, "x = {x}");
+        }
+        // Shrinking a 1-pixel checkerboard by 4 averages it to mid-grey (no aliasing).
+        let checker = RgbImage::from_fn(64, 64, |x, y| {
+            let v = if (x + y) % 2 == 0 { 255 } else { 0 };
+            image::Rgb([v, v, v])
+        });
+        let out = resize_rgb(&checker, &Layout::new(ResizeMethod::Stretch, 64, 64, 16));
+        assert!(out.iter().all(|v| (v - 0.5).abs() < 0.05), "{:?}", &out[..16]);
     }
 
     #[test]
