@@ -23,6 +23,17 @@ fn arg(args: &[String], name: &str, default: usize) -> usize {
     }
 }
 
+/// CPU seconds (user + system, all threads) used by this process so far, from `/proc/self/stat`
+/// (Linux; clock ticks of 1/100 s). `None` elsewhere.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the `(comm)`: state is field 3, utime 14, stime 15.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let count = arg(&args, "--count", 300);
@@ -68,6 +79,7 @@ fn main() {
             let check_s = t.elapsed().as_secs_f64();
             let loader = crop_dataloader(dataset, &cfg.loader, &device);
             let mut rates = Vec::new();
+            let cpu0 = cpu_seconds();
             for _ in 0..passes {
                 let t = Instant::now();
                 let mut images = 0usize;
@@ -80,12 +92,16 @@ fn main() {
                 }
                 rates.push(images as f64 / t.elapsed().as_secs_f64());
             }
+            let cpu_ms = match (cpu0, cpu_seconds()) {
+                (Some(a), Some(b)) => format!("{:.2}", 1000.0 * (b - a) / (passes * count) as f64),
+                _ => "null".into(),
+            };
             let name = match encoding {
                 DepthEncoding::Hha { .. } => "hha",
                 _ => "raw_metric",
             };
             println!(
-                "{{\"crop_size\": {size}, \"encoding\": \"{name}\", \"workers\": {workers}, \"batch\": {batch}, \"images\": {count}, \"check_s\": {check_s:.3}, \"images_per_s\": [{}]}}",
+                "{{\"crop_size\": {size}, \"encoding\": \"{name}\", \"workers\": {workers}, \"batch\": {batch}, \"images\": {count}, \"check_s\": {check_s:.3}, \"cpu_ms_per_image\": {cpu_ms}, \"images_per_s\": [{}]}}",
                 rates.iter().map(|r| format!("{r:.1}")).collect::<Vec<_>>().join(", ")
             );
         }
