@@ -20,7 +20,8 @@ pub struct CropConfig {
     pub crop_size: usize,
     /// How a crop of arbitrary aspect ratio becomes `crop_size`².
     pub resize: ResizeMethod,
-    /// Zero the background (mask = 0) in every input channel, when the sample has a mask.
+    /// Zero the background (mask = 0) in every input channel, when the sample has a mask. A mask
+    /// without any object pixel is ignored (the crop is used whole) rather than blanking the input.
     pub apply_mask: bool,
     pub rgb: RgbNormalization,
     pub depth: DepthEncoding,

@@ -84,8 +84,10 @@ impl CropPreprocessor {
         let mut rgb = resize_rgb(input.rgb, &layout);
         let mut depth = input.depth.map(|d| resize_depth(d, &layout));
         let mut inside = layout.inside_map();
+        // An empty mask (no object pixel, which happens on bad segmentations) would blank the
+        // whole input; it says nothing about the object, so the crop is then used unmasked.
         let mut foreground = match input.mask {
-            Some(m) if cfg.apply_mask => resize_mask(m, &layout),
+            Some(m) if cfg.apply_mask && m.as_raw().iter().any(|v| *v != 0) => resize_mask(m, &layout),
             _ => inside.clone(),
         };
 
@@ -238,6 +240,16 @@ mod tests {
         assert_eq!(out.depth[4 * 16 + 2], 0.0);
         // ... and the farthest is 1.
         assert!((out.depth[11 * 16 + 15] - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn an_empty_mask_leaves_the_crop_unmasked() {
+        let (rgb, depth, _) = input_images(16, 16);
+        let cfg = CropConfig { apply_mask: true, ..config(DepthEncoding::MinMax) };
+        let empty = Gray8::new(16, 16);
+        let masked = prepare(&cfg, &rgb, Some(&depth), Some(&empty), None);
+        assert_eq!(masked, prepare(&cfg, &rgb, Some(&depth), None, None));
+        assert!(masked.depth.iter().filter(|v| **v > 0.0).count() > 200);
     }
 
     #[test]
