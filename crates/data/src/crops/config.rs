@@ -91,11 +91,6 @@ impl DepthEncoding {
             DepthEncoding::Normals | DepthEncoding::Hha { .. } => 3,
         }
     }
-
-    /// Whether the encoding needs camera intrinsics (normals are computed from 3D points).
-    pub fn needs_intrinsics(&self) -> bool {
-        self.channels() == 3
-    }
 }
 
 /// Intrinsics for datasets that publish none: focal length in pixels of the original crop,
