@@ -1,2 +1,17 @@
 //! matmap-model: ResNet backbones, the CAFN material classifier, baselines, the YOLO detector,
-//! weight import and checkpoint folders.
+//! weight import and checkpoint folders (SPEC §2).
+
+pub mod backend;
+pub mod baselines;
+pub mod cafn;
+pub mod checkpoint;
+pub mod error;
+pub mod head;
+pub mod material;
+pub mod params;
+pub mod resnet;
+pub mod summary;
+
+pub use backend::BackendKind;
+pub use error::{ModelError, Result};
+pub use material::{Architecture, MaterialModel, MaterialModelConfig, MaterialOutput, Prediction};

@@ -1,0 +1,136 @@
+//! Checkpoint folders (SPEC §5): `model.bpk` (Burnpack weights, burn-store) and `model.json`
+//! (architecture, full config, class list, `other` rule, input normalisation, crop size, depth
+//! encoding and free-form training metadata), so that the folder alone is enough to run
+//! inference. Both files are written atomically, weights first: `model.json` appearing is the
+//! commit point.
+
+use std::path::{Path, PathBuf};
+
+use burn::store::{BurnpackStore, ModuleSnapshot};
+use burn::tensor::Device;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ModelError, Result, write_atomic};
+use crate::material::{InputSpec, MaterialModel, MaterialModelConfig, OtherRule};
+
+pub const WEIGHTS_FILE: &str = "model.bpk";
+pub const META_FILE: &str = "model.json";
+pub const FORMAT: &str = "matmap-material-checkpoint/1";
+
+/// The contents of `model.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CheckpointMeta {
+    pub format: String,
+    pub architecture: String,
+    pub config: MaterialModelConfig,
+    /// Copies of `config.classes` / `config.other` / `config.input`, for tools that read only these.
+    pub classes: Vec<String>,
+    pub other: OtherRule,
+    pub input: InputSpec,
+    pub weights: String,
+    /// Anything the trainer wants to keep (epochs, metrics, data, seed, ...).
+    #[serde(default)]
+    pub training: serde_json::Value,
+}
+
+/// Writes `model` and its metadata into `dir` (created if needed).
+pub fn save(
+    dir: &Path,
+    model: &MaterialModel,
+    config: &MaterialModelConfig,
+    training: serde_json::Value,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| ModelError::io(dir, e))?;
+    if model.architecture() != config.arch {
+        return Err(ModelError::Config(format!(
+            "model is {} but config says {}",
+            model.architecture().name(),
+            config.arch.name()
+        )));
+    }
+    let weights = dir.join(WEIGHTS_FILE);
+    let tmp = dir.join(format!(".{WEIGHTS_FILE}.tmp{}", std::process::id()));
+    let mut store = BurnpackStore::from_file(&tmp).auto_extension(false).overwrite(true);
+    model.save_into(&mut store).map_err(|e| ModelError::parse(&tmp, e.to_string()))?;
+    std::fs::rename(&tmp, &weights).map_err(|e| ModelError::io(&weights, e))?;
+    let meta = CheckpointMeta {
+        format: FORMAT.to_string(),
+        architecture: config.arch.name().to_string(),
+        config: config.clone(),
+        classes: config.classes.clone(),
+        other: config.other.clone(),
+        input: config.input.clone(),
+        weights: WEIGHTS_FILE.to_string(),
+        training,
+    };
+    let json = serde_json::to_vec_pretty(&meta)
+        .map_err(|e| ModelError::parse(dir.join(META_FILE), e.to_string()))?;
+    write_atomic(&dir.join(META_FILE), &json)
+}
+
+/// Reads and checks `model.json`.
+pub fn read_meta(dir: &Path) -> Result<CheckpointMeta> {
+    let path = dir.join(META_FILE);
+    let text = std::fs::read_to_string(&path).map_err(|e| ModelError::io(&path, e))?;
+    let meta: CheckpointMeta =
+        serde_json::from_str(&text).map_err(|e| ModelError::parse(&path, e.to_string()))?;
+    if meta.format != FORMAT {
+        return Err(ModelError::parse(&path, format!("format `{}`, expected `{FORMAT}`", meta.format)));
+    }
+    let consistent = meta.architecture == meta.config.arch.name()
+        && meta.classes == meta.config.classes
+        && meta.other == meta.config.other
+        && meta.input == meta.config.input;
+    if !consistent {
+        return Err(ModelError::parse(&path, "architecture/classes/other/input disagree with config"));
+    }
+    meta.config.validate().map_err(|e| ModelError::parse(&path, e.to_string()))?;
+    Ok(meta)
+}
+
+/// Loads the model a checkpoint folder describes.
+pub fn load(dir: &Path, device: &Device) -> Result<(MaterialModel, CheckpointMeta)> {
+    let meta = read_meta(dir)?;
+    let mut model = meta.config.init(device)?;
+    let weights: PathBuf = dir.join(&meta.weights);
+    if !weights.is_file() {
+        return Err(ModelError::io(
+            &weights,
+            std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
+        ));
+    }
+    let mut store = BurnpackStore::from_file(&weights).auto_extension(false).allow_partial(true);
+    let result = model.load_from(&mut store).map_err(|e| ModelError::parse(&weights, e.to_string()))?;
+    if !result.missing.is_empty() || !result.errors.is_empty() || !result.unused.is_empty() {
+        let mut lines: Vec<String> = result.missing.iter().map(|(p, _)| format!("missing {p}")).collect();
+        lines.extend(result.unused.iter().map(|p| format!("unexpected {p}")));
+        lines.extend(result.errors.iter().map(|e| e.to_string()));
+        return Err(ModelError::CheckpointMismatch { path: weights, message: lines.join("; ") });
+    }
+    Ok((model, meta))
+}
+
+/// Loads a checkpoint and fails unless it was saved with exactly `expected`; the error names
+/// every differing config field.
+pub fn load_expecting(
+    dir: &Path,
+    expected: &MaterialModelConfig,
+    device: &Device,
+) -> Result<(MaterialModel, CheckpointMeta)> {
+    let meta = read_meta(dir)?;
+    if &meta.config != expected {
+        let a = serde_json::to_value(&meta.config).unwrap_or_default();
+        let b = serde_json::to_value(expected).unwrap_or_default();
+        let mut diffs = Vec::new();
+        if let (Some(a), Some(b)) = (a.as_object(), b.as_object()) {
+            for (k, va) in a {
+                let vb = b.get(k).cloned().unwrap_or_default();
+                if va != &vb {
+                    diffs.push(format!("{k}: checkpoint {va}, requested {vb}"));
+                }
+            }
+        }
+        return Err(ModelError::CheckpointMismatch { path: dir.join(META_FILE), message: diffs.join("; ") });
+    }
+    load(dir, device)
+}
