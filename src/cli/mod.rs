@@ -1,14 +1,26 @@
 //! Subcommands of `matmap`, one file each.
 
 mod data;
+mod model;
 
 use clap::{Parser, Subcommand};
+use matmap_model::BackendKind;
 
 #[derive(Parser, Debug)]
 #[command(name = "matmap", version, about = "RGB-D material classification and semantic material mapping", long_about = None)]
 pub struct Cli {
+    /// Tensor backend: flex (CPU, default), wgpu, cuda or ndarray; only those compiled in
+    /// (Cargo features of the same names) can be chosen.
+    #[arg(long, global = true, default_value = "flex", value_parser = parse_backend)]
+    pub backend: BackendKind,
     #[command(subcommand)]
     pub command: Command,
+}
+
+fn parse_backend(s: &str) -> Result<BackendKind, String> {
+    let kind: BackendKind = s.parse().map_err(|e: matmap_model::ModelError| e.to_string())?;
+    // Fail at parse time, before any work, if the backend is not in this build.
+    kind.device().map(|_| kind).map_err(|e| e.to_string())
 }
 
 #[derive(Subcommand, Debug)]
@@ -16,11 +28,15 @@ pub enum Command {
     /// Inspect datasets (MINC-2500, FMD, Washington RGB-D, TUM RGB-D, ROS1 bags).
     #[command(subcommand)]
     Data(data::DataCommand),
+    /// Describe material classifier models (layers, shapes, parameter counts).
+    #[command(subcommand)]
+    Model(model::ModelCommand),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Data(cmd) => data::run(cmd),
+        Command::Model(cmd) => model::run(cmd, cli.backend),
     }
 }
 
