@@ -3,8 +3,8 @@
 //!
 //! Our modules keep torchvision's parameter names, so the only renames are
 //! `downsample.0/1 → downsample.conv/bn`, dropping `num_batches_tracked` and an optional
-//! `module.` prefix (DataParallel checkpoints). BatchNorm `weight/bias → gamma/beta` and the
-//! Linear transpose are burn-store's [`PyTorchToBurnAdapter`]. Importing RGB weights into a
+//! `state_dict.`/`module.` prefix (training checkpoints, DataParallel). BatchNorm
+//! `weight/bias → gamma/beta` and the Linear transpose are burn-store's [`PyTorchToBurnAdapter`]. Importing RGB weights into a
 //! 1-channel stem (the depth branch) replaces the stem filters by their mean over the three
 //! colour channels. Any other disagreement fails with a list of every missing, unexpected and
 //! mis-shaped key; `fc.*` in the file is ignored (and reported) when the backbone has no `fc`,
@@ -36,6 +36,7 @@ pub struct ImportReport {
 /// Maps a torchvision state-dict key onto our parameter path; `None` for keys that carry no
 /// model state.
 pub fn torchvision_key(key: &str) -> Option<String> {
+    let key = key.strip_prefix("state_dict.").unwrap_or(key);
     let key = key.strip_prefix("module.").unwrap_or(key);
     if key.ends_with("num_batches_tracked") {
         return None;
