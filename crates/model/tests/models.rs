@@ -107,7 +107,7 @@ fn interpretation_variants_all_run() {
     }
 }
 
-fn grad_norm(p: &burn::module::Param<Tensor<4>>, grads: &burn::tensor::Gradients) -> f32 {
+fn grad_norm<const D: usize>(p: &burn::module::Param<Tensor<D>>, grads: &burn::tensor::Gradients) -> f32 {
     p.val().grad(grads).map_or(0.0, |g| g.abs().sum().into_scalar::<f32>())
 }
 
