@@ -38,6 +38,14 @@ pub enum YoloError {
         /// What is wrong.
         message: String,
     },
+    /// A weight file cannot be read or does not fit the detector.
+    #[error("{path}: {message}")]
+    Weights {
+        /// The weight file.
+        path: PathBuf,
+        /// What is wrong (missing, unexpected or mis-shaped tensors).
+        message: String,
+    },
     /// A dataset folder does not have the YOLO text layout.
     #[error("{path}: {message}")]
     Layout {

@@ -29,6 +29,7 @@ pub mod neck;
 pub mod nms;
 pub mod sppf;
 pub mod targets;
+pub mod weights;
 
 #[cfg(test)]
 mod tests;
@@ -42,3 +43,4 @@ pub use error::YoloError;
 pub use loss::{YoloLoss, YoloLossConfig, YoloLossOutput};
 pub use model::Yolo;
 pub use nms::{NmsConfig, box_iou, nms};
+pub use weights::ImportReport;

@@ -1,0 +1,196 @@
+//! Weights in Ultralytics YOLOv5 naming: import of a YOLOv5 `state_dict` saved as `.safetensors`
+//! or `.pt`/`.pth` (burn-store, pure Rust), and export of our weights under those names (for
+//! parity checks against PyTorch). The paper builds on COCO-pretrained YOLOv5 (§III-A, §IV).
+//!
+//! YOLOv5 numbers its layers `model.<i>.…` (yolov5*.yaml order); the layers without parameters
+//! (Upsample 11 and 15, Concat 12, 16, 19 and 22) leave gaps. Inside a layer the names are the
+//! same as ours (`cv1`, `m.0`, `conv`, `bn`), so one prefix rule per layer maps a whole tree;
+//! BatchNorm `weight`/`bias` become `gamma`/`beta` through burn-store's PyTorch adapter.
+//! A pickled Ultralytics checkpoint (`{'model': DetectionModel}`) is not a plain state dict:
+//! save `model.state_dict()` first.
+
+use std::path::Path;
+
+use burn::store::{
+    BurnToPyTorchAdapter, ModuleSnapshot, PyTorchToBurnAdapter, PytorchStore, SafetensorsStore,
+};
+
+use super::error::YoloError;
+use super::model::Yolo;
+
+/// YOLOv5 layer index → our module path.
+const LAYERS: [(usize, &str); 19] = [
+    (0, "backbone.stem"),
+    (1, "backbone.down2"),
+    (2, "backbone.c3_2"),
+    (3, "backbone.down3"),
+    (4, "backbone.c3_3"),
+    (5, "backbone.down4"),
+    (6, "backbone.c3_4"),
+    (7, "backbone.down5"),
+    (8, "backbone.c3_5"),
+    (9, "backbone.sppf"),
+    (10, "neck.lateral5"),
+    (13, "neck.td4"),
+    (14, "neck.lateral4"),
+    (17, "neck.td3"),
+    (18, "neck.down3"),
+    (20, "neck.bu4"),
+    (21, "neck.down4"),
+    (23, "neck.bu5"),
+    (24, "detect"),
+];
+
+/// Tensors of a YOLOv5 state dict that carry no weights of ours: BatchNorm's step counter and
+/// the Detect anchor buffers (anchors come from the config).
+fn is_ignorable(key: &str) -> bool {
+    key.ends_with("num_batches_tracked") || key.ends_with(".anchors") || key.ends_with("anchor_grid")
+}
+
+/// What an import did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImportReport {
+    /// Tensors loaded.
+    pub applied: usize,
+    /// Source tensors ignored on purpose (BN counters, anchor buffers).
+    pub ignored: Vec<String>,
+}
+
+fn weights_error(path: &Path, message: impl Into<String>) -> YoloError {
+    YoloError::Weights { path: path.into(), message: message.into() }
+}
+
+impl Yolo {
+    /// Loads a YOLOv5 state dict (`.safetensors`, `.pt` or `.pth`) into this detector. Every one
+    /// of our tensors must be present with the right shape (so the class count and the model
+    /// size must match the config); anything else in the file is an error too, except BN step
+    /// counters and anchor buffers.
+    pub fn load_yolov5_weights(&mut self, path: impl AsRef<Path>) -> Result<ImportReport, YoloError> {
+        let path = path.as_ref();
+        if !path.is_file() {
+            return Err(weights_error(path, "no such file"));
+        }
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+        let result = match ext {
+            "safetensors" => {
+                let mut store = SafetensorsStore::from_file(path)
+                    .with_from_adapter(PyTorchToBurnAdapter)
+                    .map_indices_contiguous(false)
+                    .allow_partial(true);
+                for (i, ours) in LAYERS {
+                    store = store.with_key_remapping(format!(r"^model\.{i}\."), format!("{ours}."));
+                }
+                self.load_from(&mut store).map_err(|e| weights_error(path, e.to_string()))?
+            }
+            "pt" | "pth" => {
+                let mut store =
+                    PytorchStore::from_file(path).map_indices_contiguous(false).allow_partial(true);
+                for (i, ours) in LAYERS {
+                    store = store.with_key_remapping(format!(r"^model\.{i}\."), format!("{ours}."));
+                }
+                self.load_from(&mut store).map_err(|e| weights_error(path, e.to_string()))?
+            }
+            other => {
+                return Err(weights_error(
+                    path,
+                    format!("unknown weight format `.{other}` (expected .safetensors, .pt or .pth)"),
+                ));
+            }
+        };
+        if !result.errors.is_empty() {
+            let list: Vec<String> = result.errors.iter().map(|e| e.to_string()).collect();
+            return Err(weights_error(path, format!("tensors do not fit: {}", list.join("; "))));
+        }
+        if !result.missing.is_empty() {
+            let list: Vec<&str> = result.missing.iter().map(|(p, _)| p.as_str()).collect();
+            return Err(weights_error(path, format!("missing tensors: {}", list.join(", "))));
+        }
+        let (ignored, unexpected): (Vec<String>, Vec<String>) =
+            result.unused.into_iter().partition(|k| is_ignorable(k));
+        if !unexpected.is_empty() {
+            return Err(weights_error(path, format!("unexpected tensors: {}", unexpected.join(", "))));
+        }
+        Ok(ImportReport { applied: result.applied.len(), ignored })
+    }
+
+    /// Saves the weights as a `.safetensors` state dict in YOLOv5 naming (`model.<i>.…`,
+    /// BatchNorm `weight`/`bias`), written to a temporary file and renamed into place.
+    pub fn save_yolov5_safetensors(&self, path: impl AsRef<Path>) -> Result<(), YoloError> {
+        let path = path.as_ref();
+        let tmp = path.with_extension("safetensors.tmp");
+        let mut store = SafetensorsStore::from_file(&tmp).with_to_adapter(BurnToPyTorchAdapter);
+        for (i, ours) in LAYERS {
+            store =
+                store.with_key_remapping(format!(r"^{}\.", ours.replace('.', r"\.")), format!("model.{i}."));
+        }
+        self.save_into(&mut store).map_err(|e| weights_error(&tmp, e.to_string()))?;
+        std::fs::rename(&tmp, path).map_err(|e| YoloError::io(path, e))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::config::YoloConfig;
+    use burn::tensor::{Device, Distribution, Tensor};
+
+    fn tiny() -> YoloConfig {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/model");
+        let mut c = YoloConfig::load(root.join("yolo-tiny.toml")).unwrap();
+        c.input_size = 64;
+        c
+    }
+
+    /// Tensor names in a safetensors header (8-byte little-endian length, then JSON).
+    fn safetensors_keys(path: &std::path::Path) -> Vec<String> {
+        let bytes = std::fs::read(path).unwrap();
+        let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+        let header: serde_json::Map<String, serde_json::Value> =
+            serde_json::from_slice(&bytes[8..8 + n]).unwrap();
+        header.keys().filter(|k| *k != "__metadata__").cloned().collect()
+    }
+
+    #[test]
+    fn export_uses_yolov5_names_and_import_restores_outputs() {
+        let device = Device::flex();
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("w.safetensors");
+        let c = tiny();
+        let a = c.init(&device);
+        a.save_yolov5_safetensors(&file).unwrap();
+        let keys = safetensors_keys(&file);
+        for k in [
+            "model.0.conv.weight",
+            "model.0.bn.weight",
+            "model.2.m.0.cv1.conv.weight",
+            "model.9.cv2.bn.running_var",
+            "model.17.cv3.bn.bias",
+            "model.24.m.2.bias",
+        ] {
+            assert!(keys.iter().any(|x| x == k), "{k} not in {keys:?}");
+        }
+        assert!(keys.iter().all(|k| k.starts_with("model.")), "{keys:?}");
+
+        let mut b = c.init(&device);
+        let report = b.load_yolov5_weights(&file).unwrap();
+        assert_eq!(report.applied, keys.len());
+        let x = Tensor::<4>::random([1, 3, 64, 64], Distribution::Uniform(0.0, 1.0), &device);
+        for (ya, yb) in a.forward(x.clone()).into_iter().zip(b.forward(x)) {
+            let diff: f32 = (ya - yb).abs().max().into_scalar();
+            assert!(diff < 1e-5, "{diff}");
+        }
+    }
+
+    #[test]
+    fn a_class_count_mismatch_is_a_named_error() {
+        let device = Device::flex();
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("w.safetensors");
+        tiny().init(&device).save_yolov5_safetensors(&file).unwrap();
+        let mut c = tiny();
+        c.classes.pop();
+        let err = c.init(&device).load_yolov5_weights(&file).unwrap_err().to_string();
+        assert!(err.contains("w.safetensors") && err.contains("detect.m.0"), "{err}");
+        let err = c.init(&device).load_yolov5_weights(dir.path().join("none.pt")).unwrap_err().to_string();
+        assert!(err.contains("none.pt") && err.contains("no such file"), "{err}");
+    }
+}
