@@ -193,4 +193,57 @@ mod tests {
         let err = c.init(&device).load_yolov5_weights(dir.path().join("none.pt")).unwrap_err().to_string();
         assert!(err.contains("none.pt") && err.contains("no such file"), "{err}");
     }
+
+    /// Named f32 tensors of a safetensors file (8-byte little-endian header length, JSON
+    /// header with dtype/shape/data_offsets, then the raw data).
+    fn read_f32_safetensors(path: &std::path::Path) -> Vec<(String, Vec<usize>, Vec<f32>)> {
+        let bytes = std::fs::read(path).unwrap();
+        let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+        let header: serde_json::Map<String, serde_json::Value> =
+            serde_json::from_slice(&bytes[8..8 + n]).unwrap();
+        let data = &bytes[8 + n..];
+        header
+            .into_iter()
+            .filter(|(k, _)| k != "__metadata__")
+            .map(|(k, v)| {
+                assert_eq!(v["dtype"], "F32", "{k}");
+                let shape = v["shape"].as_array().unwrap().iter();
+                let shape: Vec<usize> = shape.map(|d| d.as_u64().unwrap() as usize).collect();
+                let off = v["data_offsets"].as_array().unwrap();
+                let (a, b) = (off[0].as_u64().unwrap() as usize, off[1].as_u64().unwrap() as usize);
+                let values =
+                    data[a..b].chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect();
+                (k, shape, values)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn pytorch_state_dict_gives_pytorch_outputs() {
+        // Fixture from scripts/parity_yolo.py: a PyTorch YOLOv5 graph with the tiny config,
+        // random weights and BN statistics, eval mode, 64 px input.
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/yolo/testdata");
+        let device = Device::flex();
+        let mut model = tiny().init(&device);
+        let report = model.load_yolov5_weights(dir.join("yolo_tiny_state.pt")).unwrap();
+        assert!(report.ignored.iter().all(|k| k.ends_with("num_batches_tracked")));
+        assert!(!report.ignored.is_empty());
+        let io = read_f32_safetensors(&dir.join("yolo_tiny_io.safetensors"));
+        let get = |name: &str| io.iter().find(|(k, _, _)| k == name).unwrap().clone();
+        let (_, shape, x) = get("input");
+        let x = Tensor::<4>::from_data(
+            burn::tensor::TensorData::new(x, [shape[0], shape[1], shape[2], shape[3]]),
+            &device,
+        );
+        let outputs = model.forward(x);
+        for (out, name) in outputs.into_iter().zip(["p3", "p4", "p5"]) {
+            let (_, shape, want) = get(name);
+            assert_eq!(out.dims().to_vec(), shape, "{name}");
+            let got = out.into_data().try_to_vec::<f32>().unwrap();
+            let scale = want.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+            let worst = got.iter().zip(&want).fold(0.0f32, |m, (g, w)| m.max((g - w).abs()));
+            eprintln!("{name}: max |diff| {worst:e}, max |value| {scale}");
+            assert!(worst <= 1e-4 * scale.max(1.0), "{name}: max |diff| {worst} (scale {scale})");
+        }
+    }
 }
