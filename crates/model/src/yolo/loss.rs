@@ -110,6 +110,8 @@ impl YoloLoss {
     }
 
     /// The loss of raw head outputs (each `[N, A, H, W, 5 + C]`, P3 first) against `targets`.
+    /// Targets whose image index or class is outside the batch or the class list take no part
+    /// (the dataset reader and the batcher never produce such rows).
     pub fn forward(&self, outputs: &[Tensor<5>], targets: &[TargetBox]) -> YoloLossOutput {
         let device = outputs[0].device();
         let batch = outputs[0].dims()[0];

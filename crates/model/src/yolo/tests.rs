@@ -90,3 +90,35 @@ fn a_few_adam_steps_on_one_image_reduce_the_loss() {
     assert!(losses.iter().all(|l| l.is_finite()), "{losses:?}");
     assert!(losses[5] < 0.8 * losses[0], "loss did not decrease: {losses:?}");
 }
+
+#[test]
+fn dataset_batcher_model_and_loss_fit_together() {
+    use burn::data::dataloader::batcher::Batcher;
+    // A YOLO-layout folder with one 96×64 image and one box, read, letterboxed, scored.
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    std::fs::write(root.join("classes.txt"), "desk\nchair\n").unwrap();
+    std::fs::create_dir_all(root.join("images")).unwrap();
+    std::fs::create_dir_all(root.join("labels")).unwrap();
+    image::RgbImage::from_fn(96, 64, |x, _| image::Rgb([(x * 2) as u8, 40, 90]))
+        .save(root.join("images/f0.png"))
+        .unwrap();
+    std::fs::write(root.join("labels/f0.txt"), "1 0.5 0.5 0.4 0.5\n").unwrap();
+    let ds = YoloDataset::open(root).unwrap();
+    let mut c = config("yolo-tiny.toml");
+    c.classes = ds.classes().to_vec();
+    c.input_size = 96;
+    let device = Device::flex().autodiff();
+    let batch = DetectionBatcher::new(96).batch(vec![ds.item(0).unwrap()], &device);
+    assert_eq!(batch.images.dims(), [1, 3, 96, 96]);
+    // 96×64 in 96: no scaling, 16 px bars; box height 0.5·64/96.
+    assert!((batch.targets[0].h - 32.0 / 96.0).abs() < 1e-6);
+    let model = c.init(&device);
+    let loss = YoloLoss::new(&c.loss, c.anchor_set(), c.num_classes(), c.input_size);
+    let out = loss.forward(&model.forward(batch.images), &batch.targets);
+    assert!(loss::scalar(&out.box_loss) > 0.0 && loss::scalar(&out.cls_loss) > 0.0);
+    let grads = out.loss.backward();
+    let g = model.detect.m[0].weight.val().grad(&grads).unwrap();
+    let norm: f32 = g.abs().sum().into_scalar();
+    assert!(norm.is_finite() && norm > 0.0);
+}
