@@ -86,6 +86,11 @@ class Detect(nn.Module):
         super().__init__()
         self.no, self.na = nc + 5, 3
         self.m = nn.ModuleList(nn.Conv2d(c, self.no * self.na, 1) for c in ch)
+        # YOLOv5 keeps anchors as a buffer in grid units of each scale (pixels / stride); the
+        # config's anchors are pixels at anchor_reference_size, scaled to the input.
+        scale = SIZE / CFG["anchor_reference_size"]
+        px = torch.tensor(CFG["anchors"]).view(3, 3, 2) * scale
+        self.register_buffer("anchors", px / torch.tensor([8.0, 16.0, 32.0]).view(3, 1, 1))
 
     def forward(self, xs):
         out = []

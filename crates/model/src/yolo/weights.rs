@@ -12,8 +12,10 @@
 use std::path::Path;
 
 use burn::store::{
-    BurnToPyTorchAdapter, ModuleSnapshot, PyTorchToBurnAdapter, PytorchStore, SafetensorsStore,
+    BurnToPyTorchAdapter, ModuleSnapshot, ModuleStore, PyTorchToBurnAdapter, PytorchStore, SafetensorsStore,
 };
+
+use super::anchors::AnchorSet;
 
 use super::error::YoloError;
 use super::model::Yolo;
@@ -60,18 +62,90 @@ fn weights_error(path: &Path, message: impl Into<String>) -> YoloError {
     YoloError::Weights { path: path.into(), message: message.into() }
 }
 
+/// Applies `store` to `model` and checks the result: every tensor of ours loaded with its shape,
+/// nothing unexpected left over, and the file's Detect anchors (if it has them) equal to the
+/// config's.
+fn import<S>(
+    model: &mut Yolo,
+    mut store: S,
+    path: &Path,
+    anchors: &AnchorSet,
+) -> Result<ImportReport, YoloError>
+where
+    S: ModuleStore,
+    S::Error: std::fmt::Display,
+{
+    let result = model.load_from(&mut store).map_err(|e| weights_error(path, e.to_string()))?;
+    if !result.errors.is_empty() {
+        let list: Vec<String> = result.errors.iter().map(|e| e.to_string()).collect();
+        return Err(weights_error(path, format!("tensors do not fit: {}", list.join("; "))));
+    }
+    if !result.missing.is_empty() {
+        let list: Vec<&str> = result.missing.iter().map(|(p, _)| p.as_str()).collect();
+        return Err(weights_error(path, format!("missing tensors: {}", list.join(", "))));
+    }
+    let (ignored, unexpected): (Vec<String>, Vec<String>) =
+        result.unused.into_iter().partition(|k| is_ignorable(k));
+    if !unexpected.is_empty() {
+        return Err(weights_error(path, format!("unexpected tensors: {}", unexpected.join(", "))));
+    }
+    check_anchors(&mut store, path, anchors)?;
+    Ok(ImportReport { applied: result.applied.len(), ignored })
+}
+
+/// YOLOv5 keeps its anchors as the Detect buffer `model.24.anchors`, `[3, 3, 2]` in grid units
+/// of each scale. Weights trained with other anchors would decode to wrong boxes, so a file whose
+/// anchors differ from the config's is refused.
+fn check_anchors<S>(store: &mut S, path: &Path, anchors: &AnchorSet) -> Result<(), YoloError>
+where
+    S: ModuleStore,
+    S::Error: std::fmt::Display,
+{
+    let Some(tensor) = store.get_tensor("detect.anchors").map_err(|e| weights_error(path, e.to_string()))?
+    else {
+        return Ok(());
+    };
+    let values = burn::store::bridge::to_data(tensor)
+        .map_err(|e| weights_error(path, e.to_string()))?
+        .try_into_vec_as::<f32>()
+        .map_err(|e| weights_error(path, format!("model.24.anchors: {e:?}")))?;
+    let levels = anchors.levels();
+    let per = anchors.per_level();
+    let ours: Vec<f32> =
+        (0..levels).flat_map(|l| (0..per).flat_map(move |a| anchors.grid_units(l, a))).collect();
+    let same = values.len() == ours.len()
+        && values.iter().zip(&ours).all(|(f, o)| (f - o).abs() <= 1e-3 * o.abs().max(1.0));
+    if same {
+        Ok(())
+    } else {
+        Err(weights_error(
+            path,
+            format!(
+                "model.24.anchors {values:?} (grid units) differ from the config's {ours:?}; \
+                 set `anchors`, `anchor_reference_size` and `input_size` to the ones the weights \
+                 were trained with"
+            ),
+        ))
+    }
+}
+
 impl Yolo {
-    /// Loads a YOLOv5 state dict (`.safetensors`, `.pt` or `.pth`) into this detector. Every one
-    /// of our tensors must be present with the right shape (so the class count and the model
-    /// size must match the config); anything else in the file is an error too, except BN step
-    /// counters and anchor buffers.
-    pub fn load_yolov5_weights(&mut self, path: impl AsRef<Path>) -> Result<ImportReport, YoloError> {
+    /// Loads a YOLOv5 state dict (`.safetensors`, `.pt` or `.pth`) into this detector built
+    /// with `anchors` ([`YoloConfig::anchor_set`](super::YoloConfig::anchor_set)). Every one of
+    /// our tensors must be present with the right shape (so the class count and the model size
+    /// must match the config), anything else in the file is an error too except BN step
+    /// counters and anchor buffers, and the file's anchors, when present, must be the config's.
+    /// After an error the detector may hold some of the file's tensors: discard it.
+    pub fn load_yolov5_weights(
+        &mut self,
+        path: impl AsRef<Path>,
+        anchors: &AnchorSet,
+    ) -> Result<ImportReport, YoloError> {
         let path = path.as_ref();
         if !path.is_file() {
             return Err(weights_error(path, "no such file"));
         }
-        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
-        let result = match ext {
+        match path.extension().and_then(|e| e.to_str()).unwrap_or("") {
             "safetensors" => {
                 let mut store = SafetensorsStore::from_file(path)
                     .with_from_adapter(PyTorchToBurnAdapter)
@@ -80,7 +154,7 @@ impl Yolo {
                 for (i, ours) in LAYERS {
                     store = store.with_key_remapping(format!(r"^model\.{i}\."), format!("{ours}."));
                 }
-                self.load_from(&mut store).map_err(|e| weights_error(path, e.to_string()))?
+                import(self, store, path, anchors)
             }
             "pt" | "pth" => {
                 let mut store =
@@ -88,29 +162,13 @@ impl Yolo {
                 for (i, ours) in LAYERS {
                     store = store.with_key_remapping(format!(r"^model\.{i}\."), format!("{ours}."));
                 }
-                self.load_from(&mut store).map_err(|e| weights_error(path, e.to_string()))?
+                import(self, store, path, anchors)
             }
-            other => {
-                return Err(weights_error(
-                    path,
-                    format!("unknown weight format `.{other}` (expected .safetensors, .pt or .pth)"),
-                ));
-            }
-        };
-        if !result.errors.is_empty() {
-            let list: Vec<String> = result.errors.iter().map(|e| e.to_string()).collect();
-            return Err(weights_error(path, format!("tensors do not fit: {}", list.join("; "))));
+            other => Err(weights_error(
+                path,
+                format!("unknown weight format `.{other}` (expected .safetensors, .pt or .pth)"),
+            )),
         }
-        if !result.missing.is_empty() {
-            let list: Vec<&str> = result.missing.iter().map(|(p, _)| p.as_str()).collect();
-            return Err(weights_error(path, format!("missing tensors: {}", list.join(", "))));
-        }
-        let (ignored, unexpected): (Vec<String>, Vec<String>) =
-            result.unused.into_iter().partition(|k| is_ignorable(k));
-        if !unexpected.is_empty() {
-            return Err(weights_error(path, format!("unexpected tensors: {}", unexpected.join(", "))));
-        }
-        Ok(ImportReport { applied: result.applied.len(), ignored })
     }
 
     /// Saves the weights as a `.safetensors` state dict in YOLOv5 naming (`model.<i>.…`,
@@ -171,7 +229,7 @@ mod tests {
         assert!(keys.iter().all(|k| k.starts_with("model.")), "{keys:?}");
 
         let mut b = c.init(&device);
-        let report = b.load_yolov5_weights(&file).unwrap();
+        let report = b.load_yolov5_weights(&file, &c.anchor_set()).unwrap();
         assert_eq!(report.applied, keys.len());
         let x = Tensor::<4>::random([1, 3, 64, 64], Distribution::Uniform(0.0, 1.0), &device);
         for (ya, yb) in a.forward(x.clone()).into_iter().zip(b.forward(x)) {
@@ -188,9 +246,13 @@ mod tests {
         tiny().init(&device).save_yolov5_safetensors(&file).unwrap();
         let mut c = tiny();
         c.classes.pop();
-        let err = c.init(&device).load_yolov5_weights(&file).unwrap_err().to_string();
+        let err = c.init(&device).load_yolov5_weights(&file, &c.anchor_set()).unwrap_err().to_string();
         assert!(err.contains("w.safetensors") && err.contains("detect.m.0"), "{err}");
-        let err = c.init(&device).load_yolov5_weights(dir.path().join("none.pt")).unwrap_err().to_string();
+        let err = c
+            .init(&device)
+            .load_yolov5_weights(dir.path().join("none.pt"), &c.anchor_set())
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("none.pt") && err.contains("no such file"), "{err}");
     }
 
@@ -224,10 +286,17 @@ mod tests {
         // random weights and BN statistics, eval mode, 64 px input.
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/yolo/testdata");
         let device = Device::flex();
-        let mut model = tiny().init(&device);
-        let report = model.load_yolov5_weights(dir.join("yolo_tiny_state.pt")).unwrap();
-        assert!(report.ignored.iter().all(|k| k.ends_with("num_batches_tracked")));
-        assert!(!report.ignored.is_empty());
+        let c = tiny();
+        let mut model = c.init(&device);
+        let pt = dir.join("yolo_tiny_state.pt");
+        let report = model.load_yolov5_weights(&pt, &c.anchor_set()).unwrap();
+        assert!(report.ignored.iter().any(|k| k == "detect.anchors"));
+        assert!(report.ignored.iter().any(|k| k.ends_with("num_batches_tracked")));
+        // The fixture's anchors are the config's scaled to 64 px; at 128 px they differ.
+        let mut other = tiny();
+        other.input_size = 128;
+        let err = other.init(&device).load_yolov5_weights(&pt, &other.anchor_set()).unwrap_err().to_string();
+        assert!(err.contains("model.24.anchors") && err.contains("yolo_tiny_state.pt"), "{err}");
         let io = read_f32_safetensors(&dir.join("yolo_tiny_io.safetensors"));
         let get = |name: &str| io.iter().find(|(k, _, _)| k == name).unwrap().clone();
         let (_, shape, x) = get("input");
