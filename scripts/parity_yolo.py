@@ -8,11 +8,13 @@ statistics, and writes, for the tiny config at a 64 px input:
 
   crates/model/src/yolo/testdata/yolo_tiny_state.pt        torch.save(model.state_dict())
   crates/model/src/yolo/testdata/yolo_tiny_io.safetensors  input and the three raw outputs
+  crates/model/src/yolo/testdata/ciou_torchvision.json     CIoU of random boxes (torchvision)
 
 The Rust test `yolo::weights::tests::pytorch_state_dict_gives_pytorch_outputs` loads the .pt
 through burn-store's PytorchStore and compares the outputs (eval mode).
 Usage: python3 scripts/parity_yolo.py  (needs torch and safetensors; an oracle only)
 """
+import json
 import math
 import pathlib
 import tomllib
@@ -155,6 +157,29 @@ def main():
     save_file({"input": x, "p3": p3, "p4": p4, "p5": p5}, str(out / "yolo_tiny_io.safetensors"))
     params = sum(p.numel() for p in model.parameters())
     print(f"tiny: {params} parameters; outputs {list(p3.shape)} {list(p4.shape)} {list(p5.shape)}")
+    ciou_oracle()
+
+
+
+def ciou_oracle():
+    """CIoU of random box pairs from torchvision's `complete_box_iou_loss` (1 − CIoU), an
+    implementation independent of ours: crates/model/src/yolo/testdata/ciou_torchvision.json."""
+    from torchvision.ops import complete_box_iou_loss
+
+    g = torch.Generator().manual_seed(1)
+    n = 64
+    xy = torch.rand(2, n, 2, generator=g) * 10
+    wh = torch.rand(2, n, 2, generator=g) * 6 + 0.1
+    xywh = torch.cat([xy, wh], 2).double()
+    xyxy = torch.cat([xywh[..., :2] - xywh[..., 2:] / 2, xywh[..., :2] + xywh[..., 2:] / 2], 2)
+    ciou = 1.0 - complete_box_iou_loss(xyxy[0], xyxy[1], reduction="none")
+    rows = [
+        {"b1": xywh[0, i].tolist(), "b2": xywh[1, i].tolist(), "ciou": ciou[i].item()}
+        for i in range(n)
+    ]
+    path = ROOT / "crates/model/src/yolo/testdata/ciou_torchvision.json"
+    path.write_text(json.dumps(rows, indent=0) + "\n")
+    print(f"ciou: {n} pairs, range {ciou.min().item():.3f} … {ciou.max().item():.3f}")
 
 
 if __name__ == "__main__":

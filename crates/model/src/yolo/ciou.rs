@@ -83,4 +83,28 @@ mod tests {
         let got = run([0.0, 0.0, 2.0, 2.0], [4.0, 0.0, 2.0, 2.0]);
         assert!((got + 0.4).abs() < 1e-5, "{got}");
     }
+
+    #[test]
+    fn random_boxes_match_torchvision() {
+        // testdata/ciou_torchvision.json: torchvision.ops.complete_box_iou_loss on 64 random
+        // pairs (scripts/parity_yolo.py), an implementation independent of this one.
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/yolo/testdata/ciou_torchvision.json");
+        let rows: Vec<serde_json::Value> =
+            serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let vec4 = |v: &serde_json::Value| -> [f32; 4] {
+            let a = v.as_array().unwrap();
+            std::array::from_fn(|i| a[i].as_f64().unwrap() as f32)
+        };
+        let device = Device::flex();
+        let rows4 = |key: &str| -> Tensor<2> {
+            let flat: Vec<f32> = rows.iter().flat_map(|r| vec4(&r[key])).collect();
+            Tensor::from_data(burn::tensor::TensorData::new(flat, [rows.len(), 4]), &device)
+        };
+        let got = ciou(rows4("b1"), rows4("b2")).into_data().try_to_vec::<f32>().unwrap();
+        for (g, r) in got.iter().zip(&rows) {
+            let want = r["ciou"].as_f64().unwrap() as f32;
+            assert!((g - want).abs() < 1e-5, "{g} vs {want} for {r}");
+        }
+    }
 }
