@@ -158,6 +158,7 @@ def main():
     params = sum(p.numel() for p in model.parameters())
     print(f"tiny: {params} parameters; outputs {list(p3.shape)} {list(p4.shape)} {list(p5.shape)}")
     ciou_oracle()
+    nms_oracle()
 
 
 
@@ -180,6 +181,31 @@ def ciou_oracle():
     path = ROOT / "crates/model/src/yolo/testdata/ciou_torchvision.json"
     path.write_text(json.dumps(rows, indent=0) + "\n")
     print(f"ciou: {n} pairs, range {ciou.min().item():.3f} … {ciou.max().item():.3f}")
+
+
+def nms_oracle():
+    """Class-aware NMS of random boxes from torchvision's `batched_nms` (IoU 0.45):
+    crates/model/src/yolo/testdata/nms_torchvision.json (kept indices, highest score first)."""
+    from torchvision.ops import batched_nms
+
+    g = torch.Generator().manual_seed(2)
+    n = 200
+    xy = torch.rand(n, 2, generator=g) * 40
+    wh = torch.rand(n, 2, generator=g) * 30 + 10
+    boxes = torch.cat([xy, xy + wh], 1)
+    scores = torch.rand(n, generator=g)
+    classes = torch.randint(0, 4, (n,), generator=g)
+    keep = batched_nms(boxes.double(), scores.double(), classes, 0.45)
+    data = {
+        "boxes": boxes.tolist(),
+        "scores": scores.tolist(),
+        "classes": classes.tolist(),
+        "iou_threshold": 0.45,
+        "keep": keep.tolist(),
+    }
+    path = ROOT / "crates/model/src/yolo/testdata/nms_torchvision.json"
+    path.write_text(json.dumps(data) + "\n")
+    print(f"nms: {n} boxes, 4 classes, {len(keep)} kept")
 
 
 if __name__ == "__main__":

@@ -113,4 +113,35 @@ mod tests {
             (0..10).map(|i| det([i as f32 * 20.0, 0.0, i as f32 * 20.0 + 10.0, 10.0], 0.5, 0)).collect();
         assert_eq!(nms(boxes, &NmsConfig::new().with_max_detections(4)).len(), 4);
     }
+
+    #[test]
+    fn random_boxes_match_torchvision_batched_nms() {
+        // testdata/nms_torchvision.json: torchvision.ops.batched_nms (class-aware) on 200 random
+        // boxes of 4 classes (scripts/parity_yolo.py).
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/yolo/testdata/nms_torchvision.json");
+        let data: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let f = |v: &serde_json::Value| v.as_f64().unwrap() as f32;
+        let candidates: Vec<Detection> = data["boxes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(data["scores"].as_array().unwrap())
+            .zip(data["classes"].as_array().unwrap())
+            .map(|((b, s), c)| {
+                let b = b.as_array().unwrap();
+                det([f(&b[0]), f(&b[1]), f(&b[2]), f(&b[3])], f(s), c.as_u64().unwrap() as usize)
+            })
+            .collect();
+        let config = NmsConfig::new().with_iou_threshold(f(&data["iou_threshold"])).with_max_detections(1000);
+        let kept = nms(candidates.clone(), &config);
+        let want: Vec<Detection> = data["keep"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|i| candidates[i.as_u64().unwrap() as usize])
+            .collect();
+        assert_eq!(kept.len(), want.len());
+        assert_eq!(kept, want);
+    }
 }
