@@ -12,7 +12,8 @@ statistics, and writes, for the tiny config at a 64 px input:
 
 The Rust test `yolo::weights::tests::pytorch_state_dict_gives_pytorch_outputs` loads the .pt
 through burn-store's PytorchStore and compares the outputs (eval mode).
-Usage: python3 scripts/parity_yolo.py  (needs torch and safetensors; an oracle only)
+Usage: python3 scripts/parity_yolo.py  (needs torch, torchvision and safetensors from PyPI; an
+oracle only, run by hand: its outputs are committed and the Rust tests read them)
 """
 import json
 import math
