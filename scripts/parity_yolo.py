@@ -9,6 +9,7 @@ statistics, and writes, for the tiny config at a 64 px input:
   crates/model/src/yolo/testdata/yolo_tiny_state.pt        torch.save(model.state_dict())
   crates/model/src/yolo/testdata/yolo_tiny_io.safetensors  input and the three raw outputs
   crates/model/src/yolo/testdata/ciou_torchvision.json     CIoU of random boxes (torchvision)
+  crates/model/src/yolo/testdata/nms_torchvision.json      batched_nms of random boxes (torchvision)
 
 The Rust test `yolo::weights::tests::pytorch_state_dict_gives_pytorch_outputs` loads the .pt
 through burn-store's PytorchStore and compares the outputs (eval mode).
