@@ -11,6 +11,7 @@ pub mod material;
 pub mod params;
 pub mod resnet;
 pub mod summary;
+pub mod yolo;
 
 pub use backend::BackendKind;
 pub use error::{ModelError, Result};
