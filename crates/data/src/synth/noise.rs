@@ -172,6 +172,7 @@ fn measure_depth(
 mod tests {
     use super::*;
     use crate::synth::config::SynthConfig;
+    use crate::taxonomy::Material;
 
     #[test]
     fn sigma_and_quantisation_follow_the_model() {
@@ -184,6 +185,82 @@ mod tests {
         assert!((step(1.0) - 0.0029).abs() < 3e-4 && (step(3.0) - 0.026).abs() < 3e-3);
         let q = quantise_disparity(&cfg, 1.2345);
         assert!((q - 1.2345).abs() < step(1.3) && quantise_disparity(&cfg, q) == q);
+    }
+
+    /// Two boxes of different materials side by side, 0.8 m in front of the camera; returns per
+    /// box the fraction of pixels without depth and the std of measured − true depth.
+    fn two_boxes(a: Material, b: Material) -> [(f64, f64); 2] {
+        use crate::synth::geometry::{Aabb, Shape, V3};
+        use crate::synth::materials::{TextureLibrary, object_appearance, surface_appearance};
+        use crate::synth::render::render;
+        use crate::synth::scene::SceneObject;
+        use crate::synth::world::{pose_looking_at, stream};
+        let cfg = SynthConfig::default_config().unwrap();
+        let mut cfg = cfg;
+        cfg.textures.use_gimp = false;
+        let lib = TextureLibrary::load(&cfg);
+        let mut rng = stream(1, 1);
+        let mut objects = Vec::new();
+        for (k, m) in [a, b].into_iter().enumerate() {
+            let shape = Shape::Box {
+                c: V3::new(2.0, 1.75 + 0.5 * k as f64, 1.0),
+                half: V3::new(0.02, 0.2, 0.2),
+                yaw: 0.0,
+            };
+            let mut look = object_appearance(&cfg, &lib, m, &mut rng);
+            look.albedo = crate::synth::textures::Albedo::Procedural {
+                kind: look.kind,
+                colour: [0.5, 0.5, 0.5],
+                tile_m: 0.2,
+                offset: [0.0; 2],
+                seed: 1,
+            };
+            objects.push(SceneObject {
+                id: k as u16 + 1,
+                class: "box".into(),
+                material: m,
+                parts: vec![shape],
+                aabb: shape.aabb(),
+                look,
+            });
+        }
+        let scene = Scene {
+            room: Aabb { min: V3::zeros(), max: V3::new(4.0, 4.0, 3.0) },
+            objects,
+            floor: surface_appearance(&cfg.room.floor, &lib, &mut rng),
+            walls: surface_appearance(&cfg.room.walls, &lib, &mut rng),
+            ceiling: surface_appearance(&cfg.room.ceiling, &lib, &mut rng),
+            lights: vec![V3::new(1.0, 2.0, 2.9)],
+        };
+        let cam =
+            Camera { fx: 300.0, fy: 300.0, cx: 79.5, cy: 59.5, width: 160, height: 120, depth_scale: 5000.0 };
+        let pose = pose_looking_at(V3::new(1.18, 2.0, 1.0), V3::new(2.0, 2.0, 1.0));
+        let r = render(&scene, &cfg.render, &cam, &pose, [0, 0, 160, 120]);
+        let m = measure(&r, &scene, &cfg.sensor, &cam, 1.0, 9);
+        [1u16, 2].map(|id| {
+            let (mut n, mut holes, mut res) = (0usize, 0usize, Vec::new());
+            for (p, z) in r.pixels.iter().zip(&m.depth) {
+                if p.instance != id {
+                    continue;
+                }
+                n += 1;
+                if *z == 0.0 { holes += 1 } else { res.push(*z as f64 - p.depth as f64) }
+            }
+            assert!(n > 500, "{n} pixels of box {id}");
+            let mean = res.iter().sum::<f64>() / res.len().max(1) as f64;
+            let sd = (res.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / res.len().max(1) as f64).sqrt();
+            (holes as f64 / n as f64, sd)
+        })
+    }
+
+    /// Depth carries material evidence: glass drops out where plastic does not; sponge is
+    /// rougher than metal.
+    #[test]
+    fn depth_statistics_differ_by_material() {
+        let [glass, plastic] = two_boxes(Material::Glass, Material::Plastic);
+        assert!(glass.0 > 0.2 && plastic.0 < 0.05, "holes: glass {} plastic {}", glass.0, plastic.0);
+        let [sponge, metal] = two_boxes(Material::Sponge, Material::Metal);
+        assert!(sponge.1 > 1.3 * metal.1, "roughness: sponge {} metal {}", sponge.1, metal.1);
     }
 
     #[test]

@@ -411,3 +411,66 @@ pub fn generate_scene(
     }
     scene
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::world::{crop_room, sequence_world};
+
+    fn small() -> SynthConfig {
+        SynthConfig::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/synth/small.toml"),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn rooms_hold_the_configured_objects_without_overlaps_or_cameras_inside() {
+        let cfg = small();
+        let lib = TextureLibrary::load(&cfg);
+        let mut materials_of: std::collections::BTreeMap<String, std::collections::BTreeSet<Material>> =
+            Default::default();
+        for seed in 0..4 {
+            let w = sequence_world(&cfg, &lib, seed, None).unwrap();
+            let s = &w.scene;
+            let n_tables = s.objects.iter().filter(|o| o.class == "desk").count();
+            let others = s.objects.len() - n_tables;
+            assert!(
+                n_tables >= 1 && (cfg.room.objects[0]..=cfg.room.objects[1]).contains(&others),
+                "{others} objects"
+            );
+            for o in &s.objects {
+                assert!(
+                    s.room.grow(1e-9).contains(&o.aabb.min) && s.room.grow(1e-9).contains(&o.aabb.max),
+                    "{} leaves the room",
+                    o.class
+                );
+                materials_of.entry(o.class.clone()).or_default().insert(o.material);
+            }
+            for p in &w.poses {
+                let c = p.pose.translation.vector;
+                assert!(s.room.contains(&c));
+                assert!(!s.objects.iter().any(|o| o.aabb.contains(&c)), "camera inside an object");
+            }
+            // Floor objects do not overlap each other (tables and table-top objects aside).
+            let floor: Vec<&SceneObject> = s
+                .objects
+                .iter()
+                .filter(|o| o.aabb.min.z < 1e-9 && o.class != "mat" && o.class != "door")
+                .collect();
+            for (a, oa) in floor.iter().enumerate() {
+                for ob in &floor[a + 1..] {
+                    assert!(!oa.aabb.overlaps_xy(&ob.aabb), "{} overlaps {}", oa.class, ob.class);
+                }
+            }
+            let c = crop_room(&cfg, &lib, seed, 0);
+            for o in &c.objects {
+                materials_of.entry(o.class.clone()).or_default().insert(o.material);
+            }
+        }
+        // The same class in different materials, different classes in the same material (paper §IV).
+        assert!(materials_of.get("chair").is_some_and(|m| m.len() >= 2), "{materials_of:?}");
+        let wood_classes = materials_of.values().filter(|m| m.contains(&Material::Wood)).count();
+        assert!(wood_classes >= 2);
+    }
+}

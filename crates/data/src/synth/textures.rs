@@ -239,7 +239,11 @@ pub fn relief(kind: Procedural, u: f64, v: f64, amplitude: f64, period: f64, see
             Procedural::Cloth => {
                 (pu * TAU).sin() * (pv * TAU).sin() + 0.5 * (fbm(u * 8.0, v * 8.0, 2, seed) as f64 - 0.5)
             }
-            Procedural::Sponge => 2.0 * (fbm(pu, pv, 3, seed) as f64 - 0.5),
+            // Open pores: the sensor sees into them (a full amplitude deeper), the rest is bumpy.
+            Procedural::Sponge => {
+                let pore = fbm(pu, pv, 3, seed) as f64;
+                if pore < 0.42 { 1.0 } else { 0.6 * (pore - 0.6) / 0.2 }
+            }
             _ => 2.0 * (value_noise(pu, pv, seed) as f64 - 0.5),
         }
 }

@@ -152,3 +152,73 @@ pub fn shoot(cfg: &SynthConfig, scene: &Scene, plan: &ViewPlan, seed: u64) -> Op
         centroid: [sx / pixels as f64, sy / pixels as f64],
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::materials::TextureLibrary;
+    use crate::synth::world::{crop_room, stream};
+
+    fn small() -> SynthConfig {
+        SynthConfig::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/synth/small.toml"),
+        )
+        .unwrap()
+    }
+
+    /// A crop back-projected exactly as Washington's depthToCloud.m does (1-based pixels, centre
+    /// (w/2, h/2), `loc` = 1-based top-left) lands on the object's surface.
+    #[test]
+    fn depth_to_cloud_of_a_crop_lands_on_the_object() {
+        let cfg = small();
+        let lib = TextureLibrary::load(&cfg);
+        let scene = crop_room(&cfg, &lib, 4, 0);
+        let cam = view_camera(&cfg);
+        let mut rng = stream(4, 77);
+        let mut checked = 0;
+        for i in 0..scene.objects.len().min(6) {
+            for plan in plan_views(&cfg, &scene, i, &mut rng).into_iter().take(2) {
+                let Some(view) = shoot(&cfg, &scene, &plan, 1) else { continue };
+                let loc = [view.crop[0] + 1, view.crop[1] + 1];
+                for v in 1..=(view.crop[3] - view.crop[1]) {
+                    for u in 1..=(view.crop[2] - view.crop[0]) {
+                        let (x, y) = (u + loc[0] - 2, v + loc[1] - 2);
+                        let px = view.rendered.at(x, y);
+                        if px.instance != scene.objects[i].id || px.depth <= 0.0 {
+                            continue;
+                        }
+                        let z = px.depth as f64;
+                        let cx1 = cam.width as f64 / 2.0;
+                        let cy1 = cam.height as f64 / 2.0;
+                        let pc = Point3::new(
+                            (u as f64 + loc[0] as f64 - 1.0 - cx1) * z / cam.fx,
+                            (v as f64 + loc[1] as f64 - 1.0 - cy1) * z / cam.fy,
+                            z,
+                        );
+                        let pw = plan.pose * pc;
+                        let d = scene.objects[i].surface_distance(&V3::new(pw.x, pw.y, pw.z));
+                        assert!(d < 1e-3, "object {i} view {}/{}: {d} m off", plan.video, plan.frame);
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked > 200, "{checked}");
+    }
+
+    #[test]
+    fn views_use_washington_videos_and_stay_in_the_room() {
+        let cfg = small();
+        let scene = crop_room(&cfg, &TextureLibrary::load(&cfg), 2, 1);
+        let mut rng = stream(2, 5);
+        let plans: Vec<ViewPlan> =
+            (0..scene.objects.len()).flat_map(|i| plan_views(&cfg, &scene, i, &mut rng)).collect();
+        assert!(!plans.is_empty());
+        for p in &plans {
+            assert!(VIDEO_IDS.contains(&p.video) && p.frame >= 1);
+            assert!(scene.room.contains(&p.pose.translation.vector));
+            assert!(p.window[2] <= cfg.washington.width && p.window[3] <= cfg.washington.height);
+        }
+        assert!(plans.iter().any(|p| p.video == 4), "video 4 (the third elevation) exists, 3 does not");
+    }
+}
