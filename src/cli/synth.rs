@@ -27,7 +27,7 @@ pub struct SynthArgs {
     /// Parts to write, comma-separated: sequence, crops (Washington + MINC), yolo.
     #[arg(long, default_value = "sequence,crops,yolo", value_delimiter = ',')]
     pub parts: Vec<String>,
-    /// Also write a contact sheet PNG of the sequence (RGB | depth | labels).
+    /// Also write a contact sheet PNG of the sequence: four frames, RGB | depth | labels, 256 px wide each.
     #[arg(long)]
     pub contact_sheet: Option<PathBuf>,
     /// Print the run's figures as one JSON object.
@@ -87,7 +87,7 @@ pub fn run(a: SynthArgs) -> anyhow::Result<()> {
         b.finish();
     }
     if let Some(sheet) = &a.contact_sheet {
-        write_contact_sheet(&a.out.join("sequence"), sheet, 4, 320)?;
+        write_contact_sheet(&a.out.join("sequence"), sheet, 4, 256)?;
     }
     let frames = summary.sequence.as_ref().map(|s| s.frames).unwrap_or(0);
     let ms_per_frame = if frames > 0 { summary.sequence_wall_s * 1000.0 / frames as f64 } else { 0.0 };

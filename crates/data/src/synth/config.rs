@@ -202,7 +202,8 @@ pub struct YoloConfig {
     pub views_per_room: usize,
     /// Fraction of views in `val`.
     pub val_fraction: f64,
-    /// Boxes smaller than this (pixels of visible mask) are not labelled.
+    /// Boxes with fewer visible mask pixels are not labelled (YOLO labels and the sequence's
+    /// `detections.jsonl`).
     pub min_pixels: usize,
 }
 
