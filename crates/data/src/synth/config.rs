@@ -144,6 +144,9 @@ pub struct SensorConfig {
     pub dark_dropout: f64,
     /// Surfaces seen at grazing angles (cos θ below this) drop out.
     pub grazing_cos: f64,
+    /// Offset (m) of the IR projector along the camera's +x axis: surfaces it cannot light (the
+    /// shadow beside the left edge of every foreground object) have no depth. 0 disables.
+    pub projector_baseline_m: f64,
     /// Colour sensor: read noise σ (of full scale), shot-noise gain, vignetting strength.
     pub read_noise: f64,
     pub shot_noise: f64,

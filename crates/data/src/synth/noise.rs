@@ -113,6 +113,9 @@ fn measure_depth(
         return 0.0;
     }
     let look = if p.object > 0 { Some(&scene.objects[p.object as usize - 1].look) } else { None };
+    if p.projector_shadow {
+        return 0.0;
+    }
     // Transparent surfaces: the sensor drops out or sees what is behind.
     if let Some(l) = look
         && l.see_through > 0.0

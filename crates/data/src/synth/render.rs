@@ -36,6 +36,8 @@ pub struct PixelTruth {
     pub instance: u16,
     /// Object index + 1 (0 for the room structure), for appearance lookups.
     pub object: u16,
+    /// The surface lies in the IR projector's shadow (no depth on a structured-light sensor).
+    pub projector_shadow: bool,
 }
 
 /// A rendered window.
@@ -74,7 +76,22 @@ pub fn render(
     pose: &Isometry3<f64>,
     window: Window,
 ) -> Rendered {
+    render_with_projector(scene, rc, cam, pose, window, 0.0)
+}
+
+/// As [`render`], also testing each surface point against an IR projector `baseline` metres
+/// along the camera's +x axis (0 = no projector test).
+pub fn render_with_projector(
+    scene: &Scene,
+    rc: &RenderConfig,
+    cam: &Camera,
+    pose: &Isometry3<f64>,
+    window: Window,
+    baseline: f64,
+) -> Rendered {
     let [x0, y0, x1, y1] = window;
+    let projector =
+        (baseline != 0.0).then(|| pose.translation.vector + pose.rotation * V3::new(baseline, 0.0, 0.0));
     let rows: Vec<Vec<PixelTruth>> = (y0..y1)
         .into_par_iter()
         .map(|v| {
@@ -83,7 +100,18 @@ pub fn render(
                     let dc =
                         V3::new((u as f64 - cam.cx) / cam.fx, (v as f64 - cam.cy) / cam.fy, 1.0).normalize();
                     let ray = Ray { o: pose.translation.vector, d: pose.rotation * dc };
-                    pixel(scene, rc, &ray, dc.z)
+                    let mut px = pixel(scene, rc, &ray, dc.z);
+                    if let Some(pr) = projector
+                        && px.depth > 0.0
+                    {
+                        let p = ray.o + ray.d * (px.depth as f64 / dc.z);
+                        let to = pr - p;
+                        let dist = to.norm();
+                        let d = to / dist;
+                        // Start a little towards the projector so the surface does not shadow itself.
+                        px.projector_shadow = scene.occluded(&Ray { o: p + d * 1e-4, d }, dist);
+                    }
+                    px
                 })
                 .collect()
         })
@@ -168,4 +196,60 @@ fn shade(
     let highlight =
         if look.specular > 0.3 { (n.dot(&view).max(0.0) as f32).powf(look.shininess) } else { 0.0 };
     (out, albedo, highlight)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::config::SynthConfig;
+    use crate::synth::geometry::{Aabb, Shape};
+    use crate::synth::materials::{TextureLibrary, object_appearance, surface_appearance};
+    use crate::synth::scene::SceneObject;
+    use crate::synth::world::{pose_looking_at, stream};
+    use crate::taxonomy::Material;
+
+    /// A post 0.5 m in front of a wall: the projector (to the camera's right) leaves a shadow
+    /// band on the wall beside the post's left edge only.
+    #[test]
+    fn projector_shadow_falls_left_of_foreground_objects() {
+        let mut cfg = SynthConfig::default_config().unwrap();
+        cfg.textures.use_gimp = false;
+        let lib = TextureLibrary::load(&cfg);
+        let mut rng = stream(2, 2);
+        let post = Shape::Box { c: V3::new(2.5, 2.0, 1.0), half: V3::new(0.05, 0.05, 1.0), yaw: 0.0 };
+        let look = object_appearance(&cfg, &lib, Material::Wood, &mut rng);
+        let scene = Scene {
+            room: Aabb { min: V3::zeros(), max: V3::new(3.0, 4.0, 3.0) },
+            objects: vec![SceneObject {
+                id: 1,
+                class: "post".into(),
+                material: Material::Wood,
+                parts: vec![post],
+                aabb: post.aabb(),
+                look,
+            }],
+            floor: surface_appearance(&cfg.room.floor, &lib, &mut rng),
+            walls: surface_appearance(&cfg.room.walls, &lib, &mut rng),
+            ceiling: surface_appearance(&cfg.room.ceiling, &lib, &mut rng),
+            lights: vec![V3::new(1.5, 2.0, 2.9)],
+        };
+        let cam =
+            Camera { fx: 200.0, fy: 200.0, cx: 79.5, cy: 59.5, width: 160, height: 120, depth_scale: 5000.0 };
+        let pose = pose_looking_at(V3::new(1.0, 2.0, 1.0), V3::new(3.0, 2.0, 1.0));
+        let r = render_with_projector(&scene, &cfg.render, &cam, &pose, [0, 0, 160, 120], 0.075);
+        let row = 60;
+        let cols: Vec<u32> = (0..160).filter(|&u| r.at(u, row).instance == 1).collect();
+        let (first, last) = (cols[0], *cols.last().unwrap());
+        let shadow = |range: std::ops::Range<u32>| range.filter(|&u| r.at(u, row).projector_shadow).count();
+        assert!(shadow(first.saturating_sub(12)..first) >= 3, "no shadow left of the post");
+        assert_eq!(shadow(last + 1..(last + 13).min(160)), 0, "shadow right of the post");
+        assert_eq!(
+            render(&scene, &cfg.render, &cam, &pose, [0, 0, 160, 120])
+                .pixels
+                .iter()
+                .filter(|p| p.projector_shadow)
+                .count(),
+            0
+        );
+    }
 }

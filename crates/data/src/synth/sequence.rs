@@ -18,7 +18,7 @@ use crate::fsutil::write_atomic;
 use crate::image_io::write_png_nosync as write_png;
 use crate::synth::config::SynthConfig;
 use crate::synth::noise::measure;
-use crate::synth::render::{Rendered, render};
+use crate::synth::render::{Rendered, render_with_projector};
 use crate::synth::scene::Scene;
 use crate::synth::world::{SEQUENCE_NOISE, SequenceWorld, stream};
 use crate::taxonomy::Material;
@@ -118,7 +118,14 @@ pub fn write_sequence(
         .par_iter()
         .enumerate()
         .map(|(k, sp)| {
-            let r = render(scene, &cfg.render, &cam, &sp.pose, [0, 0, cam.width, cam.height]);
+            let r = render_with_projector(
+                scene,
+                &cfg.render,
+                &cam,
+                &sp.pose,
+                [0, 0, cam.width, cam.height],
+                cfg.sensor.projector_baseline_m,
+            );
             let m = measure(
                 &r,
                 scene,

@@ -11,7 +11,7 @@ use crate::frame::Camera;
 use crate::synth::config::SynthConfig;
 use crate::synth::geometry::V3;
 use crate::synth::noise::{Measured, measure};
-use crate::synth::render::{Rendered, Window, render};
+use crate::synth::render::{Rendered, Window, render_with_projector};
 use crate::synth::scene::Scene;
 use crate::synth::world::{camera_free, pose_looking_at};
 
@@ -117,7 +117,14 @@ pub struct ObjectView {
 /// Renders a planned view; `None` when fewer than `washington.min_pixels` object pixels are visible.
 pub fn shoot(cfg: &SynthConfig, scene: &Scene, plan: &ViewPlan, seed: u64) -> Option<ObjectView> {
     let cam = view_camera(cfg);
-    let rendered = render(scene, &cfg.render, &cam, &plan.pose, plan.window);
+    let rendered = render_with_projector(
+        scene,
+        &cfg.render,
+        &cam,
+        &plan.pose,
+        plan.window,
+        cfg.sensor.projector_baseline_m,
+    );
     let id = scene.objects[plan.object].id;
     let mask: Vec<bool> = rendered.pixels.iter().map(|p| p.instance == id).collect();
     let pixels = mask.iter().filter(|m| **m).count();

@@ -20,7 +20,7 @@ use crate::synth::config::SynthConfig;
 use crate::synth::geometry::V3;
 use crate::synth::materials::TextureLibrary;
 use crate::synth::noise::measure;
-use crate::synth::render::render;
+use crate::synth::render::render_with_projector;
 use crate::synth::sequence::instance_boxes;
 use crate::synth::world::{camera_free, crop_room, pose_looking_at, stream};
 
@@ -75,7 +75,14 @@ pub fn write_yolo(
         .par_iter()
         .map(|(r, k, pose, val)| {
             let scene = &rooms[*r];
-            let rendered = render(scene, &cfg.render, &cam, pose, [0, 0, cam.width, cam.height]);
+            let rendered = render_with_projector(
+                scene,
+                &cfg.render,
+                &cam,
+                pose,
+                [0, 0, cam.width, cam.height],
+                cfg.sensor.projector_baseline_m,
+            );
             let m = measure(
                 &rendered,
                 scene,
