@@ -8,6 +8,7 @@ use std::sync::Mutex;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use matmap_data::synth::contact::write_contact_sheet;
+use matmap_data::synth::rosbag::BagCompression;
 use matmap_data::synth::{SynthConfig, SynthOptions, synthesize};
 
 #[derive(Args, Debug)]
@@ -27,6 +28,10 @@ pub struct SynthArgs {
     /// Parts to write, comma-separated: sequence, crops (Washington + MINC), yolo.
     #[arg(long, default_value = "sequence,crops,yolo", value_delimiter = ',')]
     pub parts: Vec<String>,
+    /// Also write the sequence as DIR/sequence.bag (ROS1; rgb8, 32FC1 depth, CameraInfo) with
+    /// this chunk compression: none, lz4 or bz2.
+    #[arg(long)]
+    pub bag: Option<String>,
     /// Also write a contact sheet PNG of the sequence: four frames, RGB | depth | labels, 256 px wide each.
     #[arg(long)]
     pub contact_sheet: Option<PathBuf>,
@@ -49,6 +54,11 @@ pub fn run(a: SynthArgs) -> anyhow::Result<()> {
     if a.contact_sheet.is_some() && !has("sequence") {
         anyhow::bail!("--contact-sheet needs the sequence part");
     }
+    let bag =
+        a.bag.as_deref().map(BagCompression::parse).transpose().map_err(|e| anyhow::anyhow!("--bag: {e}"))?;
+    if bag.is_some() && !has("sequence") {
+        anyhow::bail!("--bag needs the sequence part");
+    }
     let opts = SynthOptions {
         out: a.out.clone(),
         seed: a.seed.unwrap_or(cfg.seed),
@@ -56,6 +66,7 @@ pub fn run(a: SynthArgs) -> anyhow::Result<()> {
         sequence: has("sequence"),
         crops: has("crops"),
         yolo: has("yolo"),
+        bag,
     };
     let terminal = std::io::stderr().is_terminal();
     let bar: Mutex<Option<(String, ProgressBar)>> = Mutex::new(None);
@@ -106,6 +117,9 @@ pub fn run(a: SynthArgs) -> anyhow::Result<()> {
                 summary.sequence_wall_s,
                 a.out.join("sequence").display()
             );
+        }
+        if let Some(n) = summary.bag_frames {
+            println!("bag: {n} frames → {}", a.out.join("sequence.bag").display());
         }
         if let Some(c) = &summary.crops {
             let patches: usize = c.minc.values().sum();

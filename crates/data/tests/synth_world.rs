@@ -43,6 +43,7 @@ fn opts(out: &Path, seed: u64, parts: [bool; 3]) -> SynthOptions {
         sequence: parts[0],
         crops: parts[1],
         yolo: parts[2],
+        bag: None,
     }
 }
 
@@ -404,4 +405,75 @@ fn contact_sheet_reads_the_sequence_back() {
     let sheet = matmap_data::synth::contact::contact_sheet(&dir.path().join("sequence"), 2, 64).unwrap();
     assert_eq!(sheet.width(), 3 * 64 + 16);
     assert_eq!(sheet.height(), 2 * (48 + 4) + 4);
+}
+
+/// One bag record: op, header fields, data.
+type BagRecord = (u8, BTreeMap<String, Vec<u8>>, Vec<u8>);
+
+/// Walks a bag's records.
+fn bag_records(bytes: &[u8], mut pos: usize, end: usize) -> Vec<BagRecord> {
+    let u32_at = |b: &[u8], p: usize| u32::from_le_bytes(b[p..p + 4].try_into().unwrap()) as usize;
+    let mut out = Vec::new();
+    while pos < end {
+        let hl = u32_at(bytes, pos);
+        let header = &bytes[pos + 4..pos + 4 + hl];
+        let dl = u32_at(bytes, pos + 4 + hl);
+        let data = bytes[pos + 8 + hl..pos + 8 + hl + dl].to_vec();
+        let mut fields = BTreeMap::new();
+        let mut q = 0;
+        while q < header.len() {
+            let fl = u32_at(header, q);
+            let f = &header[q + 4..q + 4 + fl];
+            let eq = f.iter().position(|&c| c == b'=').unwrap();
+            fields.insert(String::from_utf8(f[..eq].to_vec()).unwrap(), f[eq + 1..].to_vec());
+            q += 4 + fl;
+        }
+        out.push((fields["op"][0], fields, data));
+        pos += 8 + hl + dl;
+    }
+    out
+}
+
+#[test]
+fn bag_of_the_sequence_has_indexed_chunks_of_images_and_camera_info() {
+    let cfg = tiny();
+    let dir = tempfile::tempdir().unwrap();
+    let mut o = opts(dir.path(), 6, [true, false, false]);
+    o.bag = Some(matmap_data::synth::rosbag::BagCompression::Lz4);
+    let s = synthesize(&cfg, &o, &quiet).unwrap();
+    assert_eq!(s.bag_frames, Some(3));
+    let bytes = std::fs::read(dir.path().join("sequence.bag")).unwrap();
+    assert_eq!(&bytes[..13], b"#ROSBAG V2.0\n");
+    let head = &bag_records(&bytes, 13, 13 + 4096)[0];
+    assert_eq!(head.0, 0x03);
+    let index_pos = u64::from_le_bytes(head.1["index_pos"].clone().try_into().unwrap()) as usize;
+    let chunk_count = u32::from_le_bytes(head.1["chunk_count"].clone().try_into().unwrap());
+    assert_eq!((chunk_count, u32::from_le_bytes(head.1["conn_count"].clone().try_into().unwrap())), (3, 3));
+    let body = bag_records(&bytes, 13 + 4096, index_pos);
+    let chunks: Vec<_> = body.iter().filter(|r| r.0 == 0x05).collect();
+    assert_eq!(chunks.len(), 3);
+    assert_eq!(body.iter().filter(|r| r.0 == 0x04).count(), 9);
+    let mut messages = 0;
+    for c in &chunks {
+        assert_eq!(c.1["compression"], b"lz4");
+        let mut raw = Vec::new();
+        std::io::Read::read_to_end(&mut lz4_flex::frame::FrameDecoder::new(&c.2[..]), &mut raw).unwrap();
+        assert_eq!(raw.len(), u32::from_le_bytes(c.1["size"].clone().try_into().unwrap()) as usize);
+        let recs = bag_records(&raw, 0, raw.len());
+        for r in recs.iter().filter(|r| r.0 == 0x02) {
+            // Image: header(seq, stamp, frame_id) then height, width.
+            let conn = u32::from_le_bytes(r.1["conn"].clone().try_into().unwrap());
+            let fl = u32::from_le_bytes(r.2[12..16].try_into().unwrap()) as usize;
+            let (h, w) = (
+                u32::from_le_bytes(r.2[16 + fl..20 + fl].try_into().unwrap()),
+                u32::from_le_bytes(r.2[20 + fl..24 + fl].try_into().unwrap()),
+            );
+            assert_eq!((w, h), (cfg.camera.width, cfg.camera.height), "connection {conn}");
+            messages += 1;
+        }
+    }
+    assert_eq!(messages, 9);
+    let tail = bag_records(&bytes, index_pos, bytes.len());
+    assert_eq!(tail.iter().filter(|r| r.0 == 0x07).count(), 3);
+    assert_eq!(tail.iter().filter(|r| r.0 == 0x06).count(), 3);
 }

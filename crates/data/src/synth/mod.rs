@@ -1,7 +1,8 @@
 //! The synthetic RGB-D world with exact ground truth (`matmap synth`, issue 3): rooms generated
 //! from a seed and a config, a CPU ray caster with per-material reflectance, a Kinect-like depth
 //! sensor model, generated or replayed camera paths, and writers for the formats of SPEC §5 (TUM
-//! sequence with labels/instances/objects/detections, Washington crops, MINC patches, YOLO text).
+//! sequence with labels/instances/objects/detections, Washington crops, MINC patches, YOLO text,
+//! and a ROS1 bag of the sequence).
 //!
 //! Same seed and config give byte-identical files: every random choice draws from a stream keyed
 //! by (seed, purpose, item), never from thread order.
@@ -15,6 +16,7 @@ pub mod minc;
 pub mod noise;
 pub mod path;
 pub mod render;
+pub mod rosbag;
 pub mod scene;
 pub mod sequence;
 pub mod textures;
@@ -44,6 +46,8 @@ pub struct SynthOptions {
     pub sequence: bool,
     pub crops: bool,
     pub yolo: bool,
+    /// Also write the sequence as `sequence.bag` (ROS1, TUM bag topics) with this chunk compression.
+    pub bag: Option<rosbag::BagCompression>,
 }
 
 /// Figures of a run (also written, without timings, to `sequence/synth.json`).
@@ -61,6 +65,9 @@ pub struct SynthSummary {
     pub crops: Option<crops::CropStats>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub yolo: Option<yolo::YoloStats>,
+    /// Frames in `sequence.bag`, when written.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bag_frames: Option<usize>,
     /// Real tiles found (stem → file) and missing, and per material the textures the sequence's
     /// objects wear.
     pub textures_found: BTreeMap<String, String>,
@@ -76,7 +83,7 @@ pub struct SynthSummary {
 pub type Progress<'a> = &'a (dyn Fn(&str, usize, usize) + Sync);
 
 /// Generates the world and writes the requested parts under `opts.out`:
-/// `sequence/`, `washington/`, `minc/`, `yolo/`.
+/// `sequence/`, `washington/`, `minc/`, `yolo/` and optionally `sequence.bag`.
 pub fn synthesize(cfg: &SynthConfig, opts: &SynthOptions, progress: Progress) -> Result<SynthSummary> {
     let lib = TextureLibrary::load(cfg);
     std::fs::create_dir_all(&opts.out).map_err(|e| DataError::io(&opts.out, e))?;
@@ -89,6 +96,7 @@ pub fn synthesize(cfg: &SynthConfig, opts: &SynthOptions, progress: Progress) ->
         sequence: None,
         crops: None,
         yolo: None,
+        bag_frames: None,
         textures_found: lib.found.clone(),
         textures_missing: lib.missing.clone(),
         textures_unreadable: lib.unreadable.clone(),
@@ -110,6 +118,9 @@ pub fn synthesize(cfg: &SynthConfig, opts: &SynthOptions, progress: Progress) ->
         summary.sequence_wall_s = stats.wall_s;
         summary.sequence = Some(stats);
         summary.path = Some(w.source);
+        if let Some(c) = opts.bag {
+            summary.bag_frames = Some(rosbag::write_bag(&seq_dir, &opts.out.join("sequence.bag"), c)?);
+        }
     }
     if opts.crops {
         summary.crops = Some(crops::write_crop_datasets(
