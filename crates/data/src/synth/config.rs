@@ -340,9 +340,6 @@ impl SynthConfig {
             crate::synth::textures::Procedural::parse(&look.procedural)
                 .map_err(|e| DataError::parse(origin, format!("room: {e}")))?;
         }
-        if self.classes.iter().filter(|c| c.place == "table").count() == 0 && r.objects[1] > 0 {
-            // Not fatal: table-top objects are optional.
-        }
         for c in &self.classes {
             crate::synth::scene::ShapeKind::parse(&c.shape)
                 .map_err(|e| DataError::parse(origin, format!("class `{}`: {e}", c.name)))?;

@@ -111,7 +111,7 @@ pub struct SceneObject {
 impl SceneObject {
     /// Distance from `p` to the object's surface (the nearest part).
     pub fn surface_distance(&self, p: &V3) -> f64 {
-        self.parts.iter().map(|s| s.signed_distance(p)).fold(f64::INFINITY, |a, d| a.min(d.max(0.0).max(-d)))
+        self.parts.iter().map(|s| s.signed_distance(p).abs()).fold(f64::INFINITY, f64::min)
     }
 }
 
