@@ -144,6 +144,9 @@ pub struct SensorConfig {
     pub dark_dropout: f64,
     /// Surfaces seen at grazing angles (cos θ below this) drop out.
     pub grazing_cos: f64,
+    /// Offset (m) of the IR projector along the camera's +x axis: surfaces it cannot light (the
+    /// shadow beside the left edge of every foreground object) have no depth. 0 disables.
+    pub projector_baseline_m: f64,
     /// Colour sensor: read noise σ (of full scale), shot-noise gain, vignetting strength.
     pub read_noise: f64,
     pub shot_noise: f64,
@@ -202,7 +205,8 @@ pub struct YoloConfig {
     pub views_per_room: usize,
     /// Fraction of views in `val`.
     pub val_fraction: f64,
-    /// Boxes smaller than this (pixels of visible mask) are not labelled.
+    /// Boxes with fewer visible mask pixels are not labelled (YOLO labels and the sequence's
+    /// `detections.jsonl`).
     pub min_pixels: usize,
 }
 
@@ -335,9 +339,6 @@ impl SynthConfig {
         for look in [&r.floor, &r.walls, &r.ceiling] {
             crate::synth::textures::Procedural::parse(&look.procedural)
                 .map_err(|e| DataError::parse(origin, format!("room: {e}")))?;
-        }
-        if self.classes.iter().filter(|c| c.place == "table").count() == 0 && r.objects[1] > 0 {
-            // Not fatal: table-top objects are optional.
         }
         for c in &self.classes {
             crate::synth::scene::ShapeKind::parse(&c.shape)
