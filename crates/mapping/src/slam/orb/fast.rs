@@ -1,0 +1,105 @@
+//! FAST-9 corners (Rosten & Drummond 2006) as ORB uses them (Rublee et al. §3.1): a pixel is a
+//! corner at threshold `t` when 9 contiguous pixels of the radius-3 Bresenham circle are all
+//! brighter than `centre + t` or all darker than `centre − t`.
+//!
+//! We compute, once per pyramid level, the FAST *score* of every pixel: the largest `t` for which
+//! it is still a corner (OpenCV's definition). A pixel is then a corner at threshold `t` exactly
+//! when `score >= t`, so ORB-SLAM's two-threshold scheme (try the initial threshold in a cell,
+//! fall back to the minimum one where the cell found nothing) needs a single pass.
+
+use super::image::GrayImage;
+
+/// Offsets (dx, dy) of the 16-pixel circle of radius 3, clockwise from the top.
+pub const CIRCLE: [(isize, isize); 16] = [
+    (0, -3),
+    (1, -3),
+    (2, -2),
+    (3, -1),
+    (3, 0),
+    (3, 1),
+    (2, 2),
+    (1, 3),
+    (0, 3),
+    (-1, 3),
+    (-2, 2),
+    (-3, 1),
+    (-3, 0),
+    (-3, -1),
+    (-2, -2),
+    (-1, -3),
+];
+
+/// Length of the contiguous arc (FAST-9).
+const ARC: usize = 9;
+
+/// FAST score of pixel (x, y): the largest threshold at which it is a corner, or 0 when it is not
+/// a corner even at `min_threshold`. Needs 3 pixels of image or border around (x, y).
+pub fn score(img: &GrayImage, x: isize, y: isize, min_threshold: u8) -> u8 {
+    let c = img.at(x, y) as i16;
+    let t = min_threshold as i16;
+    // Quick rejection: any 9 contiguous circle pixels contain at least two of the four compass
+    // points, so a corner needs two of them beyond the threshold on the same side.
+    let p = |k: usize| img.at(x + CIRCLE[k].0, y + CIRCLE[k].1) as i16;
+    let compass = [p(0), p(4), p(8), p(12)];
+    let bright = compass.iter().filter(|&&v| v > c + t).count();
+    let dark = compass.iter().filter(|&&v| v < c - t).count();
+    if bright < 2 && dark < 2 {
+        return 0;
+    }
+    let mut d = [0i16; 16];
+    for (k, dk) in d.iter_mut().enumerate() {
+        *dk = p(k) - c;
+    }
+    let mut best = 0i16;
+    for start in 0..16 {
+        let mut min_b = i16::MAX;
+        let mut min_d = i16::MAX;
+        for j in 0..ARC {
+            let v = d[(start + j) % 16];
+            min_b = min_b.min(v);
+            min_d = min_d.min(-v);
+        }
+        best = best.max(min_b - 1).max(min_d - 1);
+    }
+    if best >= t { best.min(255) as u8 } else { 0 }
+}
+
+/// FAST scores of the rectangle `[x0, x1) × [y0, y1)` of `img`, row-major.
+pub fn score_map(img: &GrayImage, x0: usize, y0: usize, x1: usize, y1: usize, min_threshold: u8) -> Vec<u8> {
+    let w = x1.saturating_sub(x0);
+    let h = y1.saturating_sub(y0);
+    let mut out = vec![0u8; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            out[y * w + x] = score(img, (x0 + x) as isize, (y0 + y) as isize, min_threshold);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn disc_image(bright_arc: usize) -> GrayImage {
+        // A flat image whose circle around (10, 10) is bright on `bright_arc` contiguous pixels.
+        let mut px = vec![50u8; 21 * 21];
+        for (dx, dy) in CIRCLE.iter().take(bright_arc) {
+            px[((10 + dy) * 21 + 10 + dx) as usize] = 150;
+        }
+        GrayImage::from_pixels(21, 21, &px, 3)
+    }
+
+    #[test]
+    fn nine_arc_is_corner_eight_is_not() {
+        assert_eq!(score(&disc_image(9), 10, 10, 7), 99);
+        assert_eq!(score(&disc_image(8), 10, 10, 7), 0);
+        assert_eq!(score(&disc_image(12), 10, 10, 7), 99);
+    }
+
+    #[test]
+    fn flat_image_has_no_corners() {
+        let img = GrayImage::from_pixels(16, 16, &[77; 256], 3);
+        assert!(score_map(&img, 0, 0, 16, 16, 7).iter().all(|&s| s == 0));
+    }
+}

@@ -1,0 +1,56 @@
+//! Keypoint orientation by the intensity centroid (Rosin 1999; Rublee et al. 2011, §3.2,
+//! Eqs. 1–3): with moments `m_pq = Σ x^p y^q I(x, y)` over a circular patch of radius 15, the
+//! orientation is `θ = atan2(m01, m10)`. A circular (not square) patch makes θ rotation-covariant.
+
+use super::image::GrayImage;
+
+/// Radius of the orientation patch (half of ORB's 31-pixel patch).
+pub const HALF_PATCH: usize = 15;
+
+/// Half-widths of the circular patch, `u_max[v]` for rows `v = 0..=HALF_PATCH`.
+pub fn u_max() -> [isize; HALF_PATCH + 1] {
+    let r2 = (HALF_PATCH * HALF_PATCH) as f64;
+    let mut out = [0isize; HALF_PATCH + 1];
+    for (v, u) in out.iter_mut().enumerate() {
+        *u = (r2 - (v * v) as f64).sqrt().round() as isize;
+    }
+    out
+}
+
+/// Orientation θ in degrees, `[0, 360)`, of the patch centred at (x, y) (level coordinates).
+/// The image needs `HALF_PATCH` pixels of image or border around (x, y).
+pub fn ic_angle(img: &GrayImage, x: isize, y: isize, u_max: &[isize; HALF_PATCH + 1]) -> f32 {
+    let mut m01 = 0i64;
+    let mut m10 = 0i64;
+    for (v, &um) in u_max.iter().enumerate() {
+        let v = v as isize;
+        for u in -um..=um {
+            let up = img.at(x + u, y + v) as i64;
+            m10 += u as i64 * up;
+            if v != 0 {
+                let dn = img.at(x + u, y - v) as i64;
+                m10 += u as i64 * dn;
+                m01 += v as i64 * (up - dn);
+            }
+        }
+    }
+    let a = (m01 as f32).atan2(m10 as f32).to_degrees();
+    if a < 0.0 { a + 360.0 } else { a }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn centroid_points_to_the_bright_side() {
+        // Brightness increasing along +x gives θ ≈ 0°, along +y (image down) θ ≈ 90°.
+        let px: Vec<u8> = (0..41 * 41).map(|i| ((i % 41) * 5) as u8).collect();
+        let img = GrayImage::from_pixels(41, 41, &px, 0);
+        let a = ic_angle(&img, 20, 20, &u_max());
+        assert!(!(1.0..=359.0).contains(&a), "{a}");
+        let py: Vec<u8> = (0..41 * 41).map(|i| ((i / 41) * 5) as u8).collect();
+        let img = GrayImage::from_pixels(41, 41, &py, 0);
+        assert!((ic_angle(&img, 20, 20, &u_max()) - 90.0).abs() < 1.0);
+    }
+}

@@ -1,0 +1,4 @@
+//! Test support: synthetic images and RGB-D sequences with exact ground truth.
+#![allow(dead_code)]
+
+pub mod texture;
