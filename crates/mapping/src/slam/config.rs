@@ -5,7 +5,9 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use super::local_mapping::MappingConfig;
 use super::orb::OrbConfig;
+use super::tracking::TrackingConfig;
 use crate::slam::error::SlamError;
 
 /// All SLAM settings (`configs/slam.toml`).
@@ -13,6 +15,8 @@ use crate::slam::error::SlamError;
 #[serde(deny_unknown_fields)]
 pub struct SlamConfig {
     pub orb: OrbConfig,
+    pub tracking: TrackingConfig,
+    pub mapping: MappingConfig,
 }
 
 /// The shipped defaults.

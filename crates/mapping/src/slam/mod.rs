@@ -4,7 +4,19 @@
 
 pub mod config;
 pub mod error;
+pub mod frame;
+pub mod geometry;
+pub mod local_ba;
+pub mod local_mapping;
+pub mod map;
 pub mod orb;
+pub mod pose_opt;
+pub mod ransac;
+pub mod search;
+pub mod system;
+pub mod tracking;
 
 pub use config::SlamConfig;
 pub use error::SlamError;
+pub use system::{Slam, SlamSummary};
+pub use tracking::{FrameOutcome, TrackingState};

@@ -1,0 +1,534 @@
+//! Tracking (Mur-Artal et al. 2015, §V; ORB-SLAM2 §III-IV): per frame, a first pose from the
+//! constant-velocity model (or the reference keyframe, or relocalisation when lost), refined
+//! against the local map, then the keyframe decision. RGB-D initialises from the first frame:
+//! every keypoint with depth becomes a map point (ORB-SLAM2 §III-B).
+
+use std::collections::{HashMap, HashSet};
+
+use nalgebra::Isometry3;
+use serde::{Deserialize, Serialize};
+
+use super::frame::Frame;
+use super::local_mapping::{LocalMapper, MappingConfig, MappingReport};
+use super::map::{KeyFrameId, Map, MapPointId};
+use super::orb::matcher::{RotationHistogram, TH_HIGH};
+use super::orb::{ScalePyramid, hamming};
+use super::pose_opt::{Observation, optimize_pose};
+use super::ransac::{Correspondence, ransac_pose};
+use super::search::{Projection, project_in_frustum, search_from_last_frame, search_local_points};
+
+/// Tracking settings (`[tracking]` in `configs/slam.toml`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackingConfig {
+    /// `b·f_x` of the virtual stereo rig (ORB-SLAM2 TUM: 40).
+    pub bf: f64,
+    /// Close/far depth threshold in baselines (ORB-SLAM2 TUM: 40, i.e. 40·b metres).
+    pub th_depth: f64,
+    /// Keypoints with depth needed to initialise the map (500).
+    pub min_init_points: usize,
+    /// Close points a new keyframe turns into map points, at least (100).
+    pub min_new_points: usize,
+    /// Window (pixels at level 0) of the search from the last frame (ORB-SLAM2 RGB-D: 7).
+    pub search_radius_motion: f32,
+    /// Window factor of the local-map search (ORB-SLAM2 RGB-D: 3; 5 just after relocalisation).
+    pub search_th_local: f32,
+    pub search_th_local_relocalised: f32,
+    pub min_matches_motion: usize,
+    pub min_inliers_motion: usize,
+    pub min_matches_reference: usize,
+    pub min_inliers_local: usize,
+    pub min_inliers_relocalised: usize,
+    /// Local map size: keyframes (80) and best covisibles taken per keyframe (10).
+    pub max_local_keyframes: usize,
+    pub local_covisibles: usize,
+    /// Keyframe decision (ORB-SLAM2 §III-D): frames between keyframes, at most (camera rate) and
+    /// at least (0), tracked share of the reference keyframe's points (0.75), and the close-point
+    /// rule (tracked < 100 and untracked > 70).
+    pub max_frames_between_kf: usize,
+    pub min_frames_between_kf: usize,
+    pub kf_ref_ratio: f32,
+    pub close_tracked_min: usize,
+    pub close_untracked_max: usize,
+    /// Relocalisation: keyframes tried (most matches first), RANSAC iterations, ratio test.
+    pub reloc_candidates: usize,
+    pub reloc_ransac_iterations: usize,
+    pub reloc_ratio: f32,
+}
+
+impl TrackingConfig {
+    /// Depth below which a point is "close" (its triangulation is reliable).
+    pub fn close_depth(&self, fx: f64) -> f64 {
+        self.th_depth * self.bf / fx
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TrackingState {
+    NotInitialized,
+    Ok,
+    Lost,
+}
+
+/// What happened to one frame.
+#[derive(Debug, Clone)]
+pub struct FrameOutcome {
+    pub state: TrackingState,
+    pub pose: Option<Isometry3<f64>>,
+    pub inliers: usize,
+    pub new_keyframe: Option<KeyFrameId>,
+    pub relocalised: bool,
+    pub mapping: Option<MappingReport>,
+}
+
+/// The tracker with the map and the local mapper it feeds.
+#[derive(Debug, Clone)]
+pub struct Tracker {
+    pub cfg: TrackingConfig,
+    pub mapping_cfg: MappingConfig,
+    pub map: Map,
+    pub mapper: LocalMapper,
+    pub state: TrackingState,
+    last: Option<Frame>,
+    velocity: Option<Isometry3<f64>>,
+    pub reference_kf: Option<KeyFrameId>,
+    last_kf_frame: usize,
+    last_reloc_frame: Option<usize>,
+    local_kfs: Vec<KeyFrameId>,
+    local_points: Vec<MapPointId>,
+    /// The last frame's pose relative to its reference keyframe, so the motion model starts from
+    /// where bundle adjustment moved that keyframe (ORB-SLAM's `UpdateLastFrame`).
+    last_relative: Option<(KeyFrameId, Isometry3<f64>)>,
+}
+
+impl Tracker {
+    pub fn new(cfg: TrackingConfig, mapping_cfg: MappingConfig, pyramid: ScalePyramid) -> Tracker {
+        let map = Map::new(pyramid, mapping_cfg.covisibility_min_weight);
+        Tracker {
+            cfg,
+            mapping_cfg,
+            map,
+            mapper: LocalMapper::default(),
+            state: TrackingState::NotInitialized,
+            last: None,
+            velocity: None,
+            reference_kf: None,
+            last_kf_frame: 0,
+            last_reloc_frame: None,
+            local_kfs: Vec::new(),
+            local_points: Vec::new(),
+            last_relative: None,
+        }
+    }
+
+    /// Tracks one frame and updates the map.
+    pub fn track(&mut self, mut frame: Frame) -> FrameOutcome {
+        let mut out = FrameOutcome {
+            state: self.state,
+            pose: None,
+            inliers: 0,
+            new_keyframe: None,
+            relocalised: false,
+            mapping: None,
+        };
+        if self.state == TrackingState::NotInitialized {
+            if frame.n_with_depth() >= self.cfg.min_init_points {
+                frame.pose = Some(Isometry3::identity());
+                let (kf, mapping) = self.insert_keyframe(&mut frame);
+                self.state = TrackingState::Ok;
+                out = FrameOutcome {
+                    state: TrackingState::Ok,
+                    pose: frame.pose,
+                    inliers: frame.n_with_depth(),
+                    new_keyframe: Some(kf),
+                    relocalised: false,
+                    mapping: Some(mapping),
+                };
+                self.last_relative = Some((kf, Isometry3::identity()));
+            }
+            self.last = Some(frame);
+            return out;
+        }
+
+        if let (Some(last), Some((rk, t_lr))) = (self.last.as_mut(), self.last_relative) {
+            let (t, good) = self.map.resolve_reference(rk);
+            last.pose = last.pose.map(|_| t_lr * t * self.map.keyframes[good].pose);
+        }
+        let mut ok = if self.state == TrackingState::Ok {
+            let recently_relocalised = self.last_reloc_frame.is_some_and(|r| frame.id < r + 2);
+            if self.velocity.is_none() || recently_relocalised {
+                self.track_reference_keyframe(&mut frame)
+            } else {
+                self.track_motion_model(&mut frame) || self.track_reference_keyframe(&mut frame)
+            }
+        } else {
+            let r = self.relocalise(&mut frame);
+            if r {
+                self.last_reloc_frame = Some(frame.id);
+                out.relocalised = true;
+            }
+            r
+        };
+        if ok {
+            let (good, inliers) = self.track_local_map(&mut frame);
+            ok = good;
+            out.inliers = inliers;
+        }
+        if ok {
+            self.state = TrackingState::Ok;
+            if let (Some(last), Some(cur)) = (self.last.as_ref().and_then(|l| l.pose), frame.pose) {
+                self.velocity = Some(cur * last.inverse());
+            }
+            // Drop outliers so they do not seed the next frame's search.
+            for i in 0..frame.len() {
+                if frame.outlier[i] {
+                    frame.map_points[i] = None;
+                    frame.outlier[i] = false;
+                }
+            }
+            if self.need_new_keyframe(&frame, out.inliers) {
+                let (kf, mapping) = self.insert_keyframe(&mut frame);
+                out.new_keyframe = Some(kf);
+                out.mapping = Some(mapping);
+            }
+            out.pose = frame.pose;
+        } else {
+            self.state = TrackingState::Lost;
+            self.velocity = None;
+            frame.pose = None;
+        }
+        out.state = self.state;
+        self.last_relative = match (frame.pose, self.reference_kf) {
+            (Some(p), Some(rk)) => Some((rk, p * self.map.keyframes[rk].pose.inverse())),
+            _ => None,
+        };
+        self.last = Some(frame);
+        out
+    }
+
+    /// The current frame's reference keyframe and its pose relative to it (for the trajectory).
+    pub fn last_relative(&self) -> Option<(KeyFrameId, Isometry3<f64>)> {
+        self.last_relative
+    }
+
+    fn observations(&self, frame: &Frame) -> (Vec<Observation>, Vec<usize>) {
+        let mut obs = Vec::new();
+        let mut idx = Vec::new();
+        for (i, m) in frame.map_points.iter().enumerate() {
+            let Some(m) = *m else { continue };
+            if self.map.points[m].bad {
+                continue;
+            }
+            let k = &frame.keypoints[i];
+            obs.push(Observation {
+                point: self.map.points[m].position,
+                u: k.x as f64,
+                v: k.y as f64,
+                u_right: (frame.u_right[i] >= 0.0).then_some(frame.u_right[i] as f64),
+                inv_sigma2: 1.0 / self.map.pyramid.sigma2[k.level] as f64,
+            });
+            idx.push(i);
+        }
+        (obs, idx)
+    }
+
+    /// Pose-only optimisation of `frame` from its current pose; marks outliers, returns inliers.
+    fn optimise_frame(&self, frame: &mut Frame) -> usize {
+        let (obs, idx) = self.observations(frame);
+        if obs.len() < 3 {
+            return 0;
+        }
+        let start = frame.pose.unwrap_or_else(Isometry3::identity);
+        let res = optimize_pose(&frame.camera, frame.bf, &start, &obs);
+        frame.pose = Some(res.pose);
+        for (k, &i) in idx.iter().enumerate() {
+            frame.outlier[i] = res.outlier[k];
+        }
+        res.inliers
+    }
+
+    fn discard_outliers(frame: &mut Frame) -> usize {
+        let mut n = 0;
+        for i in 0..frame.len() {
+            if frame.outlier[i] {
+                frame.map_points[i] = None;
+                frame.outlier[i] = false;
+            } else if frame.map_points[i].is_some() {
+                n += 1;
+            }
+        }
+        n
+    }
+
+    /// §V-B: constant-velocity prediction and guided search from the last frame.
+    fn track_motion_model(&mut self, frame: &mut Frame) -> bool {
+        let (Some(last), Some(v)) = (self.last.as_ref(), self.velocity) else { return false };
+        let Some(last_pose) = last.pose else { return false };
+        frame.pose = Some(v * last_pose);
+        frame.map_points.iter_mut().for_each(|m| *m = None);
+        let r = self.cfg.search_radius_motion;
+        let mut n = search_from_last_frame(&self.map, frame, last, r);
+        if n < self.cfg.min_matches_motion {
+            frame.map_points.iter_mut().for_each(|m| *m = None);
+            n = search_from_last_frame(&self.map, frame, last, 2.0 * r);
+        }
+        if n < self.cfg.min_matches_motion {
+            return false;
+        }
+        self.optimise_frame(frame);
+        Self::discard_outliers(frame) >= self.cfg.min_inliers_motion
+    }
+
+    /// Matches against the reference keyframe's map points by descriptor (ORB-SLAM uses its
+    /// BoW index to restrict candidates; we compare all, with ratio and orientation tests).
+    fn track_reference_keyframe(&mut self, frame: &mut Frame) -> bool {
+        let Some(rk) = self.reference_kf else { return false };
+        let Some(last_pose) = self.last.as_ref().and_then(|l| l.pose) else { return false };
+        let n = self.match_keyframe(frame, rk, 0.7);
+        if n < self.cfg.min_matches_reference {
+            return false;
+        }
+        frame.pose = Some(last_pose);
+        self.optimise_frame(frame);
+        Self::discard_outliers(frame) >= self.cfg.min_inliers_motion
+    }
+
+    /// Descriptor matching of `frame` to the map points of keyframe `kf`; sets the matches.
+    fn match_keyframe(&self, frame: &mut Frame, kf: KeyFrameId, ratio: f32) -> usize {
+        frame.map_points.iter_mut().for_each(|m| *m = None);
+        let k = &self.map.keyframes[kf];
+        let mut best_for: HashMap<usize, (u32, usize)> = HashMap::new();
+        for (j, mp) in k.map_points.iter().enumerate() {
+            let Some(mp) = *mp else { continue };
+            if self.map.points[mp].bad {
+                continue;
+            }
+            let d = &k.descriptors[j];
+            let (mut b1, mut b2, mut bi) = (u32::MAX, u32::MAX, usize::MAX);
+            for (i, fd) in frame.descriptors.iter().enumerate() {
+                let h = hamming(d, fd);
+                if h < b1 {
+                    b2 = b1;
+                    b1 = h;
+                    bi = i;
+                } else if h < b2 {
+                    b2 = h;
+                }
+            }
+            if bi == usize::MAX || b1 > TH_HIGH || b1 as f32 >= ratio * b2 as f32 {
+                continue;
+            }
+            if best_for.get(&bi).is_none_or(|&(d0, _)| b1 < d0) {
+                best_for.insert(bi, (b1, j));
+            }
+        }
+        let mut hist = RotationHistogram::default();
+        for (&i, &(_, j)) in &best_for {
+            frame.map_points[i] = k.map_points[j];
+            hist.add(i, k.keypoints[j].angle, frame.keypoints[i].angle);
+        }
+        for i in hist.rejected() {
+            frame.map_points[i] = None;
+        }
+        frame.map_points.iter().filter(|m| m.is_some()).count()
+    }
+
+    /// §V-C: match against keyframes and estimate the pose by RANSAC on 3D–3D correspondences.
+    fn relocalise(&mut self, frame: &mut Frame) -> bool {
+        if frame.is_empty() {
+            return false;
+        }
+        let mut scored: Vec<(usize, KeyFrameId)> = Vec::new();
+        for kf in 0..self.map.keyframes.len() {
+            if self.map.keyframes[kf].bad {
+                continue;
+            }
+            let n = self.match_keyframe(frame, kf, self.cfg.reloc_ratio);
+            if n >= self.cfg.min_matches_reference {
+                scored.push((n, kf));
+            }
+        }
+        scored.sort_by_key(|&(n, k)| (std::cmp::Reverse(n), k));
+        for &(_, kf) in scored.iter().take(self.cfg.reloc_candidates) {
+            self.match_keyframe(frame, kf, self.cfg.reloc_ratio);
+            let (obs, idx) = self.observations(frame);
+            let corr: Vec<Correspondence> = obs
+                .iter()
+                .zip(&idx)
+                .map(|(o, &i)| Correspondence { obs: *o, camera_point: frame.point_camera(i) })
+                .collect();
+            let seed = 0x5EED ^ (frame.id as u64) << 8 ^ kf as u64;
+            let Some(res) = ransac_pose(
+                &frame.camera,
+                frame.bf,
+                &corr,
+                self.cfg.reloc_ransac_iterations,
+                self.cfg.min_inliers_motion,
+                seed,
+            ) else {
+                continue;
+            };
+            frame.pose = Some(res.pose);
+            for (k, &i) in idx.iter().enumerate() {
+                frame.outlier[i] = res.outlier[k];
+            }
+            Self::discard_outliers(frame);
+            self.reference_kf = Some(kf);
+            return true;
+        }
+        frame.map_points.iter_mut().for_each(|m| *m = None);
+        false
+    }
+
+    /// §V-D: the local map (keyframes sharing points with the frame and their neighbours),
+    /// projected and matched, then a final pose optimisation.
+    fn track_local_map(&mut self, frame: &mut Frame) -> (bool, usize) {
+        self.update_local_map(frame);
+        let Some(pose) = frame.pose else { return (false, 0) };
+        let matched: HashSet<MapPointId> = frame.map_points.iter().flatten().copied().collect();
+        for &m in &matched {
+            self.map.points[m].visible += 1;
+        }
+        let mut cands: Vec<(MapPointId, Projection)> = Vec::new();
+        for &m in &self.local_points {
+            if matched.contains(&m) || self.map.points[m].bad {
+                continue;
+            }
+            if let Some(p) = project_in_frustum(&self.map, m, frame, &pose) {
+                self.map.points[m].visible += 1;
+                cands.push((m, p));
+            }
+        }
+        let recently = self.last_reloc_frame.is_some_and(|r| frame.id < r + 2);
+        let th = if recently { self.cfg.search_th_local_relocalised } else { self.cfg.search_th_local };
+        search_local_points(&self.map, frame, &cands, th);
+        self.optimise_frame(frame);
+        let mut inliers = 0;
+        for i in 0..frame.len() {
+            if let Some(m) = frame.map_points[i] {
+                if frame.outlier[i] {
+                    continue;
+                }
+                self.map.points[m].found += 1;
+                if !self.map.points[m].observations.is_empty() {
+                    inliers += 1;
+                }
+            }
+        }
+        let recent_reloc =
+            self.last_reloc_frame.is_some_and(|r| frame.id < r + self.cfg.max_frames_between_kf);
+        let need = if recent_reloc { self.cfg.min_inliers_relocalised } else { self.cfg.min_inliers_local };
+        (inliers >= need, inliers)
+    }
+
+    fn update_local_map(&mut self, frame: &Frame) {
+        let mut counts: HashMap<KeyFrameId, usize> = HashMap::new();
+        for &m in frame.map_points.iter().flatten() {
+            if self.map.points[m].bad {
+                continue;
+            }
+            for &k in self.map.points[m].observations.keys() {
+                *counts.entry(k).or_default() += 1;
+            }
+        }
+        let mut kfs: Vec<(usize, KeyFrameId)> = counts.into_iter().map(|(k, n)| (n, k)).collect();
+        kfs.sort_by_key(|&(n, k)| (std::cmp::Reverse(n), k));
+        if let Some(&(_, best)) = kfs.first() {
+            self.reference_kf = Some(best);
+        }
+        let mut local: Vec<KeyFrameId> =
+            kfs.iter().map(|&(_, k)| k).filter(|&k| !self.map.keyframes[k].bad).collect();
+        let mut seen: HashSet<KeyFrameId> = local.iter().copied().collect();
+        let direct = local.clone();
+        for k in direct {
+            if local.len() >= self.cfg.max_local_keyframes {
+                break;
+            }
+            let mut extra = self.map.best_covisibles(k, self.cfg.local_covisibles);
+            if let Some(p) = self.map.keyframes[k].parent {
+                extra.push(p);
+            }
+            for n in extra {
+                if !self.map.keyframes[n].bad && seen.insert(n) {
+                    local.push(n);
+                }
+            }
+        }
+        local.truncate(self.cfg.max_local_keyframes);
+        let mut pts: HashSet<MapPointId> = HashSet::new();
+        for &k in &local {
+            for &m in self.map.keyframes[k].map_points.iter().flatten() {
+                if !self.map.points[m].bad {
+                    pts.insert(m);
+                }
+            }
+        }
+        let mut pts: Vec<MapPointId> = pts.into_iter().collect();
+        pts.sort_unstable();
+        self.local_kfs = local;
+        self.local_points = pts;
+    }
+
+    /// ORB-SLAM2's keyframe decision for RGB-D (§III-D of the 2017 paper, `NeedNewKeyFrame`).
+    fn need_new_keyframe(&self, frame: &Frame, inliers: usize) -> bool {
+        let n_kfs = self.map.n_keyframes();
+        let max_frames = self.cfg.max_frames_between_kf;
+        if self.last_reloc_frame.is_some_and(|r| frame.id < r + max_frames) && n_kfs > max_frames {
+            return false;
+        }
+        let Some(rk) = self.reference_kf else { return true };
+        let min_obs = if n_kfs <= 2 { 2 } else { 3 };
+        let ref_matches = self.map.keyframes[rk].n_tracked(&self.map, min_obs);
+        let close = self.cfg.close_depth(frame.camera.fx);
+        let (mut tracked_close, mut untracked_close) = (0usize, 0usize);
+        for i in 0..frame.len() {
+            let d = frame.depth[i] as f64;
+            if d > 0.0 && d < close {
+                if frame.map_points[i].is_some() && !frame.outlier[i] {
+                    tracked_close += 1;
+                } else {
+                    untracked_close += 1;
+                }
+            }
+        }
+        let need_close =
+            tracked_close < self.cfg.close_tracked_min && untracked_close > self.cfg.close_untracked_max;
+        let ratio = if n_kfs < 2 { 0.4 } else { self.cfg.kf_ref_ratio };
+        let c1a = frame.id >= self.last_kf_frame + max_frames;
+        let c1b = frame.id >= self.last_kf_frame + self.cfg.min_frames_between_kf;
+        let c1c = (inliers as f32) < 0.25 * ref_matches as f32 || need_close;
+        let c2 = ((inliers as f32) < ratio * ref_matches as f32 || need_close) && inliers > 15;
+        (c1a || c1b || c1c) && c2
+    }
+
+    /// Creates a keyframe from `frame`, turns its close keypoints with depth into map points
+    /// (at least `min_new_points`, nearest first) and runs local mapping.
+    fn insert_keyframe(&mut self, frame: &mut Frame) -> (KeyFrameId, MappingReport) {
+        let kf = self.map.add_keyframe(frame);
+        let close = self.cfg.close_depth(frame.camera.fx);
+        let mut by_depth: Vec<usize> = (0..frame.len()).filter(|&i| frame.depth[i] > 0.0).collect();
+        by_depth.sort_by(|&a, &b| frame.depth[a].total_cmp(&frame.depth[b]));
+        let mut new_points = Vec::new();
+        let mut count = 0usize;
+        for i in by_depth {
+            let has_point = self.map.keyframes[kf].map_points[i].is_some_and(|m| !self.map.points[m].bad);
+            if !has_point {
+                let Some(pw) = self.map.keyframes[kf].point_world(i) else { continue };
+                let mp = self.map.add_point(pw, kf, i);
+                frame.map_points[i] = Some(mp);
+                new_points.push(mp);
+            }
+            count += 1;
+            if frame.depth[i] as f64 > close && count > self.cfg.min_new_points {
+                break;
+            }
+        }
+        if self.reference_kf.is_none() {
+            self.reference_kf = Some(kf);
+        }
+        let report = self.mapper.process(&mut self.map, kf, &new_points, &self.mapping_cfg, close);
+        self.reference_kf = Some(kf);
+        self.last_kf_frame = frame.id;
+        (kf, report)
+    }
+}

@@ -1,0 +1,40 @@
+//! RGB-D SLAM on a rendered box room with a known camera path.
+
+mod support;
+
+use matmap_mapping::slam::{Slam, SlamConfig, TrackingState};
+use nalgebra::Vector3;
+use support::room::{Room, SyntheticSequence, ate_rmse, small_camera};
+
+/// Settings for 160×120 frames: the 640×480 defaults with the feature budget scaled to the
+/// smaller image and the initialisation threshold to match.
+pub fn small_config() -> SlamConfig {
+    let mut c = SlamConfig::default();
+    c.orb.n_features = 400;
+    c.orb.n_levels = 5;
+    c.tracking.min_init_points = 150;
+    c.tracking.min_new_points = 50;
+    c
+}
+
+#[test]
+fn tracks_the_room_sequence_with_small_ate() {
+    let indices: Vec<usize> = (0..30).collect();
+    let mut seq = SyntheticSequence::render(&Room::standard(), small_camera(), &indices);
+    let truth = seq.truth.clone();
+    let mut slam = Slam::new(&small_config(), seq.camera);
+    let t0 = std::time::Instant::now();
+    let summary = slam.run(&mut seq, |_, _| {}).unwrap();
+    eprintln!("{summary:?} in {:?}", t0.elapsed());
+    assert_eq!(summary.frames, 30);
+    assert_eq!(summary.lost_frames, 0, "{summary:?}");
+    let traj = slam.trajectory();
+    assert_eq!(traj.len(), 30);
+    let est: Vec<Vector3<f64>> = traj.iter().map(|p| p.pose.translation.vector).collect();
+    let gt: Vec<Vector3<f64>> = truth.iter().map(|p| p.translation.vector).collect();
+    let ate = ate_rmse(&est, &gt);
+    eprintln!("ATE RMSE {ate:.4} m over a {:.2} m path", (gt[29] - gt[0]).norm());
+    assert!(ate < 0.02, "ATE {ate}");
+    assert!(summary.keyframes >= 2 && summary.map_points > 100, "{summary:?}");
+    assert_eq!(slam.tracker.state, TrackingState::Ok);
+}
