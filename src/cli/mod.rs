@@ -1,6 +1,7 @@
 //! Subcommands of `matmap`, one file each.
 
 mod data;
+mod slam;
 
 use clap::{Parser, Subcommand};
 
@@ -16,11 +17,14 @@ pub enum Command {
     /// Inspect datasets (MINC-2500, FMD, Washington RGB-D, TUM RGB-D, ROS1 bags).
     #[command(subcommand)]
     Data(data::DataCommand),
+    /// Run RGB-D SLAM over a sequence and write the camera trajectory (TUM format).
+    Slam(slam::SlamArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Data(cmd) => data::run(cmd),
+        Command::Slam(args) => slam::run(args),
     }
 }
 

@@ -37,4 +37,19 @@ fn tracks_the_room_sequence_with_small_ate() {
     assert!(ate < 0.02, "ATE {ate}");
     assert!(summary.keyframes >= 2 && summary.map_points > 100, "{summary:?}");
     assert_eq!(slam.tracker.state, TrackingState::Ok);
+
+    // The dense cloud, rebuilt from the optimised keyframe poses, lies on the room's surfaces
+    // (the SLAM frame is the first camera's, so map it with the first true pose).
+    let cloud = slam.dense_cloud();
+    assert!(cloud.len() > 300, "{} dense points", cloud.len());
+    let room = Room::standard();
+    let near = cloud
+        .iter()
+        .filter(|p| {
+            let w = truth[0]
+                * nalgebra::Point3::new(p.position.x as f64, p.position.y as f64, p.position.z as f64);
+            room.surface_distance(&w.coords) < 0.04
+        })
+        .count();
+    assert!(near as f64 >= 0.95 * cloud.len() as f64, "{near} of {} points within 4 cm", cloud.len());
 }

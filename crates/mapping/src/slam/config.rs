@@ -5,6 +5,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use super::dense::DenseConfig;
 use super::local_mapping::MappingConfig;
 use super::orb::OrbConfig;
 use super::tracking::TrackingConfig;
@@ -17,6 +18,7 @@ pub struct SlamConfig {
     pub orb: OrbConfig,
     pub tracking: TrackingConfig,
     pub mapping: MappingConfig,
+    pub dense: DenseConfig,
 }
 
 /// The shipped defaults.

@@ -3,6 +3,7 @@
 //! adjustment, keyframe culling, and the camera trajectory in TUM format.
 
 pub mod config;
+pub mod dense;
 pub mod error;
 pub mod frame;
 pub mod geometry;

@@ -10,6 +10,7 @@ use nalgebra::Isometry3;
 use serde::Serialize;
 
 use super::config::SlamConfig;
+use super::dense::{ColouredPoint, DenseConfig, DenseMap};
 use super::error::SlamError;
 use super::frame::Frame;
 use super::map::KeyFrameId;
@@ -21,8 +22,8 @@ use super::tracking::{FrameOutcome, Tracker, TrackingState};
 pub struct SlamSummary {
     pub frames: usize,
     pub tracked_frames: usize,
+    /// Frames after initialisation that could not be tracked (frames before it are not lost).
     pub lost_frames: usize,
-    /// Lost frames after initialisation (frames before it are not counted as lost).
     pub relocalisations: usize,
     pub keyframes: usize,
     pub keyframes_created: usize,
@@ -41,6 +42,8 @@ pub struct Slam {
     pub camera: Camera,
     pub extractor: OrbExtractor,
     pub tracker: Tracker,
+    pub dense: DenseMap,
+    dense_cfg: DenseConfig,
     records: Vec<FrameRecord>,
     summary: SlamSummary,
     total_ms: f64,
@@ -56,6 +59,8 @@ impl Slam {
             camera,
             extractor,
             tracker,
+            dense: DenseMap::default(),
+            dense_cfg: config.dense.clone(),
             records: Vec::new(),
             summary: SlamSummary::default(),
             total_ms: 0.0,
@@ -72,6 +77,9 @@ impl Slam {
         self.orb_ms += t0.elapsed().as_secs_f64() * 1e3;
         let was_initialised = self.tracker.state != TrackingState::NotInitialized;
         let out = self.tracker.track(frame);
+        if let Some(kf) = out.new_keyframe {
+            self.dense.add_keyframe(kf, rgbd, &self.camera, &self.dense_cfg);
+        }
         let reference = (out.state == TrackingState::Ok).then(|| self.tracker.last_relative()).flatten();
         self.records.push(FrameRecord { timestamp: rgbd.timestamp, reference });
         let s = &mut self.summary;
@@ -113,6 +121,11 @@ impl Slam {
         s.ms_per_frame = self.total_ms / n;
         s.ms_orb_per_frame = self.orb_ms / n;
         s
+    }
+
+    /// The dense coloured cloud from the current (optimised) keyframe poses.
+    pub fn dense_cloud(&self) -> Vec<ColouredPoint> {
+        self.dense.cloud(&self.tracker.map, &self.dense_cfg)
     }
 
     /// Camera-to-world poses of every tracked frame, from the current keyframe poses.

@@ -176,3 +176,20 @@ pub fn ate_rmse(est: &[Vector3<f64>], truth: &[Vector3<f64>]) -> f64 {
         est.iter().zip(truth).map(|(e, g)| ((t * Point3::from(*e)).coords - g).norm_squared()).sum();
     (se / est.len() as f64).sqrt()
 }
+
+impl Room {
+    /// Distance from a world point to the nearest surface (walls from inside, boxes from outside).
+    pub fn surface_distance(&self, p: &Vector3<f64>) -> f64 {
+        let mut d = f64::INFINITY;
+        for a in 0..3 {
+            d = d.min((p[a] - self.walls.min[a]).abs()).min((self.walls.max[a] - p[a]).abs());
+        }
+        for b in &self.boxes {
+            let q = Vector3::from_fn(|a, _| (b.min[a] - p[a]).max(p[a] - b.max[a]).max(0.0));
+            let outside = q.norm();
+            let inside = (0..3).map(|a| (p[a] - b.min[a]).min(b.max[a] - p[a])).fold(f64::INFINITY, f64::min);
+            d = d.min(if outside > 0.0 { outside } else { inside.max(0.0) });
+        }
+        d
+    }
+}

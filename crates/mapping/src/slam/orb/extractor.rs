@@ -130,12 +130,16 @@ impl OrbExtractor {
         for (l, img) in levels.iter().enumerate() {
             let found = self.detect_level(img, self.features_per_level[l]);
             let blurred = img.gaussian_blur(self.config.blur_ksize, self.config.blur_sigma);
-            let s = self.pyramid.scale[l];
+            // Level pixel centres map to level 0 through the actual resize ratio (the level size
+            // is rounded): x₀ = (x_l + ½)·W/w_l − ½.
+            let sx = image.width as f32 / img.width as f32;
+            let sy = image.height as f32 / img.height as f32;
             for c in found {
                 let (x, y) = (c.x as isize, c.y as isize);
                 let angle = orientation::ic_angle(img, x, y, &self.u_max);
                 descs.push(descriptor::compute(&blurred, x, y, angle));
-                kps.push(KeyPoint { x: c.x * s, y: c.y * s, level: l, angle, response: c.response });
+                let (x0, y0) = ((c.x + 0.5) * sx - 0.5, (c.y + 0.5) * sy - 0.5);
+                kps.push(KeyPoint { x: x0, y: y0, level: l, angle, response: c.response });
             }
         }
         (kps, descs)

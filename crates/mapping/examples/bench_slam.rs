@@ -1,0 +1,56 @@
+//! Benchmark (not a test): ORB extraction and full tracking ms/frame at 640×480 on a rendered
+//! sequence of the synthetic room. Run in release:
+//!
+//! `cargo run --release -p matmap-mapping --example bench_slam [-- FRAMES]`
+
+#[path = "../tests/support/mod.rs"]
+mod support;
+
+use std::time::Instant;
+
+use matmap_data::frame::Camera;
+use matmap_mapping::slam::orb::GrayImage;
+use matmap_mapping::slam::{Slam, SlamConfig};
+use support::room::{Room, SyntheticSequence};
+
+fn main() {
+    let n: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(60);
+    let cam =
+        Camera { fx: 520.0, fy: 520.0, cx: 319.5, cy: 239.5, width: 640, height: 480, depth_scale: 5000.0 };
+    let t = Instant::now();
+    let indices: Vec<usize> = (0..n).collect();
+    let mut seq = SyntheticSequence::render(&Room::standard(), cam, &indices);
+    eprintln!("rendered {n} frames of 640×480 in {:.1} s", t.elapsed().as_secs_f64());
+    let cfg = SlamConfig::default();
+
+    let orb = cfg.orb.init();
+    let grays: Vec<GrayImage> = seq.frames.iter().map(|f| GrayImage::from_rgb(&f.rgb, 19)).collect();
+    let t = Instant::now();
+    let mut total = 0usize;
+    for g in &grays {
+        total += orb.extract(g).0.len();
+    }
+    let orb_ms = t.elapsed().as_secs_f64() * 1e3 / n as f64;
+    println!("orb_extract_ms_per_frame {orb_ms:.2} (mean {:.0} keypoints)", total as f64 / n as f64);
+
+    let mut slam = Slam::new(&cfg, cam);
+    let t = Instant::now();
+    let mut times = Vec::new();
+    let mut last = Instant::now();
+    let summary = slam
+        .run(&mut seq, |_, _| {
+            times.push(last.elapsed().as_secs_f64() * 1e3);
+            last = Instant::now();
+        })
+        .expect("synthetic frames fit the camera");
+    let wall = t.elapsed().as_secs_f64() * 1e3 / n as f64;
+    times.sort_by(f64::total_cmp);
+    println!(
+        "slam_ms_per_frame {wall:.2} (median {:.2}, p95 {:.2}); keyframes {} map points {} lost {}",
+        times[times.len() / 2],
+        times[times.len() * 95 / 100],
+        summary.keyframes,
+        summary.map_points,
+        summary.lost_frames
+    );
+}
