@@ -135,15 +135,17 @@ pub fn run(a: SlamArgs) -> anyhow::Result<()> {
         ProgressBar::hidden()
     };
     let mut slam = Slam::new(&config, source.camera());
+    let log =
+        |bar: &ProgressBar, msg: String| if bar.is_hidden() { eprintln!("{msg}") } else { bar.println(msg) };
     let mut lost_run = 0usize;
     let summary = slam.run(&mut source, |i, out| {
         bar.inc(1);
         let lost = out.state == TrackingState::Lost;
         if lost && lost_run == 0 {
-            bar.println(format!("frame {i}: tracking lost"));
+            log(&bar, format!("frame {i}: tracking lost"));
         }
         if out.relocalised {
-            bar.println(format!("frame {i}: relocalised"));
+            log(&bar, format!("frame {i}: relocalised"));
         }
         lost_run = if lost { lost_run + 1 } else { 0 };
         if bar.is_hidden() && (i + 1) % 100 == 0 {

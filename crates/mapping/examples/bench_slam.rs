@@ -19,7 +19,7 @@ fn main() {
         Camera { fx: 520.0, fy: 520.0, cx: 319.5, cy: 239.5, width: 640, height: 480, depth_scale: 5000.0 };
     let t = Instant::now();
     let indices: Vec<usize> = (0..n).collect();
-    let mut seq = SyntheticSequence::render(&Room::standard(), cam, &indices);
+    let mut seq = SyntheticSequence::render(&Room::for_width(cam.width), cam, &indices);
     eprintln!("rendered {n} frames of 640×480 in {:.1} s", t.elapsed().as_secs_f64());
     let cfg = SlamConfig::default();
 

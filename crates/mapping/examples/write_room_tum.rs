@@ -32,7 +32,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     std::fs::create_dir_all(dir.join("rgb"))?;
     std::fs::create_dir_all(dir.join("depth"))?;
-    let room = Room::standard();
+    let room = Room::for_width(width);
     let (mut rgb_rows, mut depth_rows, mut gt) = (Vec::new(), Vec::new(), Vec::new());
     for i in 0..n {
         let ts = 1000.0 + i as f64 / 30.0;

@@ -73,7 +73,8 @@ impl Slam {
     pub fn process(&mut self, rgbd: &RgbdFrame) -> Result<FrameOutcome, SlamError> {
         let t0 = Instant::now();
         let id = self.records.len();
-        let frame = Frame::new(id, rgbd, &self.camera, self.tracker.cfg.bf, &self.extractor)?;
+        let bf = self.tracker.cfg.baseline * self.camera.fx;
+        let frame = Frame::new(id, rgbd, &self.camera, bf, &self.extractor)?;
         self.orb_ms += t0.elapsed().as_secs_f64() * 1e3;
         let was_initialised = self.tracker.state != TrackingState::NotInitialized;
         let out = self.tracker.track(frame);

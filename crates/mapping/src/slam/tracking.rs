@@ -21,9 +21,10 @@ use super::search::{Projection, project_in_frustum, search_from_last_frame, sear
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrackingConfig {
-    /// `b·f_x` of the virtual stereo rig (ORB-SLAM2 TUM: 40).
-    pub bf: f64,
-    /// Close/far depth threshold in baselines (ORB-SLAM2 TUM: 40, i.e. 40·b metres).
+    /// Baseline of the virtual stereo rig in metres (ORB-SLAM2's TUM settings give
+    /// `b·f_x = 40` at `f_x ≈ 517`, i.e. b ≈ 0.077 m); `u_R = u_L − b·f_x / d`.
+    pub baseline: f64,
+    /// Close/far depth threshold in baselines (ORB-SLAM2 TUM: 40, i.e. about 3.1 m).
     pub th_depth: f64,
     /// Keypoints with depth needed to initialise the map (500).
     pub min_init_points: usize,
@@ -58,8 +59,8 @@ pub struct TrackingConfig {
 
 impl TrackingConfig {
     /// Depth below which a point is "close" (its triangulation is reliable).
-    pub fn close_depth(&self, fx: f64) -> f64 {
-        self.th_depth * self.bf / fx
+    pub fn close_depth(&self) -> f64 {
+        self.th_depth * self.baseline
     }
 }
 
@@ -134,7 +135,7 @@ impl Tracker {
         if self.state == TrackingState::NotInitialized {
             if frame.n_with_depth() >= self.cfg.min_init_points {
                 frame.pose = Some(Isometry3::identity());
-                let (kf, mapping) = self.insert_keyframe(&mut frame);
+                let (kf, mapping) = self.insert_keyframe(&mut frame, true);
                 self.state = TrackingState::Ok;
                 out = FrameOutcome {
                     state: TrackingState::Ok,
@@ -187,7 +188,7 @@ impl Tracker {
                 }
             }
             if self.need_new_keyframe(&frame, out.inliers) {
-                let (kf, mapping) = self.insert_keyframe(&mut frame);
+                let (kf, mapping) = self.insert_keyframe(&mut frame, false);
                 out.new_keyframe = Some(kf);
                 out.mapping = Some(mapping);
             }
@@ -479,7 +480,7 @@ impl Tracker {
         let Some(rk) = self.reference_kf else { return true };
         let min_obs = if n_kfs <= 2 { 2 } else { 3 };
         let ref_matches = self.map.keyframes[rk].n_tracked(&self.map, min_obs);
-        let close = self.cfg.close_depth(frame.camera.fx);
+        let close = self.cfg.close_depth();
         let (mut tracked_close, mut untracked_close) = (0usize, 0usize);
         for i in 0..frame.len() {
             let d = frame.depth[i] as f64;
@@ -502,10 +503,11 @@ impl Tracker {
     }
 
     /// Creates a keyframe from `frame`, turns its close keypoints with depth into map points
-    /// (at least `min_new_points`, nearest first) and runs local mapping.
-    fn insert_keyframe(&mut self, frame: &mut Frame) -> (KeyFrameId, MappingReport) {
+    /// (at least `min_new_points`, nearest first; all of them for the first keyframe, as
+    /// ORB-SLAM2's stereo initialisation) and runs local mapping.
+    fn insert_keyframe(&mut self, frame: &mut Frame, all_points: bool) -> (KeyFrameId, MappingReport) {
         let kf = self.map.add_keyframe(frame);
-        let close = self.cfg.close_depth(frame.camera.fx);
+        let close = self.cfg.close_depth();
         let mut by_depth: Vec<usize> = (0..frame.len()).filter(|&i| frame.depth[i] > 0.0).collect();
         by_depth.sort_by(|&a, &b| frame.depth[a].total_cmp(&frame.depth[b]));
         let mut new_points = Vec::new();
@@ -519,7 +521,7 @@ impl Tracker {
                 new_points.push(mp);
             }
             count += 1;
-            if frame.depth[i] as f64 > close && count > self.cfg.min_new_points {
+            if !all_points && frame.depth[i] as f64 > close && count > self.cfg.min_new_points {
                 break;
             }
         }

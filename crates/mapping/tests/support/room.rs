@@ -36,6 +36,12 @@ impl Room {
         }
     }
 
+    /// The standard room with its texture scaled for `width`-pixel images (the finest cell stays
+    /// about 2.6 pixels wide at 2.5 m, as at 160×120).
+    pub fn for_width(width: u32) -> Room {
+        Room { cell: 0.05 * 160.0 / width as f64, ..Room::standard() }
+    }
+
     /// Nearest hit along the ray: distance and the texture intensity there.
     fn cast(&self, o: &Vector3<f64>, d: &Vector3<f64>) -> Option<(f64, f32)> {
         let mut best: Option<(f64, usize, usize, Vector3<f64>)> = None; // t, axis, surface id

@@ -32,14 +32,35 @@ pub const CIRCLE: [(isize, isize); 16] = [
 /// Length of the contiguous arc (FAST-9).
 const ARC: usize = 9;
 
+/// Offsets of the circle pixels in an image buffer of row stride `stride`.
+pub fn circle_offsets(stride: usize) -> [isize; 16] {
+    CIRCLE.map(|(dx, dy)| dy * stride as isize + dx)
+}
+
+/// True when the 16-bit circular mask has 9 contiguous set bits.
+#[inline]
+fn has_arc(mask: u32) -> bool {
+    let m = mask | (mask << 16);
+    let mut run = m;
+    for k in 1..ARC {
+        run &= m >> k;
+    }
+    run & 0xFFFF != 0
+}
+
 /// FAST score of pixel (x, y): the largest threshold at which it is a corner, or 0 when it is not
 /// a corner even at `min_threshold`. Needs 3 pixels of image or border around (x, y).
 pub fn score(img: &GrayImage, x: isize, y: isize, min_threshold: u8) -> u8 {
-    let c = img.at(x, y) as i16;
+    score_at(&img.data, img.index(x, y), &circle_offsets(img.stride), min_threshold)
+}
+
+#[inline]
+fn score_at(data: &[u8], centre: usize, offsets: &[isize; 16], min_threshold: u8) -> u8 {
+    let c = data[centre] as i16;
     let t = min_threshold as i16;
+    let p = |k: usize| data[(centre as isize + offsets[k]) as usize] as i16;
     // Quick rejection: any 9 contiguous circle pixels contain at least two of the four compass
     // points, so a corner needs two of them beyond the threshold on the same side.
-    let p = |k: usize| img.at(x + CIRCLE[k].0, y + CIRCLE[k].1) as i16;
     let compass = [p(0), p(4), p(8), p(12)];
     let bright = compass.iter().filter(|&&v| v > c + t).count();
     let dark = compass.iter().filter(|&&v| v < c - t).count();
@@ -47,15 +68,21 @@ pub fn score(img: &GrayImage, x: isize, y: isize, min_threshold: u8) -> u8 {
         return 0;
     }
     let mut d = [0i16; 16];
+    let (mut mb, mut md) = (0u32, 0u32);
     for (k, dk) in d.iter_mut().enumerate() {
         *dk = p(k) - c;
+        mb |= u32::from(*dk > t) << k;
+        md |= u32::from(*dk < -t) << k;
+    }
+    if !has_arc(mb) && !has_arc(md) {
+        return 0;
     }
     let mut best = 0i16;
     for start in 0..16 {
         let mut min_b = i16::MAX;
         let mut min_d = i16::MAX;
         for j in 0..ARC {
-            let v = d[(start + j) % 16];
+            let v = d[(start + j) & 15];
             min_b = min_b.min(v);
             min_d = min_d.min(-v);
         }
@@ -68,10 +95,12 @@ pub fn score(img: &GrayImage, x: isize, y: isize, min_threshold: u8) -> u8 {
 pub fn score_map(img: &GrayImage, x0: usize, y0: usize, x1: usize, y1: usize, min_threshold: u8) -> Vec<u8> {
     let w = x1.saturating_sub(x0);
     let h = y1.saturating_sub(y0);
+    let offsets = circle_offsets(img.stride);
     let mut out = vec![0u8; w * h];
     for y in 0..h {
+        let row = img.index(x0 as isize, (y0 + y) as isize);
         for x in 0..w {
-            out[y * w + x] = score(img, (x0 + x) as isize, (y0 + y) as isize, min_threshold);
+            out[y * w + x] = score_at(&img.data, row + x, &offsets, min_threshold);
         }
     }
     out

@@ -36,11 +36,15 @@ impl GrayImage {
         let stride = width + 2 * border;
         let rows = height + 2 * border;
         let mut data = vec![0u8; stride * rows];
+        // Source column of every padded column, computed once.
+        let cols: Vec<usize> = (0..stride).map(|x| reflect101(x as isize - border as isize, width)).collect();
         for y in 0..rows {
             let sy = reflect101(y as isize - border as isize, height);
-            for x in 0..stride {
-                let sx = reflect101(x as isize - border as isize, width);
-                data[y * stride + x] = pixels[sy * width + sx];
+            let src = &pixels[sy * width..(sy + 1) * width];
+            let dst = &mut data[y * stride..(y + 1) * stride];
+            dst[border..border + width].copy_from_slice(src);
+            for x in (0..border).chain(border + width..stride) {
+                dst[x] = src[cols[x]];
             }
         }
         GrayImage { width, height, border, stride, data }
@@ -87,21 +91,26 @@ impl GrayImage {
     pub fn resized(&self, width: usize, height: usize) -> GrayImage {
         let sx = self.width as f32 / width as f32;
         let sy = self.height as f32 / height as f32;
+        let taps = |n_out: usize, n_in: usize, s: f32| -> Vec<(usize, usize, f32)> {
+            (0..n_out)
+                .map(|i| {
+                    let f = ((i as f32 + 0.5) * s - 0.5).max(0.0);
+                    let i0 = (f as usize).min(n_in - 1);
+                    (i0, (i0 + 1).min(n_in - 1), f - i0 as f32)
+                })
+                .collect()
+        };
+        let xt = taps(width, self.width, sx);
+        let yt = taps(height, self.height, sy);
         let mut px = vec![0u8; width * height];
-        for y in 0..height {
-            let fy = ((y as f32 + 0.5) * sy - 0.5).max(0.0);
-            let y0 = (fy as usize).min(self.height - 1);
-            let y1 = (y0 + 1).min(self.height - 1);
-            let wy = fy - y0 as f32;
-            for x in 0..width {
-                let fx = ((x as f32 + 0.5) * sx - 0.5).max(0.0);
-                let x0 = (fx as usize).min(self.width - 1);
-                let x1 = (x0 + 1).min(self.width - 1);
-                let wx = fx - x0 as f32;
-                let p = |xx: usize, yy: usize| self.at(xx as isize, yy as isize) as f32;
-                let top = p(x0, y0) * (1.0 - wx) + p(x1, y0) * wx;
-                let bot = p(x0, y1) * (1.0 - wx) + p(x1, y1) * wx;
-                px[y * width + x] = (top * (1.0 - wy) + bot * wy + 0.5) as u8;
+        for (y, &(y0, y1, wy)) in yt.iter().enumerate() {
+            let r0 = &self.data[self.index(0, y0 as isize)..][..self.width];
+            let r1 = &self.data[self.index(0, y1 as isize)..][..self.width];
+            let out = &mut px[y * width..(y + 1) * width];
+            for (o, &(x0, x1, wx)) in out.iter_mut().zip(&xt) {
+                let top = r0[x0] as f32 * (1.0 - wx) + r0[x1] as f32 * wx;
+                let bot = r1[x0] as f32 * (1.0 - wx) + r1[x1] as f32 * wx;
+                *o = (top * (1.0 - wy) + bot * wy + 0.5) as u8;
             }
         }
         GrayImage::from_pixels(width, height, &px, self.border)
@@ -111,34 +120,55 @@ impl GrayImage {
     /// ORB-SLAM smooths each level with a 7×7, σ = 2 kernel before the BRIEF tests, because the
     /// single-pixel tests are otherwise dominated by noise (Rublee et al. §4).
     pub fn gaussian_blur(&self, ksize: usize, sigma: f32) -> GrayImage {
-        let r = (ksize / 2) as isize;
-        let mut k: Vec<f32> = (-r..=r).map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp()).collect();
-        let s: f32 = k.iter().sum();
-        k.iter_mut().for_each(|v| *v /= s);
+        let r = ksize / 2;
+        let k: Vec<f32> = {
+            let k: Vec<f32> = (0..=2 * r)
+                .map(|i| (-((i as f32 - r as f32).powi(2)) / (2.0 * sigma * sigma)).exp())
+                .collect();
+            let s: f32 = k.iter().sum();
+            k.iter().map(|v| v / s).collect()
+        };
         let (w, h) = (self.width, self.height);
-        let mut tmp = vec![0f32; w * h];
-        for y in 0..h {
-            for x in 0..w {
+        if r > self.border {
+            // The border is too thin to read the taps from: pad first.
+            return GrayImage::from_pixels(w, h, &self.interior(), r)
+                .gaussian_blur(ksize, sigma)
+                .with_border(self.border);
+        }
+        // Horizontal pass over the interior rows plus r rows above and below (read from the border,
+        // which already is reflect-101), then the vertical pass.
+        let rows = h + 2 * r;
+        let mut tmp = vec![0f32; w * rows];
+        for yy in 0..rows {
+            let y = yy as isize - r as isize;
+            let start = self.index(-(r as isize), y);
+            let src = &self.data[start..start + w + 2 * r];
+            let dst = &mut tmp[yy * w..(yy + 1) * w];
+            for (x, d) in dst.iter_mut().enumerate() {
                 let mut acc = 0.0;
                 for (j, kv) in k.iter().enumerate() {
-                    let xx = reflect101(x as isize + j as isize - r, w);
-                    acc += kv * self.at(xx as isize, y as isize) as f32;
+                    acc += kv * src[x + j] as f32;
                 }
-                tmp[y * w + x] = acc;
+                *d = acc;
             }
         }
         let mut px = vec![0u8; w * h];
         for y in 0..h {
-            for x in 0..w {
+            let out = &mut px[y * w..(y + 1) * w];
+            for (x, o) in out.iter_mut().enumerate() {
                 let mut acc = 0.0;
                 for (j, kv) in k.iter().enumerate() {
-                    let yy = reflect101(y as isize + j as isize - r, h);
-                    acc += kv * tmp[yy * w + x];
+                    acc += kv * tmp[(y + j) * w + x];
                 }
-                px[y * w + x] = (acc + 0.5).clamp(0.0, 255.0) as u8;
+                *o = (acc + 0.5).clamp(0.0, 255.0) as u8;
             }
         }
         GrayImage::from_pixels(w, h, &px, self.border)
+    }
+
+    /// The same image with a different border width.
+    pub fn with_border(&self, border: usize) -> GrayImage {
+        GrayImage::from_pixels(self.width, self.height, &self.interior(), border)
     }
 }
 
@@ -164,6 +194,32 @@ mod tests {
         let c = b.at(4, 4);
         assert!(c > 0 && c < 40, "centre {c}");
         assert_eq!(b.at(3, 4), b.at(5, 4));
+    }
+
+    #[test]
+    fn blur_matches_direct_convolution_at_the_borders() {
+        let (w, h) = (11usize, 7usize);
+        let px: Vec<u8> = (0..w * h).map(|i| ((i * 97 + 13) % 251) as u8).collect();
+        for border in [0usize, 3, 19] {
+            let b = GrayImage::from_pixels(w, h, &px, border).gaussian_blur(7, 2.0);
+            let k: Vec<f64> = (-3i32..=3).map(|i| (-(i * i) as f64 / 8.0).exp()).collect();
+            let ks: f64 = k.iter().sum();
+            for y in 0..h {
+                for x in 0..w {
+                    let mut acc = 0.0;
+                    for (j, kj) in k.iter().enumerate() {
+                        for (i, ki) in k.iter().enumerate() {
+                            let yy = reflect101(y as isize + j as isize - 3, h);
+                            let xx = reflect101(x as isize + i as isize - 3, w);
+                            acc += kj * ki * px[yy * w + xx] as f64;
+                        }
+                    }
+                    let want = acc / (ks * ks);
+                    let got = b.at(x as isize, y as isize) as f64;
+                    assert!((got - want).abs() <= 1.0, "({x},{y}) border {border}: {got} vs {want}");
+                }
+            }
+        }
     }
 
     #[test]
