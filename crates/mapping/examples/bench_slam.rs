@@ -13,6 +13,16 @@ use matmap_mapping::slam::orb::GrayImage;
 use matmap_mapping::slam::{Slam, SlamConfig};
 use support::room::{Room, SyntheticSequence};
 
+/// CPU seconds (user + system) this thread has used, from /proc (Linux); the machine this runs
+/// on is often shared, so wall time alone overstates the cost.
+fn thread_cpu_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
+    let after = stat.rsplit_once(')')?.1;
+    let f: Vec<&str> = after.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 fn main() {
     let n: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(60);
     let cam =
@@ -26,15 +36,21 @@ fn main() {
     let orb = cfg.orb.init();
     let grays: Vec<GrayImage> = seq.frames.iter().map(|f| GrayImage::from_rgb(&f.rgb, 19)).collect();
     let t = Instant::now();
+    let c = thread_cpu_s();
     let mut total = 0usize;
     for g in &grays {
         total += orb.extract(g).0.len();
     }
     let orb_ms = t.elapsed().as_secs_f64() * 1e3 / n as f64;
-    println!("orb_extract_ms_per_frame {orb_ms:.2} (mean {:.0} keypoints)", total as f64 / n as f64);
+    let orb_cpu = c.zip(thread_cpu_s()).map(|(a, b)| (b - a) * 1e3 / n as f64).unwrap_or(f64::NAN);
+    println!(
+        "orb_extract_ms_per_frame wall {orb_ms:.2} cpu {orb_cpu:.2} (mean {:.0} keypoints)",
+        total as f64 / n as f64
+    );
 
     let mut slam = Slam::new(&cfg, cam);
     let t = Instant::now();
+    let c = thread_cpu_s();
     let mut times = Vec::new();
     let mut last = Instant::now();
     let summary = slam
@@ -44,9 +60,10 @@ fn main() {
         })
         .expect("synthetic frames fit the camera");
     let wall = t.elapsed().as_secs_f64() * 1e3 / n as f64;
+    let cpu = c.zip(thread_cpu_s()).map(|(a, b)| (b - a) * 1e3 / n as f64).unwrap_or(f64::NAN);
     times.sort_by(f64::total_cmp);
     println!(
-        "slam_ms_per_frame {wall:.2} (median {:.2}, p95 {:.2}); keyframes {} map points {} lost {}",
+        "slam_ms_per_frame wall {wall:.2} cpu {cpu:.2} (wall median {:.2}, p95 {:.2}); keyframes {} map points {} lost {}",
         times[times.len() / 2],
         times[times.len() * 95 / 100],
         summary.keyframes,

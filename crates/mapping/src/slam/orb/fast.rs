@@ -67,28 +67,50 @@ fn score_at(data: &[u8], centre: usize, offsets: &[isize; 16], min_threshold: u8
     if bright < 2 && dark < 2 {
         return 0;
     }
-    let mut d = [0i16; 16];
+    // Differences around the circle, duplicated so every 9-arc is a contiguous window.
+    let mut e = [0i16; 32];
     let (mut mb, mut md) = (0u32, 0u32);
-    for (k, dk) in d.iter_mut().enumerate() {
-        *dk = p(k) - c;
-        mb |= u32::from(*dk > t) << k;
-        md |= u32::from(*dk < -t) << k;
+    for k in 0..16 {
+        let v = p(k) - c;
+        e[k] = v;
+        e[k + 16] = v;
+        mb |= u32::from(v > t) << k;
+        md |= u32::from(v < -t) << k;
     }
-    if !has_arc(mb) && !has_arc(md) {
+    let (bright, dark) = (has_arc(mb), has_arc(md));
+    if !bright && !dark {
         return 0;
     }
+    // The score of a side is max over arcs of the arc's min |difference|, minus 1. Sliding
+    // minima (maxima) over windows 2, 4, 8, then 9, instead of 16 × 9 comparisons; the side
+    // without an arc at `min_threshold` cannot beat the other, so it is skipped.
     let mut best = 0i16;
-    for start in 0..16 {
-        let mut min_b = i16::MAX;
-        let mut min_d = i16::MAX;
-        for j in 0..ARC {
-            let v = d[(start + j) & 15];
-            min_b = min_b.min(v);
-            min_d = min_d.min(-v);
-        }
-        best = best.max(min_b - 1).max(min_d - 1);
+    if bright {
+        best = best.max(arc_extreme(&e, i16::min, i16::max) - 1);
+    }
+    if dark {
+        let neg: [i16; 32] = e.map(|v| -v);
+        best = best.max(arc_extreme(&neg, i16::min, i16::max) - 1);
     }
     if best >= t { best.min(255) as u8 } else { 0 }
+}
+
+/// `max over the 16 arcs of (min over the 9 values of the arc)`, for `e` duplicated circularly.
+#[inline]
+fn arc_extreme(e: &[i16; 32], min: fn(i16, i16) -> i16, max: fn(i16, i16) -> i16) -> i16 {
+    let mut m2 = [0i16; 24];
+    for i in 0..24 {
+        m2[i] = min(e[i], e[i + 1]);
+    }
+    let mut m4 = [0i16; 20];
+    for i in 0..20 {
+        m4[i] = min(m2[i], m2[i + 2]);
+    }
+    let mut best = i16::MIN;
+    for i in 0..16 {
+        best = max(best, min(min(m4[i], m4[i + 4]), e[i + 8]));
+    }
+    best
 }
 
 /// FAST scores of the rectangle `[x0, x1) × [y0, y1)` of `img`, row-major.
@@ -124,6 +146,34 @@ mod tests {
         assert_eq!(score(&disc_image(9), 10, 10, 7), 99);
         assert_eq!(score(&disc_image(8), 10, 10, 7), 0);
         assert_eq!(score(&disc_image(12), 10, 10, 7), 99);
+    }
+
+    /// The score is, by definition, the largest threshold at which the pixel is a corner.
+    #[test]
+    fn score_is_the_largest_corner_threshold() {
+        let (w, h) = (24usize, 24usize);
+        let mut state = 12345u64;
+        let px: Vec<u8> = (0..w * h)
+            .map(|_| {
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                ((state >> 33) % 4 * 60) as u8
+            })
+            .collect();
+        let img = GrayImage::from_pixels(w, h, &px, 3);
+        let corner_at = |x: isize, y: isize, t: i16| {
+            let c = img.at(x, y) as i16;
+            let d: Vec<i16> = CIRCLE.iter().map(|(dx, dy)| img.at(x + dx, y + dy) as i16 - c).collect();
+            (0..16).any(|s| (0..ARC).all(|j| d[(s + j) % 16] > t) || (0..ARC).all(|j| d[(s + j) % 16] < -t))
+        };
+        let mut corners = 0;
+        for y in 0..h as isize {
+            for x in 0..w as isize {
+                let want = (7..=255).rev().find(|&t| corner_at(x, y, t)).unwrap_or(0) as u8;
+                assert_eq!(score(&img, x, y, 7), want, "pixel ({x},{y})");
+                corners += usize::from(want > 0);
+            }
+        }
+        assert!(corners > 10, "the test image should have corners ({corners})");
     }
 
     #[test]
