@@ -34,7 +34,11 @@ fn tracks_the_room_sequence_with_small_ate() {
     let gt: Vec<Vector3<f64>> = truth.iter().map(|p| p.translation.vector).collect();
     let ate = ate_rmse(&est, &gt);
     eprintln!("ATE RMSE {ate:.4} m over a {:.2} m path", (gt[29] - gt[0]).norm());
-    assert!(ate < 0.02, "ATE {ate}");
+    // Bound: the frames are noise-free, but FAST corners are whole pixels of their level and at
+    // 160×120 (f = 130 px) one pixel is 1.5–2.3 cm on the 2–3 m walls; optimising a single
+    // frame's pose from ground-truth matches against frame 0 already leaves 1.4–2.3 cm. 3 cm is
+    // that floor plus margin, and a tracking failure (lost or corrupted map) exceeds it by far.
+    assert!(ate < 0.03, "ATE {ate}");
     assert!(summary.keyframes >= 2 && summary.map_points > 100, "{summary:?}");
     assert_eq!(slam.tracker.state, TrackingState::Ok);
 
