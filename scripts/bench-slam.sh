@@ -10,7 +10,9 @@ out="$(mktemp -d)"
 trap 'rm -rf "$out"' EXIT
 cargo run -q --release -p matmap-mapping --example bench_slam -- "$n"
 cargo run -q --release -p matmap-mapping --example write_room_tum -- "$out/room" "$n" 640
-cargo run -q --release -- slam --sequence "$out/room" --out "$out/est.txt" --cloud "$out/cloud.ply"
+# The CLI in the dev profile (matmap-mapping is built at opt-level 3 there; a release build of
+# the root package would also build the training crates in release).
+cargo run -q -- slam --sequence "$out/room" --out "$out/est.txt" --cloud "$out/cloud.ply"
 python3 - "$out/room/groundtruth.txt" "$out/est.txt" <<'PY'
 import sys, numpy as np
 def load(p):
