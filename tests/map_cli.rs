@@ -15,7 +15,7 @@ fn map_writes_the_map_folder() {
     std::fs::write(&dets, format!("{{\"timestamp\":{ts},\"detections\":[{{\"bbox\":[8,8,40,40],\"class\":\"box\",\"score\":0.9,\"material\":\"cardboard\"}}]}}\n")).unwrap();
     let out_dir = dir.path().join("map");
     let out = Command::new(env!("CARGO_BIN_EXE_matmap"))
-        .args(["map", "--sequence", FIXTURE, "--detections"])
+        .args(["map", "--poses", "groundtruth", "--sequence", FIXTURE, "--detections"])
         .arg(&dets)
         .arg("--out")
         .arg(&out_dir)
@@ -40,7 +40,7 @@ fn bad_detections_file_is_one_clear_error() {
     std::fs::write(&dets, "{\"timestamp\": 1.0, \"detections\": [{\"bbox\": [1,2]}]}\n").unwrap();
     let out_dir = dir.path().join("map");
     let out = Command::new(env!("CARGO_BIN_EXE_matmap"))
-        .args(["map", "--sequence", FIXTURE, "--detections"])
+        .args(["map", "--poses", "groundtruth", "--sequence", FIXTURE, "--detections"])
         .arg(&dets)
         .arg("--out")
         .arg(&out_dir)

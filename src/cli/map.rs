@@ -7,9 +7,10 @@ use clap::{Args, ValueEnum};
 use matmap_data::detections::read_detections;
 use matmap_mapping::semantic::MappingConfig;
 use matmap_mapping::semantic::pipeline::{
-    FileDetections, GroundTruthPoses, RunOptions, run_mapping, write_map_folder,
+    FileDetections, GroundTruthPoses, PoseProvider, RunOptions, SlamPoses, run_mapping, write_map_folder,
 };
 use matmap_mapping::semantic::state::MapState;
+use matmap_mapping::slam::{Slam, SlamConfig};
 
 use super::progress::Progress;
 use super::sequence::{self, SequenceArgs};
@@ -26,8 +27,11 @@ pub struct MapArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Where camera poses come from.
-    #[arg(long, value_enum, default_value = "groundtruth")]
+    #[arg(long, value_enum, default_value = "slam")]
     pub poses: PoseSourceArg,
+    /// SLAM settings for `--poses slam` (default: configs/slam.toml).
+    #[arg(long)]
+    pub slam_config: Option<PathBuf>,
     /// Mapping configuration (default: the shipped configs/mapping/default.toml).
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -44,7 +48,9 @@ pub struct MapArgs {
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum PoseSourceArg {
-    /// The sequence's groundtruth.txt (nearest pose within 0.02 s).
+    /// matmap's RGB-D SLAM (keyframes and bundle-adjusted poses).
+    Slam,
+    /// The sequence's groundtruth.txt or --groundtruth FILE (nearest pose within 0.02 s).
     Groundtruth,
 }
 
@@ -54,9 +60,19 @@ pub fn run(a: MapArgs) -> anyhow::Result<()> {
         None => MappingConfig::default(),
     };
     let mut opened = sequence::open(&a.sequence)?;
-    let mut poses = match a.poses {
+    let mut poses: Box<dyn PoseProvider> = match a.poses {
+        PoseSourceArg::Slam => {
+            if a.resume {
+                bail!("--resume needs --poses groundtruth: the SLAM state is not saved in map.state");
+            }
+            let cfg = match &a.slam_config {
+                Some(p) => SlamConfig::load(p)?,
+                None => SlamConfig::default(),
+            };
+            Box::new(SlamPoses::new(Slam::new(&cfg, opened.source.camera())))
+        }
         PoseSourceArg::Groundtruth => match opened.groundtruth.take() {
-            Some(gt) if !gt.is_empty() => GroundTruthPoses::new(gt, 0.02),
+            Some(gt) if !gt.is_empty() => Box::new(GroundTruthPoses::new(gt, 0.02)),
             _ => bail!(
                 "{}: no groundtruth.txt poses (needed for --poses groundtruth)",
                 a.sequence.sequence.display()
@@ -78,7 +94,7 @@ pub fn run(a: MapArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let options = RunOptions { resume, checkpoint: Some((state_path, a.checkpoint_every)) };
     let mut progress = Progress::new("map", opened.source.len_hint());
-    let run = run_mapping(opened.source.as_mut(), &mut poses, &mut detector, config, options, |i, n| {
+    let run = run_mapping(opened.source.as_mut(), poses.as_mut(), &mut detector, config, options, |i, n| {
         progress.set(i, n)
     })?;
     progress.finish();

@@ -4,10 +4,11 @@ mod data;
 mod eval;
 mod eval_map;
 mod map;
+mod model;
 mod progress;
 mod sequence;
+mod slam;
 mod synth;
-mod model;
 
 use clap::{Parser, Subcommand};
 use matmap_model::BackendKind;
@@ -45,6 +46,8 @@ pub enum Command {
     /// Describe material classifier models (layers, shapes, parameter counts).
     #[command(subcommand)]
     Model(model::ModelCommand),
+    /// Run RGB-D SLAM over a sequence and write the camera trajectory (TUM format).
+    Slam(slam::SlamArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -54,6 +57,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Map(a) => map::run(a),
         Command::Synth(args) => synth::run(args),
         Command::Model(cmd) => model::run(cmd, cli.backend),
+        Command::Slam(args) => slam::run(args),
     }
 }
 

@@ -3,5 +3,6 @@
 pub mod error;
 pub mod eval;
 pub mod semantic;
+pub mod slam;
 
 pub use error::{MappingError, Result};

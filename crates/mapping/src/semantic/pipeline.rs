@@ -264,3 +264,52 @@ pub fn write_map_folder(out: &Path, run: &MapRun) -> Result<()> {
 fn to_json<T: serde::Serialize>(value: &T) -> String {
     serde_json::to_string_pretty(value).expect("plain data serialises")
 }
+
+/// Poses from the RGB-D SLAM of this crate: SLAM decides keyframes, and after every local bundle
+/// adjustment the semantic keyframes are re-posed from SLAM's optimised keyframes, so the labelled
+/// cloud follows the corrections.
+pub struct SlamPoses {
+    slam: crate::slam::Slam,
+    /// SLAM frame index of each semantic keyframe.
+    keyframe_frames: Vec<usize>,
+    pending: Option<usize>,
+    pub lost_frames: usize,
+}
+
+impl SlamPoses {
+    pub fn new(slam: crate::slam::Slam) -> Self {
+        SlamPoses { slam, keyframe_frames: Vec::new(), pending: None, lost_frames: 0 }
+    }
+
+    pub fn slam(&self) -> &crate::slam::Slam {
+        &self.slam
+    }
+}
+
+impl PoseProvider for SlamPoses {
+    fn pose(&mut self, frame: &RgbdFrame) -> Result<Option<PoseEstimate>> {
+        // The semantic map takes a keyframe when SLAM made one on the previous call.
+        if let Some(i) = self.pending.take() {
+            self.keyframe_frames.push(i);
+        }
+        let t0 = std::time::Instant::now();
+        let index = self.slam.frames_processed();
+        let out = self.slam.process(frame).map_err(|e| MappingError::Config(format!("SLAM: {e}")))?;
+        let ms = t0.elapsed().as_secs_f64() * 1e3;
+        let Some(pose) = out.pose else {
+            self.lost_frames += 1;
+            return Ok(None);
+        };
+        let keyframe = out.new_keyframe.is_some();
+        if keyframe {
+            self.pending = Some(index);
+        }
+        let corrected_keyframes = out.mapping.as_ref().map(|_| {
+            self.keyframe_frames
+                .iter()
+                .map(|&f| self.slam.frame_pose(f).unwrap_or_else(Isometry3::identity))
+                .collect()
+        });
+        Ok(Some(PoseEstimate { pose, keyframe: Some(keyframe), corrected_keyframes, ms }))
+    }
+}

@@ -1,0 +1,59 @@
+//! RGB-D SLAM on a rendered box room with a known camera path.
+
+mod support;
+
+use matmap_mapping::slam::{Slam, SlamConfig, TrackingState};
+use nalgebra::Vector3;
+use support::room::{Room, SyntheticSequence, ate_rmse, small_camera};
+
+/// Settings for 160×120 frames: the 640×480 defaults with the feature budget scaled to the
+/// smaller image and the initialisation threshold to match.
+pub fn small_config() -> SlamConfig {
+    let mut c = SlamConfig::default();
+    c.orb.n_features = 400;
+    c.orb.n_levels = 5;
+    c.tracking.min_init_points = 150;
+    c.tracking.min_new_points = 50;
+    c
+}
+
+#[test]
+fn tracks_the_room_sequence_with_small_ate() {
+    let indices: Vec<usize> = (0..30).collect();
+    let mut seq = SyntheticSequence::render(&Room::standard(), small_camera(), &indices);
+    let truth = seq.truth.clone();
+    let mut slam = Slam::new(&small_config(), seq.camera);
+    let t0 = std::time::Instant::now();
+    let summary = slam.run(&mut seq, |_, _| {}).unwrap();
+    eprintln!("{summary:?} in {:?}", t0.elapsed());
+    assert_eq!(summary.frames, 30);
+    assert_eq!(summary.lost_frames, 0, "{summary:?}");
+    let traj = slam.trajectory();
+    assert_eq!(traj.len(), 30);
+    let est: Vec<Vector3<f64>> = traj.iter().map(|p| p.pose.translation.vector).collect();
+    let gt: Vec<Vector3<f64>> = truth.iter().map(|p| p.translation.vector).collect();
+    let ate = ate_rmse(&est, &gt);
+    eprintln!("ATE RMSE {ate:.4} m over a {:.2} m path", (gt[29] - gt[0]).norm());
+    // Bound: the frames are noise-free, but FAST corners are whole pixels of their level and at
+    // 160×120 (f = 130 px) one pixel is 1.5–2.3 cm on the 2–3 m walls; optimising a single
+    // frame's pose from ground-truth matches against frame 0 already leaves 1.4–2.3 cm. 3 cm is
+    // that floor plus margin, and a tracking failure (lost or corrupted map) exceeds it by far.
+    assert!(ate < 0.03, "ATE {ate}");
+    assert!(summary.keyframes >= 2 && summary.map_points > 100, "{summary:?}");
+    assert_eq!(slam.tracker.state, TrackingState::Ok);
+
+    // The dense cloud, rebuilt from the optimised keyframe poses, lies on the room's surfaces
+    // (the SLAM frame is the first camera's, so map it with the first true pose).
+    let cloud = slam.dense_cloud();
+    assert!(cloud.len() > 300, "{} dense points", cloud.len());
+    let room = Room::standard();
+    let near = cloud
+        .iter()
+        .filter(|p| {
+            let w = truth[0]
+                * nalgebra::Point3::new(p.position.x as f64, p.position.y as f64, p.position.z as f64);
+            room.surface_distance(&w.coords) < 0.04
+        })
+        .count();
+    assert!(near as f64 >= 0.95 * cloud.len() as f64, "{near} of {} points within 4 cm", cloud.len());
+}
