@@ -18,6 +18,7 @@ use crate::semantic::aabb::Aabb;
 
 #[derive(Deserialize)]
 struct GtObjectJson {
+    id: u32,
     class: String,
     material: Material,
     aabb_min: [f32; 3],
@@ -78,15 +79,7 @@ pub fn load_ground_truth(seq: &Path, frame_stride: usize, pixel_stride: u32) -> 
     let text = std::fs::read_to_string(&objects_path).map_err(|e| MappingError::io(&objects_path, e))?;
     let objs: Vec<GtObjectJson> =
         serde_json::from_str(&text).map_err(|e| MappingError::invalid(&objects_path, e.to_string()))?;
-    let objects = objs
-        .into_iter()
-        .map(|o| EvalObject {
-            class: o.class,
-            material: o.material,
-            aabb: Aabb::new(o.aabb_min, o.aabb_max),
-            score: 1.0,
-        })
-        .collect();
+    let mut seen = std::collections::HashSet::new();
     let mut gt_sorted = gt.clone();
     gt_sorted.sort_by(|a, b| a.timestamp.total_cmp(&b.timestamp));
     let mut points = Vec::new();
@@ -118,6 +111,7 @@ pub fn load_ground_truth(seq: &Path, frame_stride: usize, pixel_stride: u32) -> 
                 if inst == 0 || m > 10 {
                     continue;
                 }
+                seen.insert(inst as u32);
                 let c = cam.back_project(u as f64, v as f64, z as f64);
                 let w = pose.pose * Point3::new(c[0], c[1], c[2]);
                 points.push(LabelledPoint { p: [w.x as f32, w.y as f32, w.z as f32], material: m });
@@ -127,5 +121,16 @@ pub fn load_ground_truth(seq: &Path, frame_stride: usize, pixel_stride: u32) -> 
     if frames_used == 0 {
         return Err(MappingError::invalid(seq, "no frame has labels, instances and a ground-truth pose"));
     }
+    // Only objects the camera saw count: the others cannot be mapped.
+    let objects = objs
+        .into_iter()
+        .filter(|o| seen.contains(&o.id))
+        .map(|o| EvalObject {
+            class: o.class,
+            material: o.material,
+            aabb: Aabb::new(o.aabb_min, o.aabb_max),
+            score: 1.0,
+        })
+        .collect();
     Ok(GroundTruthMap { points, objects, trajectory: gt, frames_used })
 }

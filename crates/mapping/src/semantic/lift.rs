@@ -1,9 +1,9 @@
 //! Lifting a 2D detection to 3D (paper §III-D: "uses the depth information ... to estimate the 3D
 //! coordinates of the bounding boxes").
 //!
-//! A 2D box also covers background. Interpretation: the object is the nearest well-populated mode
-//! of the box's depth histogram (bins of `depth_bin`), grown over neighbouring bins holding at
-//! least `mode_keep` of the peak; those pixels, back-projected and moved to the map frame, are the
+//! A 2D box also covers background. Interpretation: the object is the depth-histogram mode (bins of
+//! `depth_bin`) holding the median depth of the box's central half, grown over neighbouring bins
+//! holding at least `mode_keep` of that bin; those pixels, back-projected and moved to the map frame, are the
 //! observation's inlier points, and their robust per-axis percentiles give the 3D box.
 
 use matmap_data::{Camera, RgbdFrame};
@@ -73,11 +73,22 @@ pub fn lift_detection(
     for s in &samples {
         hist[bin(s.2)] += 1;
     }
-    // The nearest bin holding at least a quarter of the fullest one: objects in front of the
-    // background win even when the background fills more of the box.
-    let peak_count = *hist.iter().max()?;
-    let peak = hist.iter().position(|&c| c * 4 >= peak_count)?;
-    let keep = ((peak_count.min(hist[peak].max(1)) as f32) * cfg.mode_keep).max(1.0) as usize;
+    // Seed: the median depth of the box's central half, where the object is most likely to be
+    // (a mug in front of a wall, a desk top seen from above); fall back to the fullest bin.
+    let (cx0, cx1) = (x0 + (x1 - x0) / 4, x1 - (x1 - x0) / 4);
+    let (cy0, cy1) = (y0 + (y1 - y0) / 4, y1 - (y1 - y0) / 4);
+    let mut central: Vec<f32> = samples
+        .iter()
+        .filter(|s| (cx0..=cx1).contains(&s.0) && (cy0..=cy1).contains(&s.1))
+        .map(|s| s.2)
+        .collect();
+    let peak = if central.len() >= cfg.min_points / 2 {
+        central.sort_by(f32::total_cmp);
+        bin(central[central.len() / 2])
+    } else {
+        hist.iter().enumerate().max_by_key(|(i, c)| (**c, std::cmp::Reverse(*i)))?.0
+    };
+    let keep = ((hist[peak] as f32) * cfg.mode_keep).max(1.0) as usize;
     let (mut lo, mut hi) = (peak, peak);
     while lo > 0 && hist[lo - 1] >= keep {
         lo -= 1;

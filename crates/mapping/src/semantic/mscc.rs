@@ -9,7 +9,8 @@
 //! 2. inside each block, neighbouring voxels (6/18/26-connectivity) are joined when they are
 //!    *similar* — mean colours closer than `colour_threshold` and normals within
 //!    `normal_threshold_deg` (sign-free) — and *compatible*: they carry the same VOXM label (the
-//!    same object, or both none), so two detected objects never merge;
+//!    same object, or both none), so two detected objects never merge; voxels of the same object
+//!    need only one of the two similarities, so textured and curved objects stay whole;
 //! 3. across adjacent blocks, components are merged when their *component* means are similar and
 //!    their labels compatible (one pass on the statistics before merging, so the result does not
 //!    depend on visiting order);
@@ -72,9 +73,27 @@ struct Stats {
 }
 
 fn similar(a: &Stats, b: &Stats, cfg: &MsccConfig) -> bool {
+    let (colour, normal) = similarity(a, b, cfg);
+    colour && normal
+}
+
+/// (colour similar, normal similar).
+fn similarity(a: &Stats, b: &Stats, cfg: &MsccConfig) -> (bool, bool) {
     let dc = (0..3).map(|k| (a.colour[k] - b.colour[k]).powi(2)).sum::<f32>().sqrt();
     let dot = (0..3).map(|k| a.normal[k] * b.normal[k]).sum::<f32>().abs().min(1.0);
-    dc < cfg.colour_threshold && dot.acos().to_degrees() < cfg.normal_threshold_deg
+    (dc < cfg.colour_threshold, dot.acos().to_degrees() < cfg.normal_threshold_deg)
+}
+
+/// Voxel-pair test of step 2. Two voxels VOXM gave to the same object join when they agree in
+/// colour *or* in normal: textured objects (wood grain, printed boxes) and curved ones (mugs)
+/// would otherwise fall apart; unlabelled voxels need both.
+fn joinable(vm: &VoxelMap, stats: &[Stats], i: usize, j: usize, cfg: &MsccConfig) -> bool {
+    let (li, lj) = (vm.voxels[i].label, vm.voxels[j].label);
+    if li != lj {
+        return false;
+    }
+    let (colour, normal) = similarity(&stats[i], &stats[j], cfg);
+    if li.is_some() { colour || normal } else { colour && normal }
 }
 
 /// Neighbouring voxel pairs (i < j), each listed once.
@@ -123,10 +142,7 @@ fn segment_at_scale(vm: &VoxelMap, pairs: &[(usize, usize)], scale: f32, cfg: &M
     let vstats: Vec<Stats> = vm.voxels.iter().map(|v| Stats { colour: v.colour, normal: v.normal }).collect();
     let mut dsu = Dsu::new(n);
     for &(i, j) in pairs {
-        if block(i) == block(j)
-            && vm.voxels[i].label == vm.voxels[j].label
-            && similar(&vstats[i], &vstats[j], cfg)
-        {
+        if block(i) == block(j) && joinable(vm, &vstats, i, j, cfg) {
             dsu.union(i, j);
         }
     }

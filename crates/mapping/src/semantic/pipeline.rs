@@ -296,7 +296,8 @@ impl PoseProvider for SlamPoses {
         let index = self.slam.frames_processed();
         let out = self.slam.process(frame).map_err(|e| MappingError::Config(format!("SLAM: {e}")))?;
         let ms = t0.elapsed().as_secs_f64() * 1e3;
-        let Some(pose) = out.pose else {
+        // Tracking keeps world-to-camera poses (T_cw, as ORB-SLAM); the map wants camera-to-map.
+        let Some(pose) = out.pose.map(|t_cw| t_cw.inverse()) else {
             self.lost_frames += 1;
             return Ok(None);
         };
