@@ -5,3 +5,4 @@ pub mod metrics;
 pub mod report;
 
 pub use error::{Result, TrainError};
+pub mod tensorboard;
