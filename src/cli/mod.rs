@@ -5,14 +5,26 @@ mod eval;
 mod map;
 mod progress;
 mod sequence;
+mod model;
 
 use clap::{Parser, Subcommand};
+use matmap_model::BackendKind;
 
 #[derive(Parser, Debug)]
 #[command(name = "matmap", version, about = "RGB-D material classification and semantic material mapping", long_about = None)]
 pub struct Cli {
+    /// Tensor backend: flex (CPU, default), wgpu, cuda or ndarray; only those compiled in
+    /// (Cargo features of the same names) can be chosen.
+    #[arg(long, global = true, default_value = "flex", value_parser = parse_backend)]
+    pub backend: BackendKind,
     #[command(subcommand)]
     pub command: Command,
+}
+
+fn parse_backend(s: &str) -> Result<BackendKind, String> {
+    let kind: BackendKind = s.parse().map_err(|e: matmap_model::ModelError| e.to_string())?;
+    // Fail at parse time, before any work, if the backend is not in this build.
+    kind.device().map(|_| kind).map_err(|e| e.to_string())
 }
 
 #[derive(Subcommand, Debug)]
@@ -25,6 +37,9 @@ pub enum Command {
     Eval(eval::EvalCommand),
     /// Build the semantic material map of a sequence (VOXM + MSCC over the RGB-D point cloud).
     Map(map::MapArgs),
+    /// Describe material classifier models (layers, shapes, parameter counts).
+    #[command(subcommand)]
+    Model(model::ModelCommand),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -32,6 +47,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Data(cmd) => data::run(cmd),
         Command::Eval(cmd) => eval::run(cmd),
         Command::Map(a) => map::run(a),
+        Command::Model(cmd) => model::run(cmd, cli.backend),
     }
 }
 
