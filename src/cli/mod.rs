@@ -6,6 +6,7 @@ mod map;
 mod progress;
 mod sequence;
 mod model;
+mod synth;
 
 use clap::{Parser, Subcommand};
 use matmap_model::BackendKind;
@@ -40,6 +41,9 @@ pub enum Command {
     /// Describe material classifier models (layers, shapes, parameter counts).
     #[command(subcommand)]
     Model(model::ModelCommand),
+    /// Write the synthetic RGB-D world: a TUM sequence with exact ground truth, Washington-layout
+    /// crops, MINC-layout patches and a YOLO detection set.
+    Synth(synth::SynthArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -48,6 +52,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Eval(cmd) => eval::run(cmd),
         Command::Map(a) => map::run(a),
         Command::Model(cmd) => model::run(cmd, cli.backend),
+        Command::Synth(args) => synth::run(args),
     }
 }
 

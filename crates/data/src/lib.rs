@@ -16,6 +16,7 @@ pub mod materials;
 pub mod minc;
 pub mod sample;
 pub mod splits;
+pub mod synth;
 pub mod taxonomy;
 pub mod trajectory;
 pub mod tum;
