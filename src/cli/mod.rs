@@ -3,9 +3,9 @@
 mod data;
 mod eval;
 mod map;
+mod model;
 mod progress;
 mod sequence;
-mod model;
 mod synth;
 
 use clap::{Parser, Subcommand};

@@ -1,8 +1,17 @@
 //! matmap-train: training loops, cross-validation, metrics, reports, TensorBoard logging and ONNX export.
 
+pub mod checkpointer;
+pub mod config;
+pub mod data;
 pub mod error;
+pub mod evaluate;
+pub mod learner;
 pub mod metrics;
+pub mod progress;
 pub mod report;
-
-pub use error::{Result, TrainError};
 pub mod tensorboard;
+pub mod train;
+
+pub use config::TrainConfig;
+pub use error::{Result, TrainError};
+pub use train::{TrainOptions, TrainSummary, train, train_on};

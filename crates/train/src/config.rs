@@ -1,0 +1,194 @@
+//! Training configs (`configs/train/*.toml`): which model, which crop preprocessing, which data
+//! and the optimisation settings of paper §IV-A (Adam, lr 1e-5, weight decay 5e-4, batch 4,
+//! 50 epochs for the paper config). Paths inside a config are relative to the config file.
+
+use std::path::{Path, PathBuf};
+
+use matmap_data::crops::CropConfig;
+use matmap_model::MaterialModelConfig;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, TrainError};
+
+/// The file as written.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfigFile {
+    /// Run name (default output folder `runs/<name>`).
+    pub name: String,
+    /// Model config (`configs/model/*.toml`), relative to this file.
+    pub model: PathBuf,
+    /// Crop preprocessing config (`configs/crops*.toml`), relative to this file.
+    pub crops: PathBuf,
+    /// Overrides the model config's architecture (`cafn`, `rgb_only`, `depth_only`,
+    /// `late_fusion`), so that one file serves the four methods of Table II.
+    #[serde(default)]
+    pub arch: Option<matmap_model::Architecture>,
+    pub data: DataConfig,
+    pub optimizer: OptimizerConfig,
+    pub epochs: usize,
+    pub batch_size: usize,
+    /// Loader threads. 1 keeps the batch order, and so the run, deterministic: Burn's
+    /// multi-threaded loader interleaves worker batches in completion order.
+    pub num_workers: usize,
+    /// Seed of weight initialisation, of the epoch shuffles and of the validation split.
+    pub seed: u64,
+    /// Weight of every deep-supervision (auxiliary) loss term relative to the final one
+    /// (paper §III-B "intermediate supervision"; the paper gives no weights: 1.0 is ours).
+    pub aux_weight: f64,
+    /// How many epoch checkpoints (model + optimiser + scheduler) are kept for `--resume`.
+    #[serde(default = "default_kept")]
+    pub checkpoints_kept: usize,
+}
+
+fn default_kept() -> usize {
+    2
+}
+
+/// Where the samples come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DataConfig {
+    /// `washington`, `minc` or `fmd`.
+    pub format: String,
+    /// Default dataset folder when `--data` is not given (relative to the working directory).
+    #[serde(default)]
+    pub path: Option<PathBuf>,
+    /// Material map file; by default the dataset's own `materials.toml` or the embedded table.
+    #[serde(default)]
+    pub materials: Option<PathBuf>,
+    /// Fraction of the training samples held out for validation (whole instances for
+    /// Washington-layout data).
+    pub validation_fraction: f64,
+    /// Washington: keep every n-th frame of each video (Lai et al.'s protocol uses 5).
+    #[serde(default = "default_frame_step")]
+    pub frame_step: u32,
+}
+
+fn default_frame_step() -> u32 {
+    1
+}
+
+/// Adam (paper §IV-A).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OptimizerConfig {
+    pub learning_rate: f64,
+    pub weight_decay: f64,
+    #[serde(default = "default_beta1")]
+    pub beta_1: f32,
+    #[serde(default = "default_beta2")]
+    pub beta_2: f32,
+    #[serde(default = "default_eps")]
+    pub epsilon: f32,
+}
+
+fn default_beta1() -> f32 {
+    0.9
+}
+fn default_beta2() -> f32 {
+    0.999
+}
+fn default_eps() -> f32 {
+    1e-8
+}
+
+/// A loaded, checked training config with its model and crop configs resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainConfig {
+    pub path: PathBuf,
+    pub file: TrainConfigFile,
+    /// The model config, with `input` rewritten from the crop config (see [`TrainConfig::load`]).
+    pub model: MaterialModelConfig,
+    pub crops: CropConfig,
+}
+
+impl TrainConfig {
+    /// Reads the config and the two files it names. The crop config is the authority on
+    /// preprocessing: the model config's `input` (which `model.json` records for inference) is
+    /// set from it, so a checkpoint always states the normalisation it was trained with.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| TrainError::io(path, e))?;
+        let file: TrainConfigFile =
+            toml::from_str(&text).map_err(|e| TrainError::invalid(path, e.to_string()))?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let model_path = dir.join(&file.model);
+        let mut model = MaterialModelConfig::load_toml(&model_path)
+            .map_err(|e| TrainError::invalid(&model_path, e.to_string()))?;
+        let crops_path = dir.join(&file.crops);
+        let mut crops = CropConfig::load(&crops_path)?;
+        crops.loader.batch_size = file.batch_size;
+        crops.loader.num_workers = file.num_workers;
+        crops.loader.shuffle_seed = file.seed;
+        crops.loader.augment_seed = file.seed.wrapping_add(1);
+        if let Some(arch) = file.arch {
+            model.arch = arch;
+        }
+        model.input = input_spec(&crops);
+        model.validate().map_err(|e| TrainError::invalid(&model_path, e.to_string()))?;
+        let config = TrainConfig { path: path.to_path_buf(), file, model, crops };
+        config.validate()?;
+        Ok(config)
+    }
+
+    fn validate(&self) -> Result<()> {
+        let f = &self.file;
+        let bad = |m: String| Err(TrainError::invalid(&self.path, m));
+        if f.epochs == 0 {
+            return bad("epochs must be at least 1".into());
+        }
+        if f.batch_size == 0 {
+            return bad("batch_size must be at least 1".into());
+        }
+        if !(f.data.validation_fraction > 0.0 && f.data.validation_fraction < 1.0) {
+            return bad(format!(
+                "data.validation_fraction must be in (0, 1), got {}",
+                f.data.validation_fraction
+            ));
+        }
+        if f.optimizer.learning_rate.is_nan()
+            || f.optimizer.learning_rate <= 0.0
+            || f.optimizer.weight_decay < 0.0
+        {
+            return bad("optimizer.learning_rate must be > 0 and weight_decay >= 0".into());
+        }
+        if f.aux_weight.is_nan() || f.aux_weight < 0.0 {
+            return bad(format!("aux_weight must be >= 0, got {}", f.aux_weight));
+        }
+        if f.checkpoints_kept == 0 {
+            return bad("checkpoints_kept must be at least 1".into());
+        }
+        if !matches!(f.data.format.as_str(), "washington" | "minc" | "fmd") {
+            return bad(format!("data.format must be washington, minc or fmd, got `{}`", f.data.format));
+        }
+        let taxonomy: Vec<&str> = matmap_data::Material::CLASSES.iter().map(|m| m.name()).collect();
+        let classes: Vec<&str> = self.model.classes.iter().map(String::as_str).collect();
+        if classes != taxonomy {
+            return bad(format!(
+                "the model's classes must be the taxonomy's {} materials in order ({}), got {:?}",
+                taxonomy.len(),
+                taxonomy.join(", "),
+                classes
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The model's input spec as the crop pipeline produces it: encodings are already in [0, 1],
+/// so no further depth normalisation (mean 0, std 1).
+pub fn input_spec(crops: &CropConfig) -> matmap_model::material::InputSpec {
+    let name = serde_json::to_value(&crops.depth)
+        .ok()
+        .and_then(|v| v.get("encoding").and_then(|e| e.as_str()).map(str::to_string))
+        .unwrap_or_else(|| "unknown".into());
+    matmap_model::material::InputSpec {
+        crop_size: crops.crop_size,
+        rgb_mean: crops.rgb.mean.map(f64::from),
+        rgb_std: crops.rgb.std.map(f64::from),
+        depth_encoding: name,
+        depth_channels: crops.depth.channels(),
+        depth_mean: 0.0,
+        depth_std: 1.0,
+    }
+}
