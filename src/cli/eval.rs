@@ -1,6 +1,6 @@
 //! `matmap eval ate|rpe`: trajectory metrics with the numbers of TUM's `evaluate_ate.py` and
 //! `evaluate_rpe.py --fixed_delta` (definitions in `matmap_mapping::eval`). The group will also
-//! hold `eval classify` and `eval map`.
+//! hold `eval map`; `eval classify` scores a material checkpoint (`matmap_train::evaluate`).
 
 use std::path::{Path, PathBuf};
 
@@ -16,6 +16,25 @@ pub enum EvalCommand {
     /// Relative pose error over pose pairs `--delta` apart (TUM's `--fixed_delta`, or all pairs
     /// with `--all-pairs`): translational (m) and rotational (degrees) error statistics.
     Rpe(RpeArgs),
+    /// Score a material-classifier checkpoint on a dataset: accuracy, per-class accuracy,
+    /// macro F1 and the confusion matrix.
+    Classify(ClassifyArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct ClassifyArgs {
+    /// Checkpoint folder (model.bpk + model.json written by matmap train).
+    #[arg(long)]
+    pub checkpoint: PathBuf,
+    /// Dataset folder; every sample is scored.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Dataset format (washington, minc, fmd); default: the one the checkpoint was trained on.
+    #[arg(long)]
+    pub format: Option<String>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args, Debug)]
@@ -62,8 +81,32 @@ pub struct RpeArgs {
     pub all_pairs: bool,
 }
 
-pub fn run(cmd: EvalCommand) -> anyhow::Result<()> {
+pub fn run(cmd: EvalCommand, backend: matmap_model::BackendKind) -> anyhow::Result<()> {
     match cmd {
+        EvalCommand::Classify(a) => {
+            let r = matmap_train::evaluate::eval_classify(
+                &a.checkpoint,
+                &a.data,
+                a.format.as_deref(),
+                &backend.device()?,
+            )?;
+            if a.json {
+                return super::print_json(&r);
+            }
+            println!(
+                "{} on {} ({}): {} samples",
+                a.checkpoint.display(),
+                a.data.display(),
+                r.format,
+                r.samples
+            );
+            println!("  accuracy  {:.2} %", 100.0 * r.accuracy);
+            println!("  macro F1  {:.4}", r.macro_f1);
+            for (class, acc) in &r.per_class {
+                println!("  {class:<10} {:.2} %", 100.0 * acc);
+            }
+            Ok(())
+        }
         EvalCommand::Ate(a) => {
             let (gt, est) = read_both(&a.gt, &a.est)?;
             let opts = AteOptions { offset: a.offset, max_difference: a.max_difference };

@@ -1,12 +1,15 @@
 //! Subcommands of `matmap`, one file each.
 
+mod cv;
 mod data;
 mod eval;
 mod map;
 mod model;
+mod predict;
 mod progress;
 mod sequence;
 mod synth;
+mod train;
 
 use clap::{Parser, Subcommand};
 use matmap_model::BackendKind;
@@ -38,6 +41,12 @@ pub enum Command {
     Eval(eval::EvalCommand),
     /// Build the semantic material map of a sequence (VOXM + MSCC over the RGB-D point cloud).
     Map(map::MapArgs),
+    /// Train a material classifier (CAFN or a Table II baseline) from a training config.
+    Train(train::TrainArgs),
+    /// Cross-validate a method (k folds, one checkpoint per fold) and write report.md/csv.
+    Cv(cv::CvArgs),
+    /// Classify one crop with a checkpoint: material, probabilities, logits.
+    Predict(predict::PredictArgs),
     /// Describe material classifier models (layers, shapes, parameter counts).
     #[command(subcommand)]
     Model(model::ModelCommand),
@@ -49,7 +58,10 @@ pub enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Data(cmd) => data::run(cmd),
-        Command::Eval(cmd) => eval::run(cmd),
+        Command::Eval(cmd) => eval::run(cmd, cli.backend),
+        Command::Train(a) => train::run(a, cli.backend),
+        Command::Cv(a) => cv::run(a, cli.backend),
+        Command::Predict(a) => predict::run(a, cli.backend),
         Command::Map(a) => map::run(a),
         Command::Model(cmd) => model::run(cmd, cli.backend),
         Command::Synth(args) => synth::run(args),

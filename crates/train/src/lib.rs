@@ -2,6 +2,7 @@
 
 pub mod checkpointer;
 pub mod config;
+pub mod cv;
 pub mod data;
 pub mod error;
 pub mod evaluate;

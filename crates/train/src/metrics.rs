@@ -1,10 +1,10 @@
 //! Classification metrics, defined once (SPEC §7): overall accuracy, per-class accuracy (recall,
 //! the paper's Tables I–II), macro F1 and the confusion matrix; over folds, mean ± std.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Confusion counts: `counts[truth][prediction]`.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Confusion {
     pub classes: Vec<String>,
     pub counts: Vec<Vec<u64>>,

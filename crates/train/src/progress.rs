@@ -136,7 +136,10 @@ impl TrainingProgressLogger for ProgressRenderer {
     }
 
     fn log_event_training(&mut self, event: String) {
-        eprintln!("{}: {event}", self.label);
+        // burn-train reports every iteration as an event; the bar and split lines cover those.
+        if event != "Iteration" {
+            eprintln!("{}: {event}", self.label);
+        }
     }
 }
 

@@ -94,7 +94,7 @@ fn resume_without_checkpoints_and_bad_configs_are_clear_errors() {
     let text = std::fs::read_to_string(repo_root().join("configs/train/cafn-tiny.toml")).unwrap();
     std::fs::write(
         &bad,
-        text.replace("epochs = 6", "epochs = 0")
+        text.replace("epochs = 4", "epochs = 0")
             .replace("\"../", &format!("\"{}/configs/", repo_root().display())),
     )
     .unwrap();

@@ -110,6 +110,7 @@ impl MetricLogger for TensorBoardLogger {
         let split_key = split_name(split);
         self.split_started.entry(split_key.clone()).or_insert_with(Instant::now);
         let step = *self.steps.get(&split_key).unwrap_or(&0);
+        let mut wrote = false;
         for numeric in &update.entries_numeric {
             let Some(name) = self.names.get(&numeric.entry.metric_id).cloned() else { continue };
             if let Some(entry) = &numeric.numeric_entry {
@@ -122,13 +123,16 @@ impl MetricLogger for TensorBoardLogger {
                 };
                 if value.is_finite() {
                     self.writer.add_scalar(&format!("{split_key}/{name}"), value as f32, step);
+                    wrote = true;
                 }
             }
             if let Some(running) = &numeric.running_entry {
                 self.running.insert((split_key.clone(), name), running.current());
             }
         }
-        self.steps.insert(split_key, step + 1);
+        if wrote {
+            self.steps.insert(split_key, step + 1);
+        }
         self.memory.log(update, epoch, split);
     }
 

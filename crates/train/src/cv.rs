@@ -1,0 +1,169 @@
+//! `matmap cv`: k-fold cross-validation of one method (paper §IV-A, Tables I–II).
+//!
+//! Folds: instance-disjoint and material-stratified for Washington-layout data (no object is in
+//! both train and test), MINC-2500's own five splits, stratified k-fold for FMD. Each fold is an
+//! independent run folder `<out>/<method>/fold-<k>/` with its checkpoint and `result.json` (the
+//! test confusion), so a cluster scheduler can run folds as separate processes (`--fold k`) and
+//! `--merge` builds `report.md`, `report.csv` and `confusion.png` from whatever folds finished.
+//! Several methods cross-validated into the same `--out` give the columns of Table II.
+
+use std::path::{Path, PathBuf};
+
+use burn::tensor::Device;
+use matmap_data::sample::Split;
+use matmap_data::splits;
+
+use crate::config::TrainConfig;
+use crate::data::{LoadedData, eval_loader, load_dataset};
+use crate::error::{Result, TrainError};
+use crate::evaluate::evaluate_loader;
+use crate::metrics::Confusion;
+use crate::report::confusion::write_confusion_png;
+use crate::report::tables::{FoldResult, Report};
+use crate::train::{TrainOptions, train_on, write_json};
+
+pub const RESULT_FILE: &str = "result.json";
+
+/// The folds of a dataset for `k` folds (MINC: its own splits, whatever `k`).
+pub fn folds(config: &TrainConfig, loaded: &LoadedData, k: usize) -> Result<Vec<Split>> {
+    let ds = &loaded.dataset;
+    let seed = config.file.seed;
+    Ok(match config.file.data.format.as_str() {
+        "washington" => splits::instance_disjoint_kfold(ds, k, seed)?,
+        "minc" if !loaded.predefined.is_empty() => loaded.predefined.clone(),
+        _ => splits::stratified_kfold(&splits::material_labels(ds), k, seed)?,
+    })
+}
+
+/// The run folder of fold `fold` (1-based) of the config's method.
+pub fn fold_dir(out: &Path, config: &TrainConfig, fold: usize) -> PathBuf {
+    out.join(config.model.arch.name()).join(format!("fold-{fold}"))
+}
+
+/// Trains fold `fold` (1-based) on its training part (validation carved out of it when the
+/// split has none), tests on its test part and writes `result.json`.
+pub fn run_fold(
+    config: &TrainConfig,
+    loaded: &LoadedData,
+    folds: &[Split],
+    fold: usize,
+    out: &Path,
+    resume: bool,
+    device: &Device,
+) -> Result<FoldResult> {
+    let split = folds.get(fold.wrapping_sub(1)).ok_or_else(|| {
+        TrainError::Config(format!(
+            "--fold {fold} is out of range: there are {} folds (1..={})",
+            folds.len(),
+            folds.len()
+        ))
+    })?;
+    if split.test.is_empty() {
+        return Err(TrainError::Config(format!("fold {fold} ({}) has no test samples", split.name)));
+    }
+    let dir = fold_dir(out, config, fold);
+    let mut train_split = split.clone();
+    train_split.test.clear();
+    let opts = TrainOptions {
+        data: None,
+        out: dir.clone(),
+        resume,
+        split: Some(train_split),
+        label: format!("{} fold {fold}/{}", config.model.arch.name(), folds.len()),
+    };
+    let summary = train_on(config, &loaded.dataset, &opts, device)?;
+    let (model, _) = matmap_model::checkpoint::load(&summary.checkpoint, &device.clone().without_autodiff())
+        .map_err(|e| TrainError::invalid(&summary.checkpoint, e.to_string()))?;
+    let loader =
+        eval_loader(&loaded.dataset, &split.test, &config.crops, &device.clone().without_autodiff())?;
+    let confusion: Confusion = evaluate_loader(&model, &loader, &config.model.classes)?;
+    let result = FoldResult {
+        dataset: dataset_label(config, loaded),
+        method: config.model.arch.name().to_string(),
+        fold,
+        confusion,
+    };
+    write_json(&dir.join(RESULT_FILE), &result)?;
+    Ok(result)
+}
+
+fn dataset_label(config: &TrainConfig, loaded: &LoadedData) -> String {
+    let root = loaded.dataset.root.to_string_lossy();
+    if root.contains("synth") {
+        format!("{} (synthetic)", config.file.data.format)
+    } else {
+        config.file.data.format.clone()
+    }
+}
+
+/// Reads every `<out>/<method>/fold-*/result.json` and writes the report files into `out`.
+pub fn merge(out: &Path, title: &str) -> Result<Report> {
+    let mut results = Vec::new();
+    let methods = std::fs::read_dir(out).map_err(|e| TrainError::io(out, e))?;
+    let mut paths: Vec<PathBuf> = Vec::new();
+    for method in methods.flatten().filter(|e| e.path().is_dir()) {
+        for fold in std::fs::read_dir(method.path()).map_err(|e| TrainError::io(method.path(), e))?.flatten()
+        {
+            let p = fold.path().join(RESULT_FILE);
+            if p.is_file() {
+                paths.push(p);
+            }
+        }
+    }
+    paths.sort();
+    for p in paths {
+        let text = std::fs::read_to_string(&p).map_err(|e| TrainError::io(&p, e))?;
+        let r: FoldResult =
+            serde_json::from_str(&text).map_err(|e| TrainError::invalid(&p, e.to_string()))?;
+        results.push(r);
+    }
+    if results.is_empty() {
+        return Err(TrainError::invalid(out, "no finished folds (no <method>/fold-*/result.json)"));
+    }
+    results.sort_by_key(|r| (order(&r.method), r.fold));
+    let report = Report { title: title.to_string(), results };
+    matmap_data::fsutil::write_atomic(&out.join("report.md"), report.markdown().as_bytes())?;
+    matmap_data::fsutil::write_atomic(&out.join("report.csv"), report.csv().as_bytes())?;
+    // The confusion figure sums the folds of the best-placed method of Table II (CA fusion if
+    // present), so it shows the method the report is about.
+    let method = report.results.iter().map(|r| r.method.clone()).max_by_key(|m| order(m)).unwrap_or_default();
+    let mut total: Option<Confusion> = None;
+    for r in report.results.iter().filter(|r| r.method == method) {
+        match &mut total {
+            Some(t) => t.merge(&r.confusion),
+            None => total = Some(r.confusion.clone()),
+        }
+    }
+    if let Some(c) = total {
+        write_confusion_png(&out.join("confusion.png"), &c, &format!("{method}, all folds"))?;
+    }
+    Ok(report)
+}
+
+/// Table II's column order.
+fn order(method: &str) -> usize {
+    ["rgb_only", "depth_only", "late_fusion", "cafn"].iter().position(|m| *m == method).unwrap_or(4)
+}
+
+/// Loads the data once and runs the requested folds (all when `fold` is `None`).
+pub fn cross_validate(
+    config: &TrainConfig,
+    data: Option<&Path>,
+    k: usize,
+    fold: Option<usize>,
+    out: &Path,
+    resume: bool,
+    device: &Device,
+) -> Result<Vec<FoldResult>> {
+    let root = data
+        .map(Path::to_path_buf)
+        .or_else(|| config.file.data.path.clone())
+        .ok_or_else(|| TrainError::invalid(&config.path, "no data: pass --data or set data.path"))?;
+    let loaded = load_dataset(&root, &config.file.data)?;
+    let folds = folds(config, &loaded, k)?;
+    let which: Vec<usize> = match fold {
+        Some(f) => vec![f],
+        None => (1..=folds.len()).collect(),
+    };
+    which.into_iter().map(|f| run_fold(config, &loaded, &folds, f, out, resume, device)).collect()
+}

@@ -1,0 +1,65 @@
+//! `matmap cv`: k-fold cross-validation (logic in `matmap_train::cv`).
+
+use std::path::PathBuf;
+
+use clap::Args;
+use matmap_model::BackendKind;
+use matmap_train::TrainConfig;
+use matmap_train::cv::{cross_validate, merge};
+
+#[derive(Args, Debug)]
+pub struct CvArgs {
+    /// Training config of the method (TOML); required unless --merge.
+    #[arg(long, required_unless_present = "merge")]
+    pub config: Option<PathBuf>,
+    /// Dataset folder (default: the config's data.path).
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// Number of folds (MINC-2500 uses its own five splits).
+    #[arg(long, default_value_t = 5)]
+    pub folds: usize,
+    /// Output folder: <method>/fold-<k>/ per fold, report.md, report.csv, confusion.png.
+    #[arg(long, default_value = "runs/cv")]
+    pub out: PathBuf,
+    /// Run only fold k (1-based), e.g. one task of a cluster array job.
+    #[arg(long)]
+    pub fold: Option<usize>,
+    /// Build the report from the finished folds under --out (after all folds, or alone).
+    #[arg(long)]
+    pub merge: bool,
+    /// Resume each fold from its last complete epoch.
+    #[arg(long)]
+    pub resume: bool,
+}
+
+pub fn run(a: CvArgs, backend: BackendKind) -> anyhow::Result<()> {
+    if let Some(path) = &a.config {
+        let config = TrainConfig::load(path)?;
+        let results = cross_validate(
+            &config,
+            a.data.as_deref(),
+            a.folds,
+            a.fold,
+            &a.out,
+            a.resume,
+            &backend.autodiff_device()?,
+        )?;
+        for r in &results {
+            println!(
+                "{} {} fold {}: test accuracy {:.1} %, macro F1 {:.3} ({} samples)",
+                r.dataset,
+                r.method,
+                r.fold,
+                100.0 * r.confusion.accuracy(),
+                r.confusion.macro_f1(),
+                r.confusion.total()
+            );
+        }
+        if a.fold.is_some() && !a.merge {
+            return Ok(());
+        }
+    }
+    let report = merge(&a.out, "Material classification, cross-validation")?;
+    println!("{} fold results merged into {}", report.results.len(), a.out.join("report.md").display());
+    Ok(())
+}

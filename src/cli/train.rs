@@ -1,0 +1,49 @@
+//! `matmap train`: one training run of a material classifier (logic in `matmap_train::train`).
+
+use std::path::PathBuf;
+
+use clap::Args;
+use matmap_model::BackendKind;
+use matmap_train::{TrainConfig, TrainOptions};
+
+#[derive(Args, Debug)]
+pub struct TrainArgs {
+    /// Training config (TOML, e.g. configs/train/cafn-tiny.toml).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Dataset folder (default: the config's data.path).
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// Run folder (default: runs/<config name>): model/ (checkpoint), tensorboard/, checkpoint/.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Continue from the last complete epoch in --out (optimiser, scheduler and data order too).
+    #[arg(long)]
+    pub resume: bool,
+    /// Print the run summary as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: TrainArgs, backend: BackendKind) -> anyhow::Result<()> {
+    let config = TrainConfig::load(&a.config)?;
+    let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(&config.file.name));
+    let opts =
+        TrainOptions { data: a.data, out, resume: a.resume, split: None, label: config.file.name.clone() };
+    let summary = matmap_train::train(&config, &opts, &backend.autodiff_device()?)?;
+    if a.json {
+        return super::print_json(&summary);
+    }
+    println!(
+        "{}: {} epochs on {} samples ({} validation): validation accuracy {:.1} %, macro F1 {:.3}; {:.2} images/s",
+        summary.name,
+        summary.epochs,
+        summary.train_samples,
+        summary.valid_samples,
+        100.0 * summary.valid_accuracy,
+        summary.valid_macro_f1,
+        summary.images_per_second
+    );
+    println!("checkpoint: {}", summary.checkpoint.display());
+    Ok(())
+}
