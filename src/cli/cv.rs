@@ -27,7 +27,7 @@ pub struct CvArgs {
     /// Build the report from the finished folds under --out (after all folds, or alone).
     #[arg(long)]
     pub merge: bool,
-    /// Resume each fold from its last complete epoch.
+    /// Skip finished folds and resume the others from their last complete epoch (if any).
     #[arg(long)]
     pub resume: bool,
 }

@@ -3,6 +3,7 @@
 mod cv;
 mod data;
 mod eval;
+mod export;
 mod map;
 mod model;
 mod predict;
@@ -45,6 +46,8 @@ pub enum Command {
     Train(train::TrainArgs),
     /// Cross-validate a method (k folds, one checkpoint per fold) and write report.md/csv.
     Cv(cv::CvArgs),
+    /// Export a checkpoint's classifier to ONNX, optionally checking it with ONNX Runtime.
+    Export(export::ExportArgs),
     /// Classify one crop with a checkpoint: material, probabilities, logits.
     Predict(predict::PredictArgs),
     /// Describe material classifier models (layers, shapes, parameter counts).
@@ -62,6 +65,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Train(a) => train::run(a, cli.backend),
         Command::Cv(a) => cv::run(a, cli.backend),
         Command::Predict(a) => predict::run(a, cli.backend),
+        Command::Export(a) => export::run(a, cli.backend),
         Command::Map(a) => map::run(a),
         Command::Model(cmd) => model::run(cmd, cli.backend),
         Command::Synth(args) => synth::run(args),

@@ -13,6 +13,7 @@ use burn::tensor::Device;
 use matmap_data::sample::Split;
 use matmap_data::splits;
 
+use crate::checkpointer::last_complete_epoch;
 use crate::config::TrainConfig;
 use crate::data::{LoadedData, eval_loader, load_dataset};
 use crate::error::{Result, TrainError};
@@ -20,7 +21,7 @@ use crate::evaluate::evaluate_loader;
 use crate::metrics::Confusion;
 use crate::report::confusion::write_confusion_png;
 use crate::report::tables::{FoldResult, Report};
-use crate::train::{TrainOptions, train_on, write_json};
+use crate::train::{EPOCH_CHECKPOINTS, TrainOptions, train_on, write_json};
 
 pub const RESULT_FILE: &str = "result.json";
 
@@ -62,6 +63,14 @@ pub fn run_fold(
         return Err(TrainError::Config(format!("fold {fold} ({}) has no test samples", split.name)));
     }
     let dir = fold_dir(out, config, fold);
+    let result_path = dir.join(RESULT_FILE);
+    if resume && result_path.is_file() {
+        // A finished fold: a re-submitted array task has nothing left to do.
+        let text = std::fs::read_to_string(&result_path).map_err(|e| TrainError::io(&result_path, e))?;
+        return serde_json::from_str(&text).map_err(|e| TrainError::invalid(&result_path, e.to_string()));
+    }
+    // Resume where a fold has epoch checkpoints; start it fresh where it has none.
+    let resume = resume && last_complete_epoch(&dir.join(EPOCH_CHECKPOINTS)).is_some();
     let mut train_split = split.clone();
     train_split.test.clear();
     let opts = TrainOptions {
@@ -83,7 +92,7 @@ pub fn run_fold(
         fold,
         confusion,
     };
-    write_json(&dir.join(RESULT_FILE), &result)?;
+    write_json(&result_path, &result)?;
     Ok(result)
 }
 
@@ -166,4 +175,49 @@ pub fn cross_validate(
         None => (1..=folds.len()).collect(),
     };
     which.into_iter().map(|f| run_fold(config, &loaded, &folds, f, out, resume, device)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn result(method: &str, fold: usize, right: u64) -> FoldResult {
+        let mut c = Confusion::new(vec!["glass".into(), "wood".into()]);
+        for i in 0..10 {
+            c.add(i % 2, if (i as u64) < right { i % 2 } else { 1 - i % 2 });
+        }
+        FoldResult { dataset: "washington (synthetic)".into(), method: method.into(), fold, confusion: c }
+    }
+
+    #[test]
+    fn merge_collects_finished_folds_in_table_ii_order() {
+        let tmp = tempfile::tempdir().unwrap();
+        for (m, f, r) in [("cafn", 1, 9), ("cafn", 2, 7), ("rgb_only", 1, 5)] {
+            let dir = tmp.path().join(m).join(format!("fold-{f}"));
+            std::fs::create_dir_all(&dir).unwrap();
+            write_json(&dir.join(RESULT_FILE), &result(m, f, r)).unwrap();
+        }
+        // An unfinished fold (no result.json) is left out.
+        std::fs::create_dir_all(tmp.path().join("late_fusion/fold-1")).unwrap();
+        let report = merge(tmp.path(), "test").unwrap();
+        assert_eq!(report.results.len(), 3);
+        assert_eq!(report.results[0].method, "rgb_only");
+        let md = std::fs::read_to_string(tmp.path().join("report.md")).unwrap();
+        let header = md.lines().find(|l| l.starts_with("| Material")).unwrap();
+        assert!(header.find("rgb_only").unwrap() < header.find("cafn").unwrap(), "{header}");
+        assert!(md.contains("| Folds | 1 | 2 |"), "{md}");
+        assert!(tmp.path().join("report.csv").is_file());
+        let png = image::open(tmp.path().join("confusion.png")).unwrap();
+        assert!(png.width() > 50 && png.height() > 50);
+    }
+
+    #[test]
+    fn merge_without_results_is_an_error_naming_the_folder() {
+        let tmp = tempfile::tempdir().unwrap();
+        let err = merge(tmp.path(), "t").unwrap_err().to_string();
+        assert!(
+            err.contains("no finished folds") && err.contains(&tmp.path().display().to_string()),
+            "{err}"
+        );
+    }
 }

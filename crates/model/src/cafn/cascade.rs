@@ -10,7 +10,8 @@
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig};
-use burn::tensor::module::adaptive_avg_pool2d;
+use burn::tensor::module::{adaptive_avg_pool2d, avg_pool2d};
+use burn::tensor::ops::AvgPoolOptions;
 use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
@@ -40,7 +41,20 @@ impl CrossModalResidual {
 
     pub fn forward(&self, previous: Tensor<4>, size: [usize; 2]) -> Tensor<4> {
         let [_, _, h, w] = previous.dims();
-        let resampled = if [h, w] == size { previous } else { adaptive_avg_pool2d(previous, size) };
+        let resampled = if [h, w] == size { previous } else { pool_to(previous, size) };
         self.bn.forward(self.proj.forward(resampled))
+    }
+}
+
+/// Average-pools `x` to `size`. Where the input is an integer multiple of `size` this is a plain
+/// average pool with kernel = stride = the ratio — the same values as the adaptive pool, and an
+/// op the ONNX exporter lowers (burn-onnx 0.22 has no adaptive pool to a size other than 1×1).
+pub(crate) fn pool_to(x: Tensor<4>, size: [usize; 2]) -> Tensor<4> {
+    let [_, _, h, w] = x.dims();
+    if size[0] > 0 && size[1] > 0 && h % size[0] == 0 && w % size[1] == 0 {
+        let k = [h / size[0], w / size[1]];
+        avg_pool2d(x, AvgPoolOptions::new(k).with_stride(k))
+    } else {
+        adaptive_avg_pool2d(x, size)
     }
 }

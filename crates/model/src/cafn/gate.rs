@@ -19,7 +19,7 @@ use burn::config::Config;
 use burn::module::Module;
 use burn::nn::PaddingConfig2d;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
-use burn::tensor::activation::sigmoid;
+use burn::tensor::activation::{relu, sigmoid};
 use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
@@ -100,7 +100,10 @@ impl CaFusionGate {
         let alpha_depth = sigmoid(self.w_depth.forward(f_depth.clone()));
         let alpha_fuse =
             alpha_rgb.clone() * alpha_depth.clone() * sigmoid(self.w_fuse.forward(f_fuse.clone()));
-        let union = (alpha_rgb.clone() + alpha_depth.clone() - alpha_fuse.clone()).clamp_min(self.epsilon);
+        // max(u, ε) written as relu(u − ε) + ε: the same value, and an op the ONNX exporter
+        // lowers (burn-onnx 0.22 has no ClampMin).
+        let union =
+            relu(alpha_rgb.clone() + alpha_depth.clone() - alpha_fuse.clone() - self.epsilon) + self.epsilon;
         let alpha = alpha_fuse.clone() / union;
         let fused = match self.output {
             FusionOutput::Attention => alpha.clone() * f_fuse,

@@ -4,7 +4,6 @@
 
 use burn::config::Config;
 use burn::module::Module;
-use burn::tensor::module::adaptive_avg_pool2d;
 use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
@@ -107,7 +106,7 @@ pub struct CafnOutput {
 
 fn image_mask(image: &Tensor<4>, features: Tensor<4>) -> Tensor<4> {
     let [_, _, h, w] = features.dims();
-    let mask = adaptive_avg_pool2d(image.clone(), [h, w]).mean_dim(1);
+    let mask = super::cascade::pool_to(image.clone(), [h, w]).mean_dim(1);
     features * mask
 }
 

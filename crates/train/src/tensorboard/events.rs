@@ -10,6 +10,7 @@
 use std::path::Path;
 
 use crate::error::{Result, TrainError};
+use crate::protowire::{Proto, WIRE_I32, WIRE_I64, WIRE_LEN, WIRE_VARINT};
 
 /// One scalar point as TensorBoard's scalar dashboard sees it.
 #[derive(Debug, Clone, PartialEq)]
@@ -122,72 +123,6 @@ fn decode_value(data: &[u8]) -> std::result::Result<Option<(String, f32)>, Strin
         }
     }
     Ok(value.map(|v| (tag, v)))
-}
-
-const WIRE_VARINT: u8 = 0;
-const WIRE_I64: u8 = 1;
-const WIRE_LEN: u8 = 2;
-const WIRE_I32: u8 = 5;
-
-/// A minimal protobuf wire-format cursor.
-struct Proto<'a> {
-    data: &'a [u8],
-    pos: usize,
-}
-
-impl<'a> Proto<'a> {
-    fn new(data: &'a [u8]) -> Self {
-        Proto { data, pos: 0 }
-    }
-
-    fn key(&mut self) -> std::result::Result<Option<(u64, u8)>, String> {
-        if self.pos >= self.data.len() {
-            return Ok(None);
-        }
-        let key = self.varint()?;
-        Ok(Some((key >> 3, (key & 7) as u8)))
-    }
-
-    fn varint(&mut self) -> std::result::Result<u64, String> {
-        let mut value = 0u64;
-        for shift in (0..64).step_by(7) {
-            let byte = *self.data.get(self.pos).ok_or("truncated varint")?;
-            self.pos += 1;
-            value |= u64::from(byte & 0x7f) << shift;
-            if byte & 0x80 == 0 {
-                return Ok(value);
-            }
-        }
-        Err("varint longer than 10 bytes".into())
-    }
-
-    fn fixed<const N: usize>(&mut self) -> std::result::Result<[u8; N], String> {
-        let b = self.data.get(self.pos..self.pos + N).ok_or("truncated fixed-width field")?;
-        self.pos += N;
-        Ok(b.try_into().expect("N bytes"))
-    }
-
-    fn bytes(&mut self) -> std::result::Result<&'a [u8], String> {
-        let len = usize::try_from(self.varint()?).map_err(|_| "field length overflows")?;
-        let end = self
-            .pos
-            .checked_add(len)
-            .filter(|&e| e <= self.data.len())
-            .ok_or("truncated length-delimited field")?;
-        let b = &self.data[self.pos..end];
-        self.pos = end;
-        Ok(b)
-    }
-
-    fn skip(&mut self, wire: u8) -> std::result::Result<(), String> {
-        match wire {
-            WIRE_VARINT => self.varint().map(drop),
-            WIRE_I64 => self.fixed::<8>().map(drop),
-            WIRE_LEN => self.bytes().map(drop),
-            WIRE_I32 => self.fixed::<4>().map(drop),
-            other => Err(format!("unsupported protobuf wire type {other}")),
-        }
-    }
 }
 
 /// CRC-32C (Castagnoli, reflected polynomial 0x82F63B78), as TFRecord uses.

@@ -1,0 +1,69 @@
+//! ONNX export of checkpoint folders: the file is written, its graph has the expected inputs,
+//! output and operators, and the report carries Burn's reference logits. The comparison with
+//! ONNX Runtime needs its shared library and runs in scripts/check-onnx.sh.
+
+use std::path::Path;
+
+use burn::tensor::Device;
+use matmap_model::{Architecture, MaterialModelConfig};
+use matmap_train::export::{export_checkpoint, inspect_onnx};
+
+fn tiny(arch: Architecture) -> (MaterialModelConfig, matmap_data::crops::CropConfig) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let mut crops = matmap_data::crops::CropConfig::load(&root.join("configs/crops-tiny.toml")).unwrap();
+    crops.crop_size = 32;
+    let mut model = MaterialModelConfig::load_toml(&root.join("configs/model/cafn-tiny-64.toml")).unwrap();
+    model.arch = arch;
+    model.input = matmap_train::config::input_spec(&crops);
+    (model, crops)
+}
+
+fn checkpoint(dir: &Path, arch: Architecture) {
+    let (config, crops) = tiny(arch);
+    let device = Device::flex();
+    device.seed(3);
+    let model = config.init(&device).unwrap();
+    let training = serde_json::json!({ "crops": crops, "data_format": "washington" });
+    matmap_model::checkpoint::save(dir, &model, &config, training).unwrap();
+}
+
+#[test]
+fn cafn_exports_with_two_fixed_batch_inputs_and_the_logits_output() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ckpt = tmp.path().join("ckpt");
+    checkpoint(&ckpt, Architecture::Cafn);
+    let onnx = tmp.path().join("out/cafn.onnx");
+    let report = export_checkpoint(&ckpt, &onnx, 2, &Device::flex()).unwrap();
+    let bytes = std::fs::read(&onnx).unwrap();
+    assert_eq!(report.bytes, bytes.len());
+    let graph = inspect_onnx(&bytes).unwrap();
+    assert_eq!(graph, report.graph);
+    assert_eq!(graph.opset, Some(18));
+    let shapes: Vec<_> = graph.inputs.iter().map(|v| v.shape.clone()).collect();
+    assert_eq!(shapes, vec![vec![2, 3, 32, 32], vec![2, 1, 32, 32]]);
+    assert_eq!(graph.outputs.len(), 1);
+    assert_eq!(graph.outputs[0].shape, vec![2, 10]);
+    for op in ["Conv", "Sigmoid", "Relu"] {
+        assert!(graph.ops.contains_key(op), "no {op} in {:?}", graph.ops);
+    }
+    assert!(graph.initializers > 20);
+    assert_eq!(report.reference_logits.len(), 2 * 10);
+    assert!(report.reference_logits.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn single_modality_model_keeps_only_its_input_and_bad_paths_are_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ckpt = tmp.path().join("rgb");
+    checkpoint(&ckpt, Architecture::RgbOnly);
+    let report = export_checkpoint(&ckpt, &tmp.path().join("rgb.onnx"), 1, &Device::flex()).unwrap();
+    assert!(!report.graph.inputs.is_empty());
+    assert_eq!(report.graph.inputs[0].shape, vec![1, 3, 32, 32]);
+    assert!(!report.graph.ops.contains_key("Sigmoid"), "no fusion gates in rgb_only: {:?}", report.graph.ops);
+
+    let err = export_checkpoint(&tmp.path().join("missing"), &tmp.path().join("x.onnx"), 1, &Device::flex())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("missing"), "{err}");
+    assert!(inspect_onnx(b"\x08\x01").unwrap_err().contains("no graph"));
+}
