@@ -1,14 +1,18 @@
 //! Subcommands of `matmap`, one file each.
 
+mod cv;
 mod data;
 mod eval;
 mod eval_map;
+mod export;
 mod map;
 mod model;
+mod predict;
 mod progress;
 mod sequence;
 mod slam;
 mod synth;
+mod train;
 
 use clap::{Parser, Subcommand};
 use matmap_model::BackendKind;
@@ -40,6 +44,14 @@ pub enum Command {
     Eval(eval::EvalCommand),
     /// Build the semantic material map of a sequence (VOXM + MSCC over the RGB-D point cloud).
     Map(map::MapArgs),
+    /// Train a material classifier (CAFN or a Table II baseline) from a training config.
+    Train(train::TrainArgs),
+    /// Cross-validate a method (k folds, one checkpoint per fold) and write report.md/csv.
+    Cv(cv::CvArgs),
+    /// Export a checkpoint's classifier to ONNX, optionally checking it with ONNX Runtime.
+    Export(export::ExportArgs),
+    /// Classify one crop with a checkpoint: material, probabilities, logits.
+    Predict(predict::PredictArgs),
     /// Write the synthetic RGB-D world: a TUM sequence with exact ground truth, Washington-layout
     /// crops, MINC-layout patches and a YOLO detection set.
     Synth(synth::SynthArgs),
@@ -53,10 +65,14 @@ pub enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Data(cmd) => data::run(cmd),
-        Command::Eval(cmd) => eval::run(cmd),
+        Command::Eval(cmd) => eval::run(cmd, cli.backend),
+        Command::Train(a) => train::run(a, cli.backend),
+        Command::Cv(a) => cv::run(a, cli.backend),
+        Command::Predict(a) => predict::run(a, cli.backend),
+        Command::Export(a) => export::run(a, cli.backend),
         Command::Map(a) => map::run(a),
-        Command::Synth(args) => synth::run(args),
         Command::Model(cmd) => model::run(cmd, cli.backend),
+        Command::Synth(args) => synth::run(args),
         Command::Slam(args) => slam::run(args),
     }
 }
