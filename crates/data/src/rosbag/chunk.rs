@@ -10,7 +10,7 @@ use std::io::Read;
 
 use crate::error::DataError;
 
-use super::record::Place;
+use super::record::{Place, RecordHeader};
 
 /// Chunks larger than this (uncompressed) are refused: a corrupt `size` field must not make
 /// the reader allocate gigabytes. rosbag's default chunk threshold is 768 KiB; 1 GiB leaves
@@ -23,6 +23,20 @@ pub enum Compression {
     None,
     Bz2,
     Lz4,
+}
+
+/// The two fields of a CHUNK record's header: compression and uncompressed size.
+pub(super) fn chunk_header(
+    header: &RecordHeader,
+    place: &Place<'_>,
+) -> Result<(Compression, u64), DataError> {
+    let compression = Compression::parse(
+        header
+            .get("compression")
+            .ok_or_else(|| place.err("CHUNK record header has no `compression` field"))?,
+        place,
+    )?;
+    Ok((compression, header.u32("size", place)? as u64))
 }
 
 impl Compression {

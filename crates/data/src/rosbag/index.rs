@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use crate::error::Result;
 
-use super::chunk::Compression;
+use super::chunk::chunk_header;
 use super::reader::{Bag, ChunkInfo, Connection, IndexEntry};
 use super::record::{Op, Place, RecordHeader, Time, parse_fields, read_slice_record};
 
@@ -82,13 +82,7 @@ impl<R: Read + Seek> Bag<R> {
                     place.err(format!("chunk info points at a {} record, not a CHUNK", rec.header.op.name()))
                 );
             }
-            let compression = Compression::parse(
-                rec.header
-                    .get("compression")
-                    .ok_or_else(|| place.err("CHUNK record header has no `compression` field"))?,
-                &place,
-            )?;
-            let size = rec.header.u32("size", &place)? as u64;
+            let (compression, size) = chunk_header(&rec.header, &place)?;
             let mut at = rec.data_pos + rec.data_len;
             for _ in 0..counts.len() {
                 let idx = self.read_file_record(at)?;

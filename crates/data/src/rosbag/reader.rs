@@ -16,7 +16,7 @@ use std::sync::Arc;
 use crate::error::{DataError, Result};
 use crate::inspect::TopicInfo;
 
-use super::chunk::{Compression, count_kinds, decompress};
+use super::chunk::{Compression, chunk_header, count_kinds, decompress};
 use super::record::{Op, Place, RecordHeader, Time, read_slice_record};
 
 /// The magic line of bag format 2.0.
@@ -260,13 +260,7 @@ impl<R: Read + Seek> Bag<R> {
 
     pub(super) fn chunk_data(&mut self, pos: u64, rec: &FileRecord) -> Result<(Vec<u8>, Compression)> {
         let place = self.place(pos);
-        let compression = Compression::parse(
-            rec.header
-                .get("compression")
-                .ok_or_else(|| place.err("CHUNK record header has no `compression` field"))?,
-            &place,
-        )?;
-        let size = rec.header.u32("size", &place)? as u64;
+        let (compression, size) = chunk_header(&rec.header, &place)?;
         let data = decompress(
             &mut self.src,
             compression,

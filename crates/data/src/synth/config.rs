@@ -384,3 +384,12 @@ struct Catalogue {
     materials: BTreeMap<String, MaterialLook>,
     classes: Vec<ClassSpec>,
 }
+
+/// The shipped `configs/synth/small.toml`, for the unit tests of the synth modules.
+#[cfg(test)]
+pub(crate) fn small_for_tests() -> SynthConfig {
+    SynthConfig::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/synth/small.toml"),
+    )
+    .expect("configs/synth/small.toml loads")
+}

@@ -417,12 +417,7 @@ mod tests {
     use super::*;
     use crate::synth::world::{crop_room, sequence_world};
 
-    fn small() -> SynthConfig {
-        SynthConfig::load(
-            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/synth/small.toml"),
-        )
-        .unwrap()
-    }
+    use crate::synth::config::small_for_tests as small;
 
     #[test]
     fn rooms_hold_the_configured_objects_without_overlaps_or_cameras_inside() {

@@ -166,12 +166,7 @@ mod tests {
     use crate::synth::materials::TextureLibrary;
     use crate::synth::world::{crop_room, stream};
 
-    fn small() -> SynthConfig {
-        SynthConfig::load(
-            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/synth/small.toml"),
-        )
-        .unwrap()
-    }
+    use crate::synth::config::small_for_tests as small;
 
     /// A crop back-projected exactly as Washington's depthToCloud.m does (1-based pixels, centre
     /// (w/2, h/2), `loc` = 1-based top-left) lands on the object's surface.
