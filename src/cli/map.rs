@@ -3,26 +3,39 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, bail};
-use clap::{Args, ValueEnum};
+use clap::{ArgGroup, Args, ValueEnum};
 use matmap_data::detections::read_detections;
 use matmap_mapping::semantic::MappingConfig;
 use matmap_mapping::semantic::pipeline::{
-    FileDetections, GroundTruthPoses, PoseProvider, RunOptions, SlamPoses, run_mapping, write_map_folder,
+    DetectionProvider, FileDetections, GroundTruthPoses, PoseProvider, RunOptions, SlamPoses, run_mapping,
+    write_map_folder,
 };
 use matmap_mapping::semantic::state::MapState;
 use matmap_mapping::slam::{Slam, SlamConfig};
+use matmap_model::BackendKind;
 
 use super::progress::Progress;
 use super::sequence::{self, SequenceArgs};
 
 #[derive(Args, Debug)]
+#[command(group(ArgGroup::new("detection_input").required(true).args(["detections", "detector"])))]
 pub struct MapArgs {
     #[command(flatten)]
     pub sequence: SequenceArgs,
     /// Detections per frame (`detections.jsonl`, SPEC §5), from `matmap detect`, the synthetic
     /// world's ground truth or any external detector.
     #[arg(long)]
-    pub detections: PathBuf,
+    pub detections: Option<PathBuf>,
+    /// Detector checkpoint folder: detect on every keyframe (with --classifier) instead of
+    /// reading --detections.
+    #[arg(long, requires = "classifier")]
+    pub detector: Option<PathBuf>,
+    /// Material classifier checkpoint folder (with --detector).
+    #[arg(long, requires = "detector")]
+    pub classifier: Option<PathBuf>,
+    /// Detector confidence threshold, overriding the checkpoint's (with --detector).
+    #[arg(long, requires = "detector")]
+    pub conf: Option<f32>,
     /// Output folder: map.ply, objects.json, trajectory.txt, profile.json.
     #[arg(long)]
     pub out: PathBuf,
@@ -54,7 +67,7 @@ pub enum PoseSourceArg {
     Groundtruth,
 }
 
-pub fn run(a: MapArgs) -> anyhow::Result<()> {
+pub fn run(a: MapArgs, backend: BackendKind) -> anyhow::Result<()> {
     let config = match &a.config {
         Some(p) => MappingConfig::load(p)?,
         None => MappingConfig::default(),
@@ -79,8 +92,15 @@ pub fn run(a: MapArgs) -> anyhow::Result<()> {
             ),
         },
     };
-    let dets = read_detections(&a.detections)?;
-    let mut detector = FileDetections::new(dets, config.keyframes.detection_time_tolerance);
+    let mut detector: Box<dyn DetectionProvider> = match (&a.detections, &a.detector, &a.classifier) {
+        (Some(file), None, None) => {
+            Box::new(FileDetections::new(read_detections(file)?, config.keyframes.detection_time_tolerance))
+        }
+        (None, Some(det), Some(cls)) => {
+            Box::new(super::detect::open_checkpoints(det, cls, a.conf, opened.source.camera(), backend)?)
+        }
+        _ => bail!("give either --detections FILE or both --detector DIR and --classifier DIR"),
+    };
     let state_path = a.out.join("map.state");
     let resume = if a.resume {
         if !state_path.is_file() {
@@ -94,9 +114,10 @@ pub fn run(a: MapArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let options = RunOptions { resume, checkpoint: Some((state_path, a.checkpoint_every)) };
     let mut progress = Progress::new("map", opened.source.len_hint());
-    let run = run_mapping(opened.source.as_mut(), poses.as_mut(), &mut detector, config, options, |i, n| {
-        progress.set(i, n)
-    })?;
+    let run =
+        run_mapping(opened.source.as_mut(), poses.as_mut(), detector.as_mut(), config, options, |i, n| {
+            progress.set(i, n)
+        })?;
     progress.finish();
     write_map_folder(&a.out, &run).with_context(|| format!("writing {}", a.out.display()))?;
     let summary = serde_json::json!({

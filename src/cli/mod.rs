@@ -2,6 +2,7 @@
 
 mod cv;
 mod data;
+mod detect;
 mod eval;
 mod eval_map;
 mod export;
@@ -42,6 +43,9 @@ pub enum Command {
     /// Evaluate results: trajectories against ground truth (ate, rpe).
     #[command(subcommand)]
     Eval(eval::EvalCommand),
+    /// Detect objects and classify their materials over a sequence (detector + classifier
+    /// checkpoints) and write detections.jsonl.
+    Detect(detect::DetectArgs),
     /// Build the semantic material map of a sequence (VOXM + MSCC over the RGB-D point cloud).
     Map(map::MapArgs),
     /// Train a material classifier (CAFN or a Table II baseline) from a training config.
@@ -70,7 +74,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Cv(a) => cv::run(a, cli.backend),
         Command::Predict(a) => predict::run(a, cli.backend),
         Command::Export(a) => export::run(a, cli.backend),
-        Command::Map(a) => map::run(a),
+        Command::Detect(a) => detect::run(a, cli.backend),
+        Command::Map(a) => map::run(a, cli.backend),
         Command::Model(cmd) => model::run(cmd, cli.backend),
         Command::Synth(args) => synth::run(args),
         Command::Slam(args) => slam::run(args),

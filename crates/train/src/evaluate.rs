@@ -64,13 +64,10 @@ fn read_ints(data: burn::tensor::TensorData) -> Result<Vec<i64>> {
         .map_err(|e| TrainError::Config(format!("reading a tensor: {e:?}")))
 }
 
-/// The crop config and dataset format a checkpoint was trained with (from `model.json`).
+/// The crop config a checkpoint was trained with (from `model.json`; shared with the mapper's
+/// MCN stage through [`CropConfig::from_checkpoint_training`]).
 pub fn training_crops(dir: &Path, meta: &CheckpointMeta) -> Result<CropConfig> {
-    let value = meta.training.get("crops").cloned().ok_or_else(|| {
-        TrainError::invalid(dir.join(checkpoint::META_FILE), "no training.crops: not written by matmap train")
-    })?;
-    serde_json::from_value(value)
-        .map_err(|e| TrainError::invalid(dir.join(checkpoint::META_FILE), e.to_string()))
+    Ok(CropConfig::from_checkpoint_training(&meta.training, &dir.join(checkpoint::META_FILE))?)
 }
 
 pub fn load_checkpoint(dir: &Path, device: &Device) -> Result<(MaterialModel, CheckpointMeta, CropConfig)> {

@@ -234,6 +234,20 @@ impl CropConfig {
         Self::from_toml_str(&text, path)
     }
 
+    /// The crop config a material checkpoint was trained with: the `crops` entry of the
+    /// `training` object in its `model.json` (written by `matmap train`). Inference (`matmap
+    /// predict`, `matmap detect`, the mapper's MCN stage) prepares crops with exactly this config,
+    /// so the classifier sees what it was trained on. `meta_path` names `model.json` in errors.
+    pub fn from_checkpoint_training(training: &serde_json::Value, meta_path: &Path) -> Result<Self> {
+        let value = training
+            .get("crops")
+            .ok_or_else(|| DataError::parse(meta_path, "no training.crops: not written by matmap train"))?;
+        let cfg: CropConfig = serde_json::from_value(value.clone())
+            .map_err(|e| DataError::parse(meta_path, format!("training.crops: {e}")))?;
+        cfg.validate(meta_path)?;
+        Ok(cfg)
+    }
+
     /// The conventions of dataset `format` (defaults when the config has no table for it).
     pub fn dataset_io(&self, format: &str) -> DatasetIo {
         self.datasets.get(format).cloned().unwrap_or_default()
@@ -315,6 +329,19 @@ mod tests {
         assert_eq!(cfg.dataset_io("washington").depth_units_per_metre, Some(1000.0));
         assert_eq!(cfg.dataset_io("minc").depth_units_per_metre, None);
         assert_eq!(cfg.depth.channels(), 3);
+    }
+
+    #[test]
+    fn checkpoint_training_crops_round_trip_and_errors_name_the_file() {
+        let p = Path::new("ckpt/model.json");
+        let cfg = CropConfig::from_toml_str("crop_size = 48\n[depth]\nencoding = \"normals\"\n", p).unwrap();
+        let training = serde_json::json!({ "epochs": 3, "crops": cfg });
+        assert_eq!(CropConfig::from_checkpoint_training(&training, p).unwrap(), cfg);
+        let err = CropConfig::from_checkpoint_training(&serde_json::json!({}), p).unwrap_err().to_string();
+        assert!(err.contains("ckpt/model.json") && err.contains("training.crops"), "{err}");
+        let bad = serde_json::json!({ "crops": { "crop_size": 0 } });
+        let err = CropConfig::from_checkpoint_training(&bad, p).unwrap_err().to_string();
+        assert!(err.contains("ckpt/model.json") && err.contains("crop_size"), "{err}");
     }
 
     #[test]

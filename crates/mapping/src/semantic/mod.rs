@@ -3,6 +3,7 @@
 
 pub mod aabb;
 pub mod config;
+pub mod detect;
 pub mod fusion;
 pub mod lift;
 pub mod map;
