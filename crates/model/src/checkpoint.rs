@@ -72,11 +72,21 @@ pub fn save(
 pub fn read_meta(dir: &Path) -> Result<CheckpointMeta> {
     let path = dir.join(META_FILE);
     let text = std::fs::read_to_string(&path).map_err(|e| ModelError::io(&path, e))?;
-    let meta: CheckpointMeta =
+    // The format is checked before the fields, so that another checkpoint kind sharing the file
+    // names (a detector) is named as such instead of failing on a missing field.
+    let value: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| ModelError::parse(&path, e.to_string()))?;
-    if meta.format != FORMAT {
-        return Err(ModelError::parse(&path, format!("format `{}`, expected `{FORMAT}`", meta.format)));
+    let format = value.get("format").and_then(|f| f.as_str()).unwrap_or("<none>");
+    if format != FORMAT {
+        let hint =
+            if format == crate::yolo::checkpoint::DETECTOR_FORMAT { " (a detector checkpoint)" } else { "" };
+        return Err(ModelError::parse(
+            &path,
+            format!("format `{format}`{hint}, expected `{FORMAT}` (a material classifier checkpoint)"),
+        ));
     }
+    let meta: CheckpointMeta =
+        serde_json::from_value(value).map_err(|e| ModelError::parse(&path, e.to_string()))?;
     let consistent = meta.architecture == meta.config.arch.name()
         && meta.classes == meta.config.classes
         && meta.other == meta.config.other

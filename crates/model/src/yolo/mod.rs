@@ -15,6 +15,7 @@ pub mod backbone;
 pub mod batch;
 pub mod bottleneck;
 pub mod c3;
+pub mod checkpoint;
 pub mod ciou;
 pub mod config;
 pub mod conv;
@@ -36,6 +37,7 @@ mod tests;
 
 pub use anchors::AnchorSet;
 pub use batch::{DetectionBatch, DetectionBatcher, DetectionItem, LabelBox, Letterbox, TargetBox};
+pub use checkpoint::{DetectorMeta, detect_image, detect_images, is_detector_checkpoint};
 pub use config::{STRIDES, YoloConfig};
 pub use dataset::YoloDataset;
 pub use decode::{Detection, decode};
