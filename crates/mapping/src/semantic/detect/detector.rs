@@ -44,7 +44,10 @@ impl ObjectDetector {
             .map_err(|e| MappingError::invalid(dir, format!("detector checkpoint: {e}")))?;
         if let Some(conf) = options.conf_threshold {
             meta.config.nms.conf_threshold = conf;
-            meta.config.nms.validate().map_err(|m| MappingError::invalid(dir, m))?;
+            meta.config
+                .nms
+                .validate()
+                .map_err(|m| MappingError::invalid(dir, format!("confidence threshold override: {m}")))?;
         }
         Ok(ObjectDetector { model, meta, dir: dir.to_path_buf() })
     }

@@ -19,6 +19,7 @@ use burn::tensor::Device;
 use matmap_data::crops::FrameCrop;
 use matmap_data::detections::{Detection, FrameDetections};
 use matmap_data::{Camera, RgbdFrame, RgbdSource};
+use rayon::prelude::*;
 
 pub use classifier::{MaterialClassifier, MaterialDecision};
 pub use detector::{DetectorOptions, ObjectDetector};
@@ -77,7 +78,7 @@ impl CheckpointDetections {
         let t1 = Instant::now();
         // Boxes without a pixel in the frame cannot be classified (nor mapped) and are dropped.
         let (boxes, crops): (Vec<_>, Vec<_>) = boxes
-            .into_iter()
+            .into_par_iter()
             .filter_map(|b| FrameCrop::cut(frame, &self.camera, b.bbox).map(|c| (b, c)))
             .unzip();
         let materials = self.classifier.classify(&crops, &origin, &self.device)?;
