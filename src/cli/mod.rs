@@ -44,7 +44,8 @@ pub enum Command {
     Eval(eval::EvalCommand),
     /// Build the semantic material map of a sequence (VOXM + MSCC over the RGB-D point cloud).
     Map(map::MapArgs),
-    /// Train a material classifier (CAFN or a Table II baseline) from a training config.
+    /// Train a material classifier (CAFN or a Table II baseline) or the YOLO detector
+    /// (`task = "detection"`) from a training config.
     Train(train::TrainArgs),
     /// Cross-validate a method (k folds, one checkpoint per fold) and write report.md/csv.
     Cv(cv::CvArgs),

@@ -1,9 +1,11 @@
-//! `matmap train`: one training run of a material classifier (logic in `matmap_train::train`).
+//! `matmap train`: one training run of a material classifier (logic in `matmap_train::train`)
+//! or, for a config with `task = "detection"`, of the YOLO detector (`matmap_train::detector`).
 
 use std::path::PathBuf;
 
 use clap::Args;
 use matmap_model::BackendKind;
+use matmap_train::detector::{DETECTION_TASK, DetectorTrainConfig, DetectorTrainOptions, task_of};
 use matmap_train::{TrainConfig, TrainOptions};
 
 #[derive(Args, Debug)]
@@ -26,6 +28,9 @@ pub struct TrainArgs {
 }
 
 pub fn run(a: TrainArgs, backend: BackendKind) -> anyhow::Result<()> {
+    if task_of(&a.config)?.as_deref() == Some(DETECTION_TASK) {
+        return run_detector(a, backend);
+    }
     let config = TrainConfig::load(&a.config)?;
     let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(&config.file.name));
     let opts =
@@ -43,6 +48,29 @@ pub fn run(a: TrainArgs, backend: BackendKind) -> anyhow::Result<()> {
         100.0 * summary.valid_accuracy,
         summary.valid_macro_f1,
         summary.images_per_second
+    );
+    println!("checkpoint: {}", summary.checkpoint.display());
+    Ok(())
+}
+
+fn run_detector(a: TrainArgs, backend: BackendKind) -> anyhow::Result<()> {
+    let config = DetectorTrainConfig::load(&a.config)?;
+    let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(&config.file.name));
+    let opts = DetectorTrainOptions { data: a.data, out, resume: a.resume, label: config.file.name.clone() };
+    let summary = matmap_train::detector::train_detector(&config, &opts, &backend.autodiff_device()?)?;
+    if a.json {
+        return super::print_json(&summary);
+    }
+    println!(
+        "{}: {} epochs on {} images ({} validation): validation mAP@0.5 {:.4}, mAP@0.5:0.95 {:.4}; {:.2} images/s, {:.1} s",
+        summary.name,
+        summary.epochs,
+        summary.train_images,
+        summary.val_images,
+        summary.map50,
+        summary.map50_95,
+        summary.images_per_second,
+        summary.wall_seconds
     );
     println!("checkpoint: {}", summary.checkpoint.display());
     Ok(())

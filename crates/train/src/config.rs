@@ -14,6 +14,9 @@ use crate::error::{Result, TrainError};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrainConfigFile {
+    /// `material` or absent; `detection` configs are read by [`crate::detector::config`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub task: Option<String>,
     /// Run name (default output folder `runs/<name>`).
     pub name: String,
     /// Model config (`configs/model/*.toml`), relative to this file.
@@ -109,6 +112,21 @@ impl TrainConfig {
     /// set from it, so a checkpoint always states the normalisation it was trained with.
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| TrainError::io(path, e))?;
+        match crate::detector::task_of(path)?.as_deref() {
+            None | Some("material") => {}
+            Some(crate::detector::DETECTION_TASK) => {
+                return Err(TrainError::invalid(
+                    path,
+                    "a detection config (task = \"detection\"): `matmap train` runs it, this command takes material classifier configs",
+                ));
+            }
+            Some(other) => {
+                return Err(TrainError::invalid(
+                    path,
+                    format!("unknown task `{other}` (expected material or detection)"),
+                ));
+            }
+        }
         let file: TrainConfigFile =
             toml::from_str(&text).map_err(|e| TrainError::invalid(path, e.to_string()))?;
         let dir = path.parent().unwrap_or(Path::new("."));

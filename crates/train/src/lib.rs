@@ -4,6 +4,8 @@ pub mod checkpointer;
 pub mod config;
 pub mod cv;
 pub mod data;
+pub mod detection_metrics;
+pub mod detector;
 pub mod error;
 pub mod evaluate;
 pub mod export;

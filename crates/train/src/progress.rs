@@ -116,8 +116,9 @@ impl TrainingProgressLogger for ProgressRenderer {
         }
         let secs = self.split_start.elapsed().as_secs_f64();
         let metrics: Vec<String> = self.latest.iter().map(|(k, v)| format!("{k}: {v}")).collect();
+        let metrics = if metrics.is_empty() { String::new() } else { format!("; {}", metrics.join(", ")) };
         eprintln!(
-            "{} epoch {}/{} {}: {} items in {:.1} s ({:.1} items/s); {}",
+            "{} epoch {}/{} {}: {} items in {:.1} s ({:.1} items/s){metrics}",
             self.label,
             self.epoch,
             self.epochs,
@@ -125,7 +126,6 @@ impl TrainingProgressLogger for ProgressRenderer {
             self.split_items,
             secs,
             self.split_items as f64 / secs.max(1e-9),
-            metrics.join(", ")
         );
     }
 
