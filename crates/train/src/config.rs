@@ -4,6 +4,9 @@
 
 use std::path::{Path, PathBuf};
 
+use burn::lr_scheduler::cosine::CosineAnnealingLrSchedulerConfig;
+use burn::lr_scheduler::linear::LinearLrSchedulerConfig;
+use burn::lr_scheduler::module_lr_scheduler::ModuleLrScheduler;
 use matmap_data::crops::CropConfig;
 use matmap_model::MaterialModelConfig;
 use serde::{Deserialize, Serialize};
@@ -42,6 +45,49 @@ pub struct TrainConfigFile {
     /// How many epoch checkpoints (model + optimiser + scheduler) are kept for `--resume`.
     #[serde(default = "default_kept")]
     pub checkpoints_kept: usize,
+    /// Learning-rate decay over the run (burn-optim's schedulers, stepped per iteration and
+    /// saved with the epoch checkpoints); a constant `optimizer.learning_rate` when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lr_schedule: Option<LrScheduleConfig>,
+}
+
+/// How the learning rate decays from `optimizer.learning_rate` to `final_factor` times it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LrScheduleConfig {
+    /// `cosine` (burn's `CosineAnnealingLrScheduler`) or `linear` (`LinearLrScheduler`).
+    pub decay: LrDecay,
+    /// The rate at the last iteration, as a fraction of the initial one, in [0, 1].
+    pub final_factor: f64,
+}
+
+/// The decay curve of [`LrScheduleConfig`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LrDecay {
+    Cosine,
+    Linear,
+}
+
+/// The scheduler for `iterations` optimiser steps: constant without `lr_schedule`.
+pub fn lr_scheduler(
+    file: &TrainConfigFile,
+    iterations: usize,
+) -> std::result::Result<ModuleLrScheduler, String> {
+    let lr = file.optimizer.learning_rate;
+    match &file.lr_schedule {
+        None => Ok(lr.into()),
+        Some(s) => {
+            let final_lr = lr * s.final_factor;
+            let iterations = iterations.max(1);
+            match s.decay {
+                LrDecay::Cosine => {
+                    CosineAnnealingLrSchedulerConfig::new(lr, iterations).with_min_lr(final_lr).init()
+                }
+                LrDecay::Linear => LinearLrSchedulerConfig::new(lr, final_lr, iterations).init(),
+            }
+        }
+    }
 }
 
 fn default_kept() -> usize {
@@ -173,6 +219,11 @@ impl TrainConfig {
         if f.aux_weight.is_nan() || f.aux_weight < 0.0 {
             return bad(format!("aux_weight must be >= 0, got {}", f.aux_weight));
         }
+        if let Some(s) = &f.lr_schedule
+            && !(0.0..=1.0).contains(&s.final_factor)
+        {
+            return bad(format!("lr_schedule.final_factor must be in [0, 1], got {}", s.final_factor));
+        }
         if f.checkpoints_kept == 0 {
             return bad("checkpoints_kept must be at least 1".into());
         }
@@ -208,5 +259,33 @@ pub fn input_spec(crops: &CropConfig) -> matmap_model::material::InputSpec {
         depth_channels: crops.depth.channels(),
         depth_mean: 0.0,
         depth_std: 1.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config_file(schedule: &str) -> TrainConfigFile {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/train/cafn-tiny.toml");
+        let text = std::fs::read_to_string(root).unwrap() + schedule;
+        toml::from_str(&text).unwrap()
+    }
+
+    #[test]
+    fn lr_schedules_decay_to_the_final_factor() {
+        let constant = config_file("");
+        assert_eq!(constant.lr_schedule, None);
+        let mut s = lr_scheduler(&constant, 10).unwrap();
+        assert_eq!(s.step().base(), 2e-3);
+        for (decay, mid) in [("cosine", 0.5 * (2e-3 + 2e-5)), ("linear", 2e-3 - 5.0 * (2e-3 - 2e-5) / 10.0)] {
+            let f = config_file(&format!("\n[lr_schedule]\ndecay = \"{decay}\"\nfinal_factor = 0.01\n"));
+            let mut s = lr_scheduler(&f, 10).unwrap();
+            let lrs: Vec<f64> = (0..11).map(|_| s.step().base()).collect();
+            assert!((lrs[0] - 2e-3).abs() < 1e-12, "{decay}: {lrs:?}");
+            assert!((lrs[5] - mid).abs() < 1e-9, "{decay}: {lrs:?}");
+            assert!((lrs[10] - 2e-5).abs() < 1e-9, "{decay}: {lrs:?}");
+            assert!(lrs.windows(2).all(|w| w[1] <= w[0] + 1e-15), "{decay}: {lrs:?}");
+        }
     }
 }

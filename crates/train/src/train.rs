@@ -154,7 +154,10 @@ pub fn train_on(
         training = training.checkpoint(k);
     }
     let t0 = Instant::now();
-    let result = training.launch(Learner::new(learner_model, optim, o.learning_rate));
+    let iterations = config.file.epochs * loaders.train_items.div_ceil(batch);
+    let scheduler = crate::config::lr_scheduler(&config.file, iterations)
+        .map_err(|e| TrainError::invalid(&config.path, format!("lr_schedule: {e}")))?;
+    let result = training.launch(Learner::new(learner_model, optim, scheduler));
     let train_seconds = t0.elapsed().as_secs_f64();
     let model = result.model.model;
     let epochs_run = config.file.epochs.saturating_sub(start_epoch);

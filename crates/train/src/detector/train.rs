@@ -132,7 +132,8 @@ fn optimizer(config: &DetectorTrainConfig) -> ModuleOptimizer {
     }
 }
 
-/// Validation mAP of `model` (on the inner, non-autodiff backend) over `split`.
+/// Validation mAP of `model` over `split`; `device` is the model's (for a training run, the
+/// inner device of `model.valid()`).
 pub fn evaluate_split(
     model: &Yolo,
     config: &YoloConfig,
@@ -204,6 +205,7 @@ pub fn train_detector(
     std::fs::create_dir_all(&opts.out).map_err(|e| TrainError::io(&opts.out, e))?;
     device.seed(f.seed);
     let mut model = model_config.init(device);
+    let eval_device = device.clone().without_autodiff();
     let mut optim = optimizer(config);
     let model_ckpt = AtomicFileCheckpointer::new(&ckpt_dir, "model");
     let optim_ckpt = AtomicFileCheckpointer::new(&ckpt_dir, "optim");
@@ -286,8 +288,9 @@ pub fn train_detector(
         progress.end_split();
         let means = sums.map(|s| s / seen.max(1) as f64);
         let validate = (epoch + 1) % v.every == 0 || epoch + 1 == f.epochs;
-        let metrics = validate
-            .then(|| evaluate_split(&model.valid(), &model_config, &val, &val_nms, v.batch_size, device));
+        let metrics = validate.then(|| {
+            evaluate_split(&model.valid(), &model_config, &val, &val_nms, v.batch_size, &eval_device)
+        });
         let record = EpochRecord {
             epoch: epoch + 1,
             loss: means[0],
@@ -333,7 +336,7 @@ pub fn train_detector(
 
     let metrics = match last_metrics {
         Some(m) => m,
-        None => evaluate_split(&model.valid(), &model_config, &val, &val_nms, v.batch_size, device),
+        None => evaluate_split(&model.valid(), &model_config, &val, &val_nms, v.batch_size, &eval_device),
     };
     let checkpoint = opts.out.join(MODEL_DIR);
     let training_meta = serde_json::json!({
