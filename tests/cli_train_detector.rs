@@ -1,0 +1,72 @@
+//! `matmap train` with a `task = "detection"` config, end to end through the binary: one epoch
+//! on a few generated YOLO-layout images at 64 px writes a detector checkpoint folder.
+
+use std::path::Path;
+use std::process::Command;
+
+/// Two splits of 4 and 2 images, 64×48, one class-0 box each.
+fn write_dataset(root: &Path) {
+    std::fs::create_dir_all(root).unwrap();
+    std::fs::write(root.join("classes.txt"), "thing\nother\n").unwrap();
+    for (split, n) in [("train", 4u32), ("val", 2)] {
+        std::fs::create_dir_all(root.join("images").join(split)).unwrap();
+        std::fs::create_dir_all(root.join("labels").join(split)).unwrap();
+        for i in 0..n {
+            let x0 = 4 + 6 * i;
+            let image = image::RgbImage::from_fn(64, 48, |x, y| {
+                let inside = (x0..x0 + 24).contains(&x) && (10..30).contains(&y);
+                image::Rgb(if inside { [220, 200, 40] } else { [50, 50, 60] })
+            });
+            image.save(root.join(format!("images/{split}/f{i}.png"))).unwrap();
+            let label =
+                format!("0 {} {} {} {}\n", (x0 + 12) as f32 / 64.0, 20.0 / 48.0, 24.0 / 64.0, 20.0 / 48.0);
+            std::fs::write(root.join(format!("labels/{split}/f{i}.txt")), label).unwrap();
+        }
+    }
+}
+
+#[test]
+fn detection_config_trains_the_detector_and_writes_its_checkpoint() {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("yolo");
+    write_dataset(&data);
+    let text = std::fs::read_to_string(repo.join("configs/train/yolo-tiny.toml"))
+        .unwrap()
+        .replace("\"../", &format!("\"{}/configs/", repo.display()))
+        .replace("epochs = 30", "epochs = 1\ninput_size = 64");
+    let config = tmp.path().join("yolo-test.toml");
+    std::fs::write(&config, text).unwrap();
+    let out_dir = tmp.path().join("run");
+    let out = Command::new(env!("CARGO_BIN_EXE_matmap"))
+        .args(["train", "--json", "--config"])
+        .arg(&config)
+        .arg("--data")
+        .arg(&data)
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON document");
+    assert_eq!((json["train_images"].as_u64(), json["val_images"].as_u64()), (Some(4), Some(2)));
+    assert!(json["map50"].as_f64().is_some_and(|m| (0.0..=1.0).contains(&m)), "{json}");
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("model/model.json")).unwrap()).unwrap();
+    assert_eq!(meta["format"], "matmap-detector-checkpoint/1");
+    assert_eq!(meta["input_size"], 64);
+    assert!(out_dir.join("report.md").is_file() && out_dir.join("model/model.bpk").is_file());
+
+    // Again into the same folder without --resume: refused, naming the flag.
+    let again = Command::new(env!("CARGO_BIN_EXE_matmap"))
+        .args(["train", "--config"])
+        .arg(&config)
+        .arg("--data")
+        .arg(&data)
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--resume"));
+}
