@@ -138,8 +138,15 @@ fn resumed_run_ends_with_the_weights_of_an_uninterrupted_run() {
     let data = tmp.path().join("data");
     write_dataset(&data, 5, 1);
     let device = Device::flex().autodiff();
+    // No validation after epoch 1: `valid()` would merge the pending BatchNorm statistics and
+    // hide a checkpoint that misses them (see `Yolo::sync_running_stats`).
+    let config = || {
+        let mut c = tiny_config(2);
+        c.file.validation.every = 2;
+        c
+    };
     let full = tmp.path().join("full");
-    train_detector(&tiny_config(2), &options(&data, &full, false), &device).unwrap();
+    train_detector(&config(), &options(&data, &full, false), &device).unwrap();
     assert_eq!(last_complete_epoch(&full.join(EPOCH_CHECKPOINTS)), Some(2));
 
     // What a run killed during epoch 2 leaves: the epoch-1 records, a half-written epoch-2
@@ -152,9 +159,9 @@ fn resumed_run_ends_with_the_weights_of_an_uninterrupted_run() {
     }
     std::fs::write(ckpt.join("model-2.bpk"), b"truncated").unwrap();
     assert_eq!(last_complete_epoch(&ckpt), Some(1));
-    let err = train_detector(&tiny_config(2), &options(&data, &parts, false), &device).unwrap_err();
+    let err = train_detector(&config(), &options(&data, &parts, false), &device).unwrap_err();
     assert!(err.to_string().contains("--resume"), "{err}");
-    let resumed = train_detector(&tiny_config(2), &options(&data, &parts, true), &device).unwrap();
+    let resumed = train_detector(&config(), &options(&data, &parts, true), &device).unwrap();
     assert_eq!(resumed.resumed_from, 1);
 
     let eval = Device::flex();

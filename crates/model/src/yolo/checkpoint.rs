@@ -57,6 +57,7 @@ pub fn save(
 ) -> Result<(), YoloError> {
     config.validate(&dir.join(META_FILE).display().to_string())?;
     std::fs::create_dir_all(dir).map_err(|e| YoloError::io(dir, e))?;
+    model.sync_running_stats();
     let weights = dir.join(WEIGHTS_FILE);
     let tmp = dir.join(format!(".{WEIGHTS_FILE}.tmp{}", std::process::id()));
     let mut store = BurnpackStore::from_file(&tmp).auto_extension(false).overwrite(true);

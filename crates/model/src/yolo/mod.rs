@@ -29,6 +29,7 @@ pub mod model;
 pub mod neck;
 pub mod nms;
 pub mod sppf;
+mod sync;
 pub mod targets;
 pub mod weights;
 

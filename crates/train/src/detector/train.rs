@@ -284,6 +284,9 @@ pub fn train_detector(
             progress.update_split(seen);
         }
         let train_seconds = t_epoch.elapsed().as_secs_f64();
+        // The last step's BatchNorm statistics are still pending: merge them before validating
+        // and checkpointing, or a resumed run starts one statistics update behind.
+        model.sync_running_stats();
         step_seconds += train_seconds;
         progress.end_split();
         let means = sums.map(|s| s / seen.max(1) as f64);
