@@ -51,6 +51,12 @@ mod tests {
     }
 
     #[test]
+    fn small_image_settings_parse() {
+        let c: SlamConfig = toml::from_str(include_str!("../../../../configs/slam-160x120.toml")).unwrap();
+        assert_eq!((c.orb.n_features, c.orb.n_levels, c.tracking.min_init_points), (400, 5, 150));
+    }
+
+    #[test]
     fn bad_file_names_itself() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("slam.toml");

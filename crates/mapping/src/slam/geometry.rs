@@ -18,7 +18,17 @@ pub fn left_update(pose: &Isometry3<f64>, delta: &Vector6<f64>) -> Isometry3<f64
     let v = Vector3::new(delta[3], delta[4], delta[5]);
     let dr = UnitQuaternion::from_scaled_axis(omega);
     let inc = Isometry3::from_parts(Translation3::from(v), dr);
-    inc * pose
+    renormalised(&(inc * pose))
+}
+
+/// `pose` with its quaternion scaled back to unit norm. Composing and inverting unit quaternions
+/// drifts off the unit sphere by rounding, and the drift compounds through the motion model
+/// (`v = T_k T_{k−1}⁻¹`, `T_{k+1} = v T_k` multiplies norms), so every composed pose that is kept
+/// passes through here: a quaternion of norm `n` rotates and scales points by `n²`.
+pub fn renormalised(pose: &Isometry3<f64>) -> Isometry3<f64> {
+    let mut p = *pose;
+    p.rotation.renormalize();
+    p
 }
 
 /// The rigid transform `T` minimising `Σ |T·a_i − b_i|²` (no scale), or `None` when the points
@@ -78,6 +88,20 @@ mod tests {
         assert!(est.rotation.angle_to(&t.rotation) < 1e-9);
         let line: Vec<Vector3<f64>> = (0..5).map(|i| Vector3::new(i as f64, 0.0, 0.0)).collect();
         assert!(align_rigid(&line, &line).is_none());
+    }
+
+    #[test]
+    fn motion_model_composition_stays_on_the_unit_sphere() {
+        // v = T_k T_{k-1}^-1, T_{k+1} = v T_k as in tracking: without renormalising, the norm
+        // error compounds (it multiplies) and reaches O(1) within tens of frames.
+        let step = Isometry3::new(Vector3::new(0.01, 0.0, 0.002), Vector3::new(0.003, 0.011, -0.002));
+        let (mut prev, mut cur) = (Isometry3::identity(), step);
+        for _ in 0..500 {
+            let v = renormalised(&(cur * prev.inverse()));
+            prev = cur;
+            cur = left_update(&(v * cur), &Vector6::new(1e-4, -2e-4, 1e-4, 1e-3, 0.0, -1e-3));
+            assert!((cur.rotation.norm() - 1.0).abs() < 1e-12, "|q| = {}", cur.rotation.norm());
+        }
     }
 
     #[test]

@@ -12,7 +12,7 @@ use matmap_data::frame::Camera;
 use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::frame::{Frame, KeyPointGrid};
-use super::geometry::camera_centre;
+use super::geometry::{camera_centre, renormalised};
 use super::orb::{Descriptor, KeyPoint, ScalePyramid, hamming};
 
 pub type KeyFrameId = usize;
@@ -347,12 +347,15 @@ impl Map {
             self.keyframes[o].covisible.remove(&kf);
         }
         self.keyframes[kf].covisible.clear();
+        // Only good children move up the tree: an erased child keeps `kf` as its parent because
+        // its stored `t_cp` is relative to `kf` (re-parenting it would chain `T_child,kf` onto
+        // the grandparent's pose and misplace every frame that references it).
         for k in 0..self.keyframes.len() {
-            if self.keyframes[k].parent == Some(kf) {
+            if self.keyframes[k].parent == Some(kf) && !self.keyframes[k].bad {
                 self.keyframes[k].parent = Some(parent);
             }
         }
-        let t_cp = self.keyframes[kf].pose * self.keyframes[parent].pose.inverse();
+        let t_cp = renormalised(&(self.keyframes[kf].pose * self.keyframes[parent].pose.inverse()));
         let k = &mut self.keyframes[kf];
         k.t_cp = Some(t_cp);
         k.bad = true;

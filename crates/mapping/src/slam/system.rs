@@ -13,6 +13,7 @@ use super::config::SlamConfig;
 use super::dense::{ColouredPoint, DenseConfig, DenseMap};
 use super::error::SlamError;
 use super::frame::Frame;
+use super::geometry::renormalised;
 use super::map::KeyFrameId;
 use super::orb::OrbExtractor;
 use super::tracking::{FrameOutcome, Tracker, TrackingState};
@@ -135,7 +136,7 @@ impl Slam {
         let map = &self.tracker.map;
         let (kf, t_cr) = self.records.get(index)?.reference?;
         let (t_rg, good) = map.resolve_reference(kf);
-        Some((t_cr * t_rg * map.keyframes[good].pose).inverse())
+        Some(renormalised(&(t_cr * t_rg * map.keyframes[good].pose)).inverse())
     }
 
     /// Number of frames processed so far.
@@ -151,7 +152,7 @@ impl Slam {
             .filter_map(|r| {
                 let (kf, t_cr) = r.reference?;
                 let (t_rg, good) = map.resolve_reference(kf);
-                let t_cw = t_cr * t_rg * map.keyframes[good].pose;
+                let t_cw = renormalised(&(t_cr * t_rg * map.keyframes[good].pose));
                 Some(StampedPose::new(r.timestamp, t_cw.inverse()))
             })
             .collect()

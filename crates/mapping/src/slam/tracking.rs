@@ -9,6 +9,7 @@ use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
 use super::frame::Frame;
+use super::geometry::renormalised;
 use super::local_mapping::{LocalMapper, MappingConfig, MappingReport};
 use super::map::{KeyFrameId, Map, MapPointId};
 use super::orb::matcher::{RotationHistogram, TH_HIGH};
@@ -153,7 +154,7 @@ impl Tracker {
 
         if let (Some(last), Some((rk, t_lr))) = (self.last.as_mut(), self.last_relative) {
             let (t, good) = self.map.resolve_reference(rk);
-            last.pose = last.pose.map(|_| t_lr * t * self.map.keyframes[good].pose);
+            last.pose = last.pose.map(|_| renormalised(&(t_lr * t * self.map.keyframes[good].pose)));
         }
         let mut ok = if self.state == TrackingState::Ok {
             let recently_relocalised = self.last_reloc_frame.is_some_and(|r| frame.id < r + 2);
@@ -178,7 +179,7 @@ impl Tracker {
         if ok {
             self.state = TrackingState::Ok;
             if let (Some(last), Some(cur)) = (self.last.as_ref().and_then(|l| l.pose), frame.pose) {
-                self.velocity = Some(cur * last.inverse());
+                self.velocity = Some(renormalised(&(cur * last.inverse())));
             }
             // Drop outliers so they do not seed the next frame's search.
             for i in 0..frame.len() {
@@ -189,6 +190,10 @@ impl Tracker {
             }
             if self.need_new_keyframe(&frame, out.inliers) {
                 let (kf, mapping) = self.insert_keyframe(&mut frame, false);
+                // The frame *is* the keyframe: it takes the pose local BA just gave it, so its
+                // relative pose below is the identity rather than a pre-BA pose composed with the
+                // post-BA keyframe pose.
+                frame.pose = Some(self.map.keyframes[kf].pose);
                 out.new_keyframe = Some(kf);
                 out.mapping = Some(mapping);
             }
@@ -199,8 +204,12 @@ impl Tracker {
             frame.pose = None;
         }
         out.state = self.state;
+        // Relative to a good keyframe: an erased one's pose is frozen while its parent moves on.
         self.last_relative = match (frame.pose, self.reference_kf) {
-            (Some(p), Some(rk)) => Some((rk, p * self.map.keyframes[rk].pose.inverse())),
+            (Some(p), Some(rk)) => {
+                let (_, good) = self.map.resolve_reference(rk);
+                Some((good, renormalised(&(p * self.map.keyframes[good].pose.inverse()))))
+            }
             _ => None,
         };
         self.last = Some(frame);
@@ -265,7 +274,7 @@ impl Tracker {
     fn track_motion_model(&mut self, frame: &mut Frame) -> bool {
         let (Some(last), Some(v)) = (self.last.as_ref(), self.velocity) else { return false };
         let Some(last_pose) = last.pose else { return false };
-        frame.pose = Some(v * last_pose);
+        frame.pose = Some(renormalised(&(v * last_pose)));
         frame.map_points.iter_mut().for_each(|m| *m = None);
         let r = self.cfg.search_radius_motion;
         let mut n = search_from_last_frame(&self.map, frame, last, r);
