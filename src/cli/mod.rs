@@ -13,6 +13,7 @@ mod sequence;
 mod slam;
 mod synth;
 mod train;
+mod vocab;
 
 use clap::{Parser, Subcommand};
 use matmap_model::BackendKind;
@@ -60,6 +61,8 @@ pub enum Command {
     Model(model::ModelCommand),
     /// Run RGB-D SLAM over a sequence and write the camera trajectory (TUM format).
     Slam(slam::SlamArgs),
+    /// Train the bag-of-words vocabulary for SLAM's relocalisation and loop closing.
+    Vocab(vocab::VocabArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -74,6 +77,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Model(cmd) => model::run(cmd, cli.backend),
         Command::Synth(args) => synth::run(args),
         Command::Slam(args) => slam::run(args),
+        Command::Vocab(args) => vocab::run(args),
     }
 }
 

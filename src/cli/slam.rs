@@ -3,10 +3,12 @@
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use matmap_data::trajectory::write_trajectory;
+use matmap_mapping::slam::bow::Vocabulary;
 use matmap_mapping::slam::dense::write_ply;
 use matmap_mapping::slam::{Slam, SlamConfig, TrackingState};
 
@@ -25,6 +27,10 @@ pub struct SlamArgs {
     /// Also write the dense keyframe cloud (binary PLY, from the final keyframe poses).
     #[arg(long)]
     pub cloud: Option<PathBuf>,
+    /// BoW vocabulary for relocalisation and loop closing (default: the shipped
+    /// configs/slam/vocab-synth.bin, embedded; train one with `matmap vocab`).
+    #[arg(long)]
+    pub vocabulary: Option<PathBuf>,
     /// Print the summary as one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
@@ -45,7 +51,10 @@ pub fn run(a: SlamArgs) -> anyhow::Result<()> {
     } else {
         ProgressBar::hidden()
     };
-    let mut slam = Slam::new(&config, source.camera());
+    let mut slam = match &a.vocabulary {
+        Some(p) => Slam::with_vocabulary(&config, source.camera(), Arc::new(Vocabulary::load(p)?)),
+        None => Slam::new(&config, source.camera()),
+    };
     let log =
         |bar: &ProgressBar, msg: String| if bar.is_hidden() { eprintln!("{msg}") } else { bar.println(msg) };
     let mut lost_run = 0usize;
@@ -57,6 +66,15 @@ pub fn run(a: SlamArgs) -> anyhow::Result<()> {
         }
         if out.relocalised {
             log(&bar, format!("frame {i}: relocalised"));
+        }
+        if let Some(l) = &out.loop_closure {
+            log(
+                &bar,
+                format!(
+                    "frame {i}: loop closed, keyframe {} ↔ {} ({} matches, correction {:.3} m)",
+                    l.keyframe, l.loop_keyframe, l.inliers, l.correction_m
+                ),
+            );
         }
         lost_run = if lost { lost_run + 1 } else { 0 };
         if bar.is_hidden() && (i + 1) % 100 == 0 {
@@ -77,11 +95,12 @@ pub fn run(a: SlamArgs) -> anyhow::Result<()> {
         super::print_json(&summary)?;
     } else {
         eprintln!(
-            "frames {} (tracked {}, lost {}), relocalisations {}, keyframes {} (created {}), map points {}, {:.1} ms/frame (ORB {:.1})",
+            "frames {} (tracked {}, lost {}), relocalisations {}, loops {}, keyframes {} (created {}), map points {}, {:.1} ms/frame (ORB {:.1})",
             summary.frames,
             summary.tracked_frames,
             summary.lost_frames,
             summary.relocalisations,
+            summary.loops,
             summary.keyframes,
             summary.keyframes_created,
             summary.map_points,

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::dense::DenseConfig;
 use super::local_mapping::MappingConfig;
+use super::loop_closing::LoopClosingConfig;
 use super::orb::OrbConfig;
 use super::tracking::TrackingConfig;
 use crate::slam::error::SlamError;
@@ -18,6 +19,7 @@ pub struct SlamConfig {
     pub orb: OrbConfig,
     pub tracking: TrackingConfig,
     pub mapping: MappingConfig,
+    pub loop_closing: LoopClosingConfig,
     pub dense: DenseConfig,
 }
 

@@ -6,6 +6,8 @@ use std::path::PathBuf;
 pub enum SlamError {
     #[error("{0}: invalid SLAM settings: {1}")]
     Config(PathBuf, String),
+    #[error("{0}: invalid BoW vocabulary: {1}")]
+    Vocabulary(PathBuf, String),
     #[error("frame at t={timestamp}: {message}")]
     Frame { timestamp: f64, message: String },
     #[error(transparent)]

@@ -2,6 +2,7 @@
 //! (Mur-Artal & Tardós 2017, §III-A): a keypoint `(u_L, v_L)` with depth `d` gets a virtual right
 //! coordinate `u_R = u_L − b·f_x / d`, so RGB-D and stereo share one error model.
 
+use super::bow::{BowVector, FeatureVector, Vocabulary};
 use matmap_data::frame::{Camera, RgbdFrame};
 use nalgebra::{Isometry3, Point3, Vector3};
 
@@ -95,6 +96,9 @@ pub struct Frame {
     /// World → camera pose, once tracked.
     pub pose: Option<Isometry3<f64>>,
     pub grid: KeyPointGrid,
+    /// Bag-of-words vector and direct index (empty until [`Frame::compute_bow`]).
+    pub bow: BowVector,
+    pub features: FeatureVector,
 }
 
 impl Frame {
@@ -150,7 +154,14 @@ impl Frame {
             outlier: vec![false; n],
             pose: None,
             grid,
+            bow: BowVector::new(),
+            features: FeatureVector::new(),
         })
+    }
+
+    /// Words of the frame's descriptors (for place recognition and BoW-restricted matching).
+    pub fn compute_bow(&mut self, vocabulary: &Vocabulary, direct_level: usize) {
+        (self.bow, self.features) = vocabulary.transform(&self.descriptors, direct_level);
     }
 
     pub fn len(&self) -> usize {

@@ -11,6 +11,7 @@ use std::collections::{BTreeMap, HashMap};
 use matmap_data::frame::Camera;
 use nalgebra::{Isometry3, Point3, Vector3};
 
+use super::bow::{BowVector, FeatureVector};
 use super::frame::{Frame, KeyPointGrid};
 use super::geometry::{camera_centre, renormalised};
 use super::orb::{Descriptor, KeyPoint, ScalePyramid, hamming};
@@ -40,6 +41,8 @@ pub struct KeyFrame {
     pub bad: bool,
     /// For an erased keyframe: its pose relative to its parent, `T_c,parent`.
     pub t_cp: Option<Isometry3<f64>>,
+    pub bow: BowVector,
+    pub features: FeatureVector,
 }
 
 impl KeyFrame {
@@ -97,11 +100,19 @@ pub struct Map {
     pub pyramid: ScalePyramid,
     /// Shared points needed for a covisibility edge (ORB-SLAM: 15).
     pub covisibility_min_weight: usize,
+    /// Keyframe pairs joined by loop closures (edges of the essential graph, §VII-D).
+    pub loop_edges: Vec<(KeyFrameId, KeyFrameId)>,
 }
 
 impl Map {
     pub fn new(pyramid: ScalePyramid, covisibility_min_weight: usize) -> Map {
-        Map { keyframes: Vec::new(), points: Vec::new(), pyramid, covisibility_min_weight }
+        Map {
+            keyframes: Vec::new(),
+            points: Vec::new(),
+            pyramid,
+            covisibility_min_weight,
+            loop_edges: Vec::new(),
+        }
     }
 
     pub fn n_keyframes(&self) -> usize {
@@ -138,6 +149,8 @@ impl Map {
             parent: None,
             bad: false,
             t_cp: None,
+            bow: frame.bow.clone(),
+            features: frame.features.clone(),
         });
         id
     }

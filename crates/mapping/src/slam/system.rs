@@ -2,6 +2,7 @@
 //! every frame's pose relative to its reference keyframe (so the saved trajectory reflects the
 //! final, optimised keyframe poses, as ORB-SLAM's `SaveTrajectoryTUM`), and counts what happened.
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use matmap_data::frame::{Camera, RgbdFrame, RgbdSource};
@@ -9,6 +10,7 @@ use matmap_data::trajectory::StampedPose;
 use nalgebra::Isometry3;
 use serde::Serialize;
 
+use super::bow::Vocabulary;
 use super::config::SlamConfig;
 use super::dense::{ColouredPoint, DenseConfig, DenseMap};
 use super::error::SlamError;
@@ -26,6 +28,8 @@ pub struct SlamSummary {
     /// Frames after initialisation that could not be tracked (frames before it are not lost).
     pub lost_frames: usize,
     pub relocalisations: usize,
+    /// Loops detected, verified and corrected.
+    pub loops: usize,
     pub keyframes: usize,
     pub keyframes_created: usize,
     pub map_points: usize,
@@ -52,10 +56,21 @@ pub struct Slam {
 }
 
 impl Slam {
+    /// A SLAM system with the shipped vocabulary (`configs/slam/vocab-synth.bin`).
     pub fn new(config: &SlamConfig, camera: Camera) -> Slam {
+        Slam::with_vocabulary(config, camera, super::bow::shipped())
+    }
+
+    /// A SLAM system whose place recognition uses `vocabulary`.
+    pub fn with_vocabulary(config: &SlamConfig, camera: Camera, vocabulary: Arc<Vocabulary>) -> Slam {
         let extractor = config.orb.init();
-        let tracker =
-            Tracker::new(config.tracking.clone(), config.mapping.clone(), extractor.pyramid.clone());
+        let tracker = Tracker::new(
+            config.tracking.clone(),
+            config.mapping.clone(),
+            config.loop_closing.clone(),
+            vocabulary,
+            extractor.pyramid.clone(),
+        );
         Slam {
             camera,
             extractor,
@@ -96,6 +111,7 @@ impl Slam {
             }
         }
         s.relocalisations += usize::from(out.relocalised);
+        s.loops += usize::from(out.loop_closure.is_some());
         s.keyframes_created += usize::from(out.new_keyframe.is_some());
         self.total_ms += t0.elapsed().as_secs_f64() * 1e3;
         Ok(out)

@@ -4,16 +4,20 @@
 //! every keypoint with depth becomes a map point (ORB-SLAM2 §III-B).
 
 use std::collections::{HashMap, HashSet};
+use std::sync::Arc;
 
 use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
+use super::bow::matching::{BowSide, search_by_bow};
+use super::bow::{KeyFrameDatabase, Vocabulary};
 use super::frame::Frame;
 use super::geometry::renormalised;
 use super::local_mapping::{LocalMapper, MappingConfig, MappingReport};
+use super::loop_closing::{LoopCloser, LoopClosingConfig, LoopReport};
 use super::map::{KeyFrameId, Map, MapPointId};
-use super::orb::matcher::{RotationHistogram, TH_HIGH};
-use super::orb::{ScalePyramid, hamming};
+use super::orb::ScalePyramid;
+use super::orb::matcher::TH_HIGH;
 use super::pose_opt::{Observation, optimize_pose};
 use super::ransac::{Correspondence, ransac_pose};
 use super::search::{Projection, project_in_frustum, search_from_last_frame, search_local_points};
@@ -81,6 +85,8 @@ pub struct FrameOutcome {
     pub new_keyframe: Option<KeyFrameId>,
     pub relocalised: bool,
     pub mapping: Option<MappingReport>,
+    /// The loop this frame's keyframe closed.
+    pub loop_closure: Option<LoopReport>,
 }
 
 /// The tracker with the map and the local mapper it feeds.
@@ -90,6 +96,10 @@ pub struct Tracker {
     pub mapping_cfg: MappingConfig,
     pub map: Map,
     pub mapper: LocalMapper,
+    pub loop_cfg: LoopClosingConfig,
+    pub vocabulary: Arc<Vocabulary>,
+    pub database: KeyFrameDatabase,
+    pub loop_closer: LoopCloser,
     pub state: TrackingState,
     last: Option<Frame>,
     velocity: Option<Isometry3<f64>>,
@@ -104,13 +114,23 @@ pub struct Tracker {
 }
 
 impl Tracker {
-    pub fn new(cfg: TrackingConfig, mapping_cfg: MappingConfig, pyramid: ScalePyramid) -> Tracker {
+    pub fn new(
+        cfg: TrackingConfig,
+        mapping_cfg: MappingConfig,
+        loop_cfg: LoopClosingConfig,
+        vocabulary: Arc<Vocabulary>,
+        pyramid: ScalePyramid,
+    ) -> Tracker {
         let map = Map::new(pyramid, mapping_cfg.covisibility_min_weight);
         Tracker {
             cfg,
             mapping_cfg,
             map,
             mapper: LocalMapper::default(),
+            loop_cfg,
+            vocabulary,
+            database: KeyFrameDatabase::default(),
+            loop_closer: LoopCloser::default(),
             state: TrackingState::NotInitialized,
             last: None,
             velocity: None,
@@ -125,6 +145,7 @@ impl Tracker {
 
     /// Tracks one frame and updates the map.
     pub fn track(&mut self, mut frame: Frame) -> FrameOutcome {
+        frame.compute_bow(&self.vocabulary, self.loop_cfg.direct_level);
         let mut out = FrameOutcome {
             state: self.state,
             pose: None,
@@ -132,11 +153,12 @@ impl Tracker {
             new_keyframe: None,
             relocalised: false,
             mapping: None,
+            loop_closure: None,
         };
         if self.state == TrackingState::NotInitialized {
             if frame.n_with_depth() >= self.cfg.min_init_points {
                 frame.pose = Some(Isometry3::identity());
-                let (kf, mapping) = self.insert_keyframe(&mut frame, true);
+                let (kf, mapping, _) = self.insert_keyframe(&mut frame, true);
                 self.state = TrackingState::Ok;
                 out = FrameOutcome {
                     state: TrackingState::Ok,
@@ -145,6 +167,7 @@ impl Tracker {
                     new_keyframe: Some(kf),
                     relocalised: false,
                     mapping: Some(mapping),
+                    loop_closure: None,
                 };
                 self.last_relative = Some((kf, Isometry3::identity()));
             }
@@ -189,13 +212,14 @@ impl Tracker {
                 }
             }
             if self.need_new_keyframe(&frame, out.inliers) {
-                let (kf, mapping) = self.insert_keyframe(&mut frame, false);
-                // The frame *is* the keyframe: it takes the pose local BA just gave it, so its
-                // relative pose below is the identity rather than a pre-BA pose composed with the
-                // post-BA keyframe pose.
+                let (kf, mapping, closure) = self.insert_keyframe(&mut frame, false);
+                // The frame *is* the keyframe: it takes the pose local BA (and a loop correction)
+                // just gave it, so its relative pose below is the identity rather than a pre-BA
+                // pose composed with the post-BA keyframe pose.
                 frame.pose = Some(self.map.keyframes[kf].pose);
                 out.new_keyframe = Some(kf);
                 out.mapping = Some(mapping);
+                out.loop_closure = closure;
             }
             out.pose = frame.pose;
         } else {
@@ -303,56 +327,41 @@ impl Tracker {
         Self::discard_outliers(frame) >= self.cfg.min_inliers_motion
     }
 
-    /// Descriptor matching of `frame` to the map points of keyframe `kf`; sets the matches.
+    /// Matching of `frame` to the map points of keyframe `kf`, restricted to features under the
+    /// same vocabulary node (ORB-SLAM's `SearchByBoW`); sets the matches.
     fn match_keyframe(&self, frame: &mut Frame, kf: KeyFrameId, ratio: f32) -> usize {
         frame.map_points.iter_mut().for_each(|m| *m = None);
         let k = &self.map.keyframes[kf];
-        let mut best_for: HashMap<usize, (u32, usize)> = HashMap::new();
-        for (j, mp) in k.map_points.iter().enumerate() {
-            let Some(mp) = *mp else { continue };
-            if self.map.points[mp].bad {
-                continue;
-            }
-            let d = &k.descriptors[j];
-            let (mut b1, mut b2, mut bi) = (u32::MAX, u32::MAX, usize::MAX);
-            for (i, fd) in frame.descriptors.iter().enumerate() {
-                let h = hamming(d, fd);
-                if h < b1 {
-                    b2 = b1;
-                    b1 = h;
-                    bi = i;
-                } else if h < b2 {
-                    b2 = h;
-                }
-            }
-            if bi == usize::MAX || b1 > TH_HIGH || b1 as f32 >= ratio * b2 as f32 {
-                continue;
-            }
-            if best_for.get(&bi).is_none_or(|&(d0, _)| b1 < d0) {
-                best_for.insert(bi, (b1, j));
-            }
-        }
-        let mut hist = RotationHistogram::default();
-        for (&i, &(_, j)) in &best_for {
+        let pairs = search_by_bow(
+            &BowSide {
+                keypoints: &k.keypoints,
+                descriptors: &k.descriptors,
+                features: &k.features,
+                usable: |j| k.map_points[j].is_some_and(|m| !self.map.points[m].bad),
+            },
+            &BowSide {
+                keypoints: &frame.keypoints,
+                descriptors: &frame.descriptors,
+                features: &frame.features,
+                usable: |_| true,
+            },
+            ratio,
+            TH_HIGH,
+        );
+        for &(j, i) in &pairs {
             frame.map_points[i] = k.map_points[j];
-            hist.add(i, k.keypoints[j].angle, frame.keypoints[i].angle);
         }
-        for i in hist.rejected() {
-            frame.map_points[i] = None;
-        }
-        frame.map_points.iter().filter(|m| m.is_some()).count()
+        pairs.len()
     }
 
-    /// §V-C: match against keyframes and estimate the pose by RANSAC on 3D–3D correspondences.
+    /// §V-C: the keyframes the BoW database proposes, matched by BoW, and the pose by RANSAC on
+    /// 3D–3D correspondences.
     fn relocalise(&mut self, frame: &mut Frame) -> bool {
         if frame.is_empty() {
             return false;
         }
         let mut scored: Vec<(usize, KeyFrameId)> = Vec::new();
-        for kf in 0..self.map.keyframes.len() {
-            if self.map.keyframes[kf].bad {
-                continue;
-            }
+        for kf in self.database.relocalisation_candidates(&self.map, &frame.bow) {
             let n = self.match_keyframe(frame, kf, self.cfg.reloc_ratio);
             if n >= self.cfg.min_matches_reference {
                 scored.push((n, kf));
@@ -513,8 +522,13 @@ impl Tracker {
 
     /// Creates a keyframe from `frame`, turns its close keypoints with depth into map points
     /// (at least `min_new_points`, nearest first; all of them for the first keyframe, as
-    /// ORB-SLAM2's stereo initialisation) and runs local mapping.
-    fn insert_keyframe(&mut self, frame: &mut Frame, all_points: bool) -> (KeyFrameId, MappingReport) {
+    /// ORB-SLAM2's stereo initialisation), runs local mapping, adds it to the BoW database and
+    /// runs loop closing.
+    fn insert_keyframe(
+        &mut self,
+        frame: &mut Frame,
+        all_points: bool,
+    ) -> (KeyFrameId, MappingReport, Option<LoopReport>) {
         let kf = self.map.add_keyframe(frame);
         let close = self.cfg.close_depth();
         let mut by_depth: Vec<usize> = (0..frame.len()).filter(|&i| frame.depth[i] > 0.0).collect();
@@ -540,6 +554,8 @@ impl Tracker {
         let report = self.mapper.process(&mut self.map, kf, &new_points, &self.mapping_cfg, close);
         self.reference_kf = Some(kf);
         self.last_kf_frame = frame.id;
-        (kf, report)
+        self.database.add(kf, &self.map.keyframes[kf].bow);
+        let closure = self.loop_closer.process(&mut self.map, &self.database, kf, &self.loop_cfg);
+        (kf, report, closure)
     }
 }
