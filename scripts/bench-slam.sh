@@ -1,30 +1,87 @@
 #!/usr/bin/env bash
-# SLAM benchmark (not a test): ORB extraction and tracking ms/frame at 640×480 in release, and an
-# end-to-end `matmap slam` run on the synthetic box room written as a TUM folder, with ATE RMSE
-# after a rigid Horn alignment (numpy; `matmap eval ate` gives the TUM-exact figure once merged).
-# Usage: scripts/bench-slam.sh [FRAMES]
+# SLAM benchmark with peers (not a test; issue 6). For each TUM-layout sequence folder given
+# (e.g. `matmap synth --parts sequence` output, or one replaying fr2_desk with --trajectory):
+#   - ours: `matmap slam` with loop closing on and off (configs/slam.toml, or
+#     configs/slam-160x120.toml for 160×120 frames), then `matmap eval ate/rpe --json`;
+#   - Open3D RGB-D odometry (frame to frame, chained; scripts/bench_slam_peers.py), same metrics;
+#   - ORB extraction ms/frame: OpenCV ORB (1000 features, 8 levels, 1.2, one thread) against
+#     ours (the `ORB` figure of the `matmap slam` summary: grey conversion, pyramid, FAST,
+#     quadtree, orientation, descriptors, depth lookup).
+# Prints one markdown table (docs/slam.md keeps the recorded one).
+#
+# Usage: scripts/bench-slam.sh SEQ_DIR [SEQ_DIR...]
+# Peers come from PyPI into .cache/slam-peers (open3d, opencv-python-headless); set
+# MATMAP_PEERS=0 to run ours only. Built in the dev profile, where matmap-mapping is opt-level 3.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-n="${1:-90}"
-out="$(mktemp -d)"
-trap 'rm -rf "$out"' EXIT
-cargo run -q --release -p matmap-mapping --example bench_slam -- "$n"
-cargo run -q --release -p matmap-mapping --example write_room_tum -- "$out/room" "$n" 640
-# The CLI in the dev profile (matmap-mapping is built at opt-level 3 there; a release build of
-# the root package would also build the training crates in release).
-cargo run -q -- slam --sequence "$out/room" --out "$out/est.txt" --cloud "$out/cloud.ply"
-python3 - "$out/room/groundtruth.txt" "$out/est.txt" <<'PY'
-import sys, numpy as np
-def load(p):
-    rows = [l.split() for l in open(p) if l.strip() and not l.startswith('#')]
-    return {round(float(r[0]), 6): np.array([float(v) for v in r[1:4]]) for r in rows}
-gt, est = load(sys.argv[1]), load(sys.argv[2])
-ts = sorted(set(gt) & set(est))
-a = np.array([est[t] for t in ts]).T; b = np.array([gt[t] for t in ts]).T
-ca, cb = a.mean(1, keepdims=True), b.mean(1, keepdims=True)
-u, _, vt = np.linalg.svd((b - cb) @ (a - ca).T)
-d = np.diag([1, 1, np.sign(np.linalg.det(u @ vt))])
-r = u @ d @ vt
-err = np.linalg.norm(r @ (a - ca) + cb - b, axis=0)
-print(f"ate pairs {len(ts)} rmse {np.sqrt((err**2).mean()):.4f} m max {err.max():.4f} m")
+[ $# -ge 1 ] || { echo "usage: $0 SEQ_DIR [SEQ_DIR...]" >&2; exit 2; }
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-target}"
+cargo build -q --workspace
+bin="$CARGO_TARGET_DIR/debug/matmap"
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+
+peers="${MATMAP_PEERS:-1}"
+py=.cache/slam-peers/bin/python
+if [ "$peers" = 1 ] && [ ! -x "$py" ]; then
+    python3 -m venv .cache/slam-peers
+    .cache/slam-peers/bin/pip install -q open3d opencv-python-headless
+fi
+
+metrics() { # GT EST -> "ate_rmse rpe_t_rmse rpe_r_rmse pairs"
+    local ate rpe
+    ate="$("$bin" eval ate "$1" "$2" --json)"
+    rpe="$("$bin" eval rpe "$1" "$2" --json)"
+    python3 - "$ate" "$rpe" <<'PY'
+import json, sys
+a, r = json.loads(sys.argv[1]), json.loads(sys.argv[2])
+def find(d, *names):
+    for n in names:
+        if n in d:
+            return d[n]
+    for v in d.values():
+        if isinstance(v, dict):
+            x = find(v, *names)
+            if x is not None:
+                return x
+    return None
+t = r.get("translation", {}).get("rmse") if isinstance(r.get("translation"), dict) else find(r, "translation_rmse", "trans_rmse")
+rot = r.get("rotation", {}).get("rmse") if isinstance(r.get("rotation"), dict) else find(r, "rotation_rmse_deg", "rot_rmse")
+print(f"{a['rmse']:.4f} {t:.4f} {rot:.3f} {a['pairs']}")
 PY
+}
+
+echo "| sequence | method | tracked/frames | loops | ATE RMSE (m) | RPE trans (m/s) | RPE rot (°/s) | ms/frame | ORB ms/frame |"
+echo "|---|---|---|---|---|---|---|---|---|"
+for seq in "$@"; do
+    [ -f "$seq/rgb.txt" ] || seq="$seq/sequence"
+    name="$(basename "$(dirname "$seq")")"
+    gt="$seq/groundtruth.txt"
+    width="$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['width'])" "$seq/camera.json")"
+    cfg=configs/slam.toml
+    [ "$width" -le 320 ] && cfg=configs/slam-160x120.toml
+    for lc in true false; do
+        sed "/^\[loop_closing\]/,/^\[/ s/^enabled = .*/enabled = $lc/" "$cfg" > "$work/slam.toml"
+        sum="$("$bin" slam --sequence "$seq" --config "$work/slam.toml" --out "$work/est-$lc.txt" --json 2>/dev/null)"
+        read -r ate rpet rper _ <<<"$(metrics "$gt" "$work/est-$lc.txt")"
+        python3 - "$sum" "$name" "$lc" "$ate" "$rpet" "$rper" <<'PY'
+import json, sys
+s = json.loads(sys.argv[1])
+name, lc, ate, rpet, rper = sys.argv[2:]
+label = "matmap slam" + (" (loop closing)" if lc == "true" else " (no loop closing)")
+print(f"| {name} | {label} | {s['tracked_frames']}/{s['frames']} | {s['loops']} | {ate} | {rpet} | {rper} | {s['ms_per_frame']:.1f} | {s['ms_orb_per_frame']:.1f} |")
+PY
+    done
+    if [ "$peers" = 1 ]; then
+        o3d="$("$py" scripts/bench_slam_peers.py odometry "$seq" "$work/o3d.txt")"
+        read -r ate rpet rper _ <<<"$(metrics "$gt" "$work/o3d.txt")"
+        orb="$("$py" scripts/bench_slam_peers.py orb "$seq" --max 120)"
+        python3 - "$o3d" "$orb" "$name" "$ate" "$rpet" "$rper" <<'PY'
+import json, sys
+o, c = json.loads(sys.argv[1]), json.loads(sys.argv[2])
+name, ate, rpet, rper = sys.argv[3:]
+print(f"| {name} | Open3D {o['open3d']} RGB-D odometry | {o['frames'] - o['failed']}/{o['frames']} | – | {ate} | {rpet} | {rper} | {o['ms_per_frame']:.1f} | – |")
+print(f"| {name} | OpenCV {c['opencv']} ORB (1 thread) | – | – | – | – | – | – | {c['ms_per_frame']:.1f} |")
+PY
+    fi
+done

@@ -53,8 +53,13 @@ fn blank_frames_are_lost_then_relocalised() {
     let s = slam.summary();
     assert_eq!(s.lost_frames, 3);
     assert_eq!(s.relocalisations, 1);
-    // Lost frames have no pose in the trajectory.
-    assert_eq!(slam.trajectory().len(), 17);
+    // Lost frames have no pose in the trajectory; the relocalised ones are where they belong.
+    let traj = slam.trajectory();
+    assert_eq!(traj.len(), 17);
+    let est: Vec<Vector3<f64>> = traj.iter().map(|p| p.pose.translation.vector).collect();
+    let gt: Vec<Vector3<f64>> = (0..12).chain(15..20).map(|i| path_pose(i).translation.vector).collect();
+    let ate = ate_rmse(&est, &gt);
+    assert!(ate < 0.03, "ATE {ate} over the tracked and relocalised frames");
 }
 
 #[test]

@@ -2,6 +2,7 @@
 //! an image pyramid, two thresholds per grid cell, quadtree distribution per level, intensity
 //! centroid orientation and steered BRIEF on the blurred level.
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::descriptor::{self, Descriptor};
@@ -122,25 +123,42 @@ impl OrbExtractor {
         levels
     }
 
-    /// Keypoints (level-0 coordinates) and their descriptors, in matching order.
+    /// Keypoints (level-0 coordinates) and their descriptors, in matching order. Levels are
+    /// independent once the pyramid is built, so they run in parallel (rayon); the output order
+    /// (level by level) does not depend on the scheduling.
     pub fn extract(&self, image: &GrayImage) -> (Vec<KeyPoint>, Vec<Descriptor>) {
         let levels = self.build_pyramid(image);
+        let per_level: Vec<(Vec<KeyPoint>, Vec<Descriptor>)> =
+            levels.par_iter().enumerate().map(|(l, img)| self.extract_level(image, l, img)).collect();
         let mut kps = Vec::with_capacity(self.config.n_features + 64);
         let mut descs = Vec::with_capacity(self.config.n_features + 64);
-        for (l, img) in levels.iter().enumerate() {
-            let found = self.detect_level(img, self.features_per_level[l]);
-            let blurred = img.gaussian_blur(self.config.blur_ksize, self.config.blur_sigma);
-            // Level pixel centres map to level 0 through the actual resize ratio (the level size
-            // is rounded): x₀ = (x_l + ½)·W/w_l − ½.
-            let sx = image.width as f32 / img.width as f32;
-            let sy = image.height as f32 / img.height as f32;
-            for c in found {
-                let (x, y) = (c.x as isize, c.y as isize);
-                let angle = orientation::ic_angle(img, x, y, &self.u_max);
-                descs.push(descriptor::compute(&blurred, x, y, angle));
-                let (x0, y0) = ((c.x + 0.5) * sx - 0.5, (c.y + 0.5) * sy - 0.5);
-                kps.push(KeyPoint { x: x0, y: y0, level: l, angle, response: c.response });
-            }
+        for (k, d) in per_level {
+            kps.extend(k);
+            descs.extend(d);
+        }
+        (kps, descs)
+    }
+
+    fn extract_level(
+        &self,
+        image: &GrayImage,
+        l: usize,
+        img: &GrayImage,
+    ) -> (Vec<KeyPoint>, Vec<Descriptor>) {
+        let found = self.detect_level(img, self.features_per_level[l]);
+        let blurred = img.gaussian_blur(self.config.blur_ksize, self.config.blur_sigma);
+        // Level pixel centres map to level 0 through the actual resize ratio (the level size
+        // is rounded): x₀ = (x_l + ½)·W/w_l − ½.
+        let sx = image.width as f32 / img.width as f32;
+        let sy = image.height as f32 / img.height as f32;
+        let mut kps = Vec::with_capacity(found.len());
+        let mut descs = Vec::with_capacity(found.len());
+        for c in found {
+            let (x, y) = (c.x as isize, c.y as isize);
+            let angle = orientation::ic_angle(img, x, y, &self.u_max);
+            descs.push(descriptor::compute(&blurred, x, y, angle));
+            let (x0, y0) = ((c.x + 0.5) * sx - 0.5, (c.y + 0.5) * sy - 0.5);
+            kps.push(KeyPoint { x: x0, y: y0, level: l, angle, response: c.response });
         }
         (kps, descs)
     }
