@@ -10,7 +10,7 @@ use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
 use super::bow::matching::{BowSide, search_by_bow};
-use super::bow::{KeyFrameDatabase, Vocabulary};
+use super::bow::{FeatureVector, KeyFrameDatabase, Vocabulary};
 use super::frame::Frame;
 use super::geometry::renormalised;
 use super::local_mapping::{LocalMapper, MappingConfig, MappingReport};
@@ -318,7 +318,7 @@ impl Tracker {
     fn track_reference_keyframe(&mut self, frame: &mut Frame) -> bool {
         let Some(rk) = self.reference_kf else { return false };
         let Some(last_pose) = self.last.as_ref().and_then(|l| l.pose) else { return false };
-        let n = self.match_keyframe(frame, rk, 0.7);
+        let n = self.match_keyframe(frame, rk, 0.7, false);
         if n < self.cfg.min_matches_reference {
             return false;
         }
@@ -327,22 +327,34 @@ impl Tracker {
         Self::discard_outliers(frame) >= self.cfg.min_inliers_motion
     }
 
-    /// Matching of `frame` to the map points of keyframe `kf`, restricted to features under the
-    /// same vocabulary node (ORB-SLAM's `SearchByBoW`); sets the matches.
-    fn match_keyframe(&self, frame: &mut Frame, kf: KeyFrameId, ratio: f32) -> usize {
+    /// Matching of `frame` to the map points of keyframe `kf` (ratio and orientation tests); sets
+    /// the matches. With `by_bow`, only features under the same vocabulary node are compared
+    /// (ORB-SLAM's `SearchByBoW`); otherwise all are: tracking the reference keyframe compares
+    /// all (one keyframe, and at low resolution the descriptors of one point differ by 60+ bits
+    /// between views, so the direct index loses matches), relocalisation, which tries several
+    /// keyframes, uses the direct index.
+    fn match_keyframe(&self, frame: &mut Frame, kf: KeyFrameId, ratio: f32, by_bow: bool) -> usize {
         frame.map_points.iter_mut().for_each(|m| *m = None);
         let k = &self.map.keyframes[kf];
+        let (all_k, all_f): (FeatureVector, FeatureVector) = if by_bow {
+            (FeatureVector::new(), FeatureVector::new())
+        } else {
+            (
+                FeatureVector::from([(0, (0..k.keypoints.len()).collect())]),
+                FeatureVector::from([(0, (0..frame.len()).collect())]),
+            )
+        };
         let pairs = search_by_bow(
             &BowSide {
                 keypoints: &k.keypoints,
                 descriptors: &k.descriptors,
-                features: &k.features,
+                features: if by_bow { &k.features } else { &all_k },
                 usable: |j| k.map_points[j].is_some_and(|m| !self.map.points[m].bad),
             },
             &BowSide {
                 keypoints: &frame.keypoints,
                 descriptors: &frame.descriptors,
-                features: &frame.features,
+                features: if by_bow { &frame.features } else { &all_f },
                 usable: |_| true,
             },
             ratio,
@@ -362,14 +374,14 @@ impl Tracker {
         }
         let mut scored: Vec<(usize, KeyFrameId)> = Vec::new();
         for kf in self.database.relocalisation_candidates(&self.map, &frame.bow) {
-            let n = self.match_keyframe(frame, kf, self.cfg.reloc_ratio);
+            let n = self.match_keyframe(frame, kf, self.cfg.reloc_ratio, true);
             if n >= self.cfg.min_matches_reference {
                 scored.push((n, kf));
             }
         }
         scored.sort_by_key(|&(n, k)| (std::cmp::Reverse(n), k));
         for &(_, kf) in scored.iter().take(self.cfg.reloc_candidates) {
-            self.match_keyframe(frame, kf, self.cfg.reloc_ratio);
+            self.match_keyframe(frame, kf, self.cfg.reloc_ratio, true);
             let (obs, idx) = self.observations(frame);
             let corr: Vec<Correspondence> = obs
                 .iter()
