@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::dense::DenseConfig;
 use super::local_mapping::MappingConfig;
+use super::loop_closing::LoopClosingConfig;
 use super::orb::OrbConfig;
 use super::tracking::TrackingConfig;
 use crate::slam::error::SlamError;
@@ -18,6 +19,7 @@ pub struct SlamConfig {
     pub orb: OrbConfig,
     pub tracking: TrackingConfig,
     pub mapping: MappingConfig,
+    pub loop_closing: LoopClosingConfig,
     pub dense: DenseConfig,
 }
 
@@ -48,6 +50,12 @@ mod tests {
         let c: SlamConfig = toml::from_str(DEFAULT_TOML).unwrap();
         assert_eq!(c.orb.n_levels, 8);
         assert_eq!((c.orb.ini_th_fast, c.orb.min_th_fast), (20, 7));
+    }
+
+    #[test]
+    fn small_image_settings_parse() {
+        let c: SlamConfig = toml::from_str(include_str!("../../../../configs/slam-160x120.toml")).unwrap();
+        assert_eq!((c.orb.n_features, c.orb.n_levels, c.tracking.min_init_points), (400, 5, 150));
     }
 
     #[test]
