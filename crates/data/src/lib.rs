@@ -14,6 +14,7 @@ pub mod image_io;
 pub mod inspect;
 pub mod materials;
 pub mod minc;
+pub mod raster;
 pub mod rosbag;
 pub mod sample;
 pub mod splits;

@@ -12,6 +12,7 @@ pub mod pipeline;
 pub mod ply;
 pub mod profile;
 pub mod state;
+pub mod topdown;
 pub mod voxel;
 pub mod voxm;
 
