@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use matmap_mapping::eval::map_folder::{MapEvalOptions, evaluate_map_folder};
+use matmap_mapping::eval::map_folder::{MapAlignment, MapEvalOptions, evaluate_map_folder};
 
 #[derive(Args, Debug)]
 pub struct EvalMapArgs {
@@ -18,13 +18,25 @@ pub struct EvalMapArgs {
     /// Use every n-th ground-truth frame.
     #[arg(long, default_value_t = 5)]
     pub frame_stride: usize,
+    /// Alignment of the map to the ground truth: positions (the ATE transform, SPEC §7) or poses
+    /// (camera centres and orientations; well-conditioned on short, straight paths).
+    #[arg(long, default_value = "positions", value_parser = parse_align)]
+    pub align: MapAlignment,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
 }
 
+fn parse_align(s: &str) -> Result<MapAlignment, String> {
+    match s {
+        "positions" => Ok(MapAlignment::Positions),
+        "poses" => Ok(MapAlignment::Poses),
+        _ => Err(format!("unknown alignment `{s}` (expected positions or poses)")),
+    }
+}
+
 pub fn run(a: EvalMapArgs) -> anyhow::Result<()> {
-    let opts = MapEvalOptions { voxel: a.voxel, frame_stride: a.frame_stride, ..MapEvalOptions::default() };
+    let opts = MapEvalOptions { voxel: a.voxel, frame_stride: a.frame_stride, align: a.align, ..MapEvalOptions::default() };
     let e = evaluate_map_folder(&a.dir, &a.ground_truth, &opts)?;
     if a.json {
         return super::print_json(&e);

@@ -1,6 +1,7 @@
 //! Subcommands of `matmap`, one file each.
 
 mod cv;
+mod demo;
 mod data;
 mod detect;
 mod eval;
@@ -37,6 +38,9 @@ fn parse_backend(s: &str) -> Result<BackendKind, String> {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// The main job end to end on a synthetic world: train the detector and the classifier,
+    /// cross-validate, export ONNX, map a held-out sequence, evaluate, write summary.md.
+    Demo(demo::DemoArgs),
     /// Inspect datasets (MINC-2500, FMD, Washington RGB-D, TUM RGB-D, ROS1 bags).
     #[command(subcommand)]
     Data(data::DataCommand),
@@ -69,6 +73,7 @@ pub enum Command {
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Demo(a) => demo::run(a, cli.backend),
         Command::Data(cmd) => data::run(cmd),
         Command::Eval(cmd) => eval::run(cmd, cli.backend),
         Command::Train(a) => train::run(a, cli.backend),

@@ -234,28 +234,59 @@ pub struct CheckReport {
 
 static ORT_ENV: OnceLock<std::result::Result<ort::environment::Environment, String>> = OnceLock::new();
 
-/// The one ONNX Runtime environment of the process, from the library at `ORT_DYLIB_PATH`.
-fn ort_env() -> Result<(&'static ort::environment::Environment, PathBuf)> {
-    let path = std::env::var_os("ORT_DYLIB_PATH").map(PathBuf::from).ok_or_else(|| {
+/// The ONNX Runtime shared library named by `ORT_DYLIB_PATH`.
+pub fn onnxruntime_from_env() -> Result<PathBuf> {
+    std::env::var_os("ORT_DYLIB_PATH").map(PathBuf::from).ok_or_else(|| {
         TrainError::Config(
             "ORT_DYLIB_PATH is not set: point it at libonnxruntime.so.* from the onnxruntime PyPI wheel \
              (see README, ONNX export)"
                 .into(),
         )
-    })?;
+    })
+}
+
+/// `ORT_DYLIB_PATH` if set, else the first ONNX Runtime library found under `cache` (where
+/// `scripts/setup.sh` unpacks the PyPI wheel, e.g. `.cache/ort`), searched a few levels deep.
+pub fn find_onnxruntime(cache: &Path) -> Option<PathBuf> {
+    if let Ok(p) = onnxruntime_from_env() {
+        return Some(p);
+    }
+    fn walk(dir: &Path, depth: usize) -> Option<PathBuf> {
+        let mut entries: Vec<PathBuf> = std::fs::read_dir(dir).ok()?.flatten().map(|e| e.path()).collect();
+        entries.sort();
+        for p in &entries {
+            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+            let lib = name.starts_with("libonnxruntime.so")
+                || (name.starts_with("libonnxruntime") && name.ends_with(".dylib"))
+                || name == "onnxruntime.dll";
+            if lib && !name.contains("providers") && p.is_file() {
+                return Some(p.clone());
+            }
+        }
+        if depth == 0 {
+            return None;
+        }
+        entries.iter().filter(|p| p.is_dir()).find_map(|p| walk(p, depth - 1))
+    }
+    walk(cache, 6)
+}
+
+/// The one ONNX Runtime environment of the process, from the library at `path` (the first
+/// library loaded stays loaded: ONNX Runtime cannot be unloaded).
+fn ort_env(path: &Path) -> Result<&'static ort::environment::Environment> {
     if !path.is_file() {
-        return Err(TrainError::invalid(&path, "ORT_DYLIB_PATH: no such file"));
+        return Err(TrainError::invalid(path, "ONNX Runtime library: no such file"));
     }
     let env = ORT_ENV.get_or_init(|| {
-        ort::init_from(&path)
+        ort::init_from(path)
             .map_err(|e| e.to_string())?
             .with_name("matmap")
             .build()
             .map_err(|e| e.to_string())
     });
     match env {
-        Ok(env) => Ok((env, path)),
-        Err(e) => Err(TrainError::invalid(&path, format!("loading ONNX Runtime: {e}"))),
+        Ok(env) => Ok(env),
+        Err(e) => Err(TrainError::invalid(path, format!("loading ONNX Runtime: {e}"))),
     }
 }
 
@@ -267,7 +298,19 @@ pub fn check_with_onnxruntime(
     batch: usize,
     device: &Device,
 ) -> Result<CheckReport> {
-    let (env, lib) = ort_env()?;
+    check_with_onnxruntime_library(&onnxruntime_from_env()?, checkpoint_dir, onnx, batch, device)
+}
+
+/// [`check_with_onnxruntime`] with the ONNX Runtime library given explicitly.
+pub fn check_with_onnxruntime_library(
+    lib: &Path,
+    checkpoint_dir: &Path,
+    onnx: &Path,
+    batch: usize,
+    device: &Device,
+) -> Result<CheckReport> {
+    let env = ort_env(lib)?;
+    let lib = lib.to_path_buf();
     let (model, meta, _) = load_checkpoint(checkpoint_dir, device)?;
     let (rgb, depth) = check_inputs(&meta.input, batch, device);
     let to_nd = |t: &Tensor<4>| -> Result<ndarray::Array4<f32>> {

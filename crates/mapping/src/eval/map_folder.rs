@@ -1,5 +1,12 @@
 //! `matmap eval map DIR --ground-truth SEQUENCE`: reads a map folder (SPEC §5), aligns it to the
 //! ground truth with the ATE transform of its trajectory, and scores it ([`super::map`]).
+//!
+//! The ATE transform (Horn on camera positions, SPEC §7) is ill-conditioned when the camera path
+//! is short or nearly straight: the rotation about the path's axis is then barely constrained, and
+//! a map aligned with it can miss the ground truth entirely although ATE is a few centimetres.
+//! [`MapAlignment::Poses`] (our addition, an option) feeds Horn each matched pose as four points —
+//! the camera centre and the tips of its three axes at [`POSE_TRIPOD_M`] — so the cameras'
+//! orientations fix that rotation too. The ATE figures reported stay TUM's.
 
 use std::path::Path;
 
@@ -9,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use super::ground_truth::load_ground_truth;
 use super::map::{EvalObject, LabelledPoint, MapScores, evaluate_map};
-use super::{AteOptions, ate};
+use super::{AteOptions, RigidAlignment, ate, horn_align};
 use crate::error::{MappingError, Result};
 use crate::semantic::aabb::Aabb;
 use crate::semantic::ply::read_ply;
@@ -31,20 +38,62 @@ pub struct MapEvaluation {
     pub ate_rmse: f64,
     pub ate_pairs: usize,
     pub gt_frames_used: usize,
+    pub alignment: MapAlignment,
+    /// The transform applied to the map (estimate frame → ground-truth frame).
+    #[serde(skip)]
+    pub transform: nalgebra::Isometry3<f64>,
 }
 
-/// Options of the ground-truth sampling: every `frame_stride`-th frame, every `pixel_stride`-th pixel.
+/// How the estimated map is brought into the ground-truth frame (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MapAlignment {
+    /// The ATE transform: Horn on the matched camera positions (SPEC §7).
+    #[default]
+    Positions,
+    /// Horn on the camera centres and their axis tips: positions and orientations.
+    Poses,
+}
+
+/// Length of the camera axes [`MapAlignment::Poses`] adds per pose (metres): about a room
+/// object's size, so orientation and position errors weigh alike.
+pub const POSE_TRIPOD_M: f64 = 0.5;
+
+/// Options of the ground-truth sampling (every `frame_stride`-th frame, every `pixel_stride`-th
+/// pixel) and of the alignment.
 #[derive(Debug, Clone, Copy)]
 pub struct MapEvalOptions {
     pub voxel: f32,
     pub frame_stride: usize,
     pub pixel_stride: u32,
+    pub align: MapAlignment,
 }
 
 impl Default for MapEvalOptions {
     fn default() -> Self {
-        MapEvalOptions { voxel: 0.05, frame_stride: 5, pixel_stride: 4 }
+        MapEvalOptions { voxel: 0.05, frame_stride: 5, pixel_stride: 4, align: MapAlignment::Positions }
     }
+}
+
+/// Horn on matched poses, each as its centre and three axis tips (see [`MapAlignment::Poses`]).
+pub fn pose_alignment(
+    ground_truth: &[matmap_data::trajectory::StampedPose],
+    estimate: &[matmap_data::trajectory::StampedPose],
+    matches: &[(f64, f64, f64)],
+) -> Option<RigidAlignment> {
+    let find = |poses: &[matmap_data::trajectory::StampedPose], t: f64| {
+        poses.iter().find(|p| p.timestamp == t).map(|p| p.pose)
+    };
+    let (mut model, mut data) = (Vec::new(), Vec::new());
+    for &(tg, te, _) in matches {
+        let (Some(g), Some(e)) = (find(ground_truth, tg), find(estimate, te)) else { continue };
+        for tip in [nalgebra::Vector3::zeros(), nalgebra::Vector3::x(), nalgebra::Vector3::y(), nalgebra::Vector3::z()] {
+            let local = nalgebra::Point3::from(tip * POSE_TRIPOD_M);
+            model.push((e * local).coords);
+            data.push((g * local).coords);
+        }
+    }
+    horn_align(&model, &data)
 }
 
 pub fn evaluate_map_folder(dir: &Path, sequence: &Path, opts: &MapEvalOptions) -> Result<MapEvaluation> {
@@ -57,6 +106,12 @@ pub fn evaluate_map_folder(dir: &Path, sequence: &Path, opts: &MapEvalOptions) -
     let gt = load_ground_truth(sequence, opts.frame_stride, opts.pixel_stride)?;
     let a = ate(&gt.trajectory, &est_traj, &AteOptions::default())
         .map_err(|e| MappingError::invalid(dir.join("trajectory.txt"), e.to_string()))?;
+    let alignment = match opts.align {
+        MapAlignment::Positions => a.alignment,
+        MapAlignment::Poses => pose_alignment(&gt.trajectory, &est_traj, &a.matches).ok_or_else(|| {
+            MappingError::invalid(dir.join("trajectory.txt"), "the pose alignment's SVD did not converge")
+        })?,
+    };
     let estimated: Vec<LabelledPoint> = cloud
         .points
         .iter()
@@ -73,6 +128,13 @@ pub fn evaluate_map_folder(dir: &Path, sequence: &Path, opts: &MapEvalOptions) -
         })
         .collect();
     let scores =
-        evaluate_map(&estimated, &est_objects, &gt.points, &gt.objects, &a.alignment.isometry(), opts.voxel);
-    Ok(MapEvaluation { scores, ate_rmse: a.stats.rmse, ate_pairs: a.pairs, gt_frames_used: gt.frames_used })
+        evaluate_map(&estimated, &est_objects, &gt.points, &gt.objects, &alignment.isometry(), opts.voxel);
+    Ok(MapEvaluation {
+        scores,
+        ate_rmse: a.stats.rmse,
+        ate_pairs: a.pairs,
+        gt_frames_used: gt.frames_used,
+        alignment: opts.align,
+        transform: alignment.isometry(),
+    })
 }
