@@ -90,8 +90,11 @@ fn demo_runs_every_stage_writes_summary_png_and_map_and_resumes() {
 fn a_bad_demo_config_is_one_error_naming_the_file() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.toml");
-    std::fs::write(&bad, std::fs::read_to_string(CI_CONFIG).unwrap().replace("test_seed = 1", "test_seed = 0"))
-        .unwrap();
+    std::fs::write(
+        &bad,
+        std::fs::read_to_string(CI_CONFIG).unwrap().replace("test_seed = 1", "test_seed = 0"),
+    )
+    .unwrap();
     let o = demo(dir.path(), &dir.path().join("out"), bad.to_str().unwrap());
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());

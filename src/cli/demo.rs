@@ -62,9 +62,11 @@ impl Runner {
         let record = self.record_path(stage);
         let n = STAGES.len();
         if record.is_file() {
-            let text = std::fs::read_to_string(&record).with_context(|| format!("reading {}", record.display()))?;
-            let v: Value = serde_json::from_str(&text)
-                .with_context(|| format!("{}: not a stage record (remove it to redo the stage)", record.display()))?;
+            let text =
+                std::fs::read_to_string(&record).with_context(|| format!("reading {}", record.display()))?;
+            let v: Value = serde_json::from_str(&text).with_context(|| {
+                format!("{}: not a stage record (remove it to redo the stage)", record.display())
+            })?;
             eprintln!("[{}/{n}] {what}: done earlier, reused ({})", index + 1, record.display());
             return Ok(v);
         }
@@ -103,18 +105,28 @@ pub fn run(a: DemoArgs, backend: BackendKind) -> anyhow::Result<()> {
     }
     std::fs::create_dir_all(a.out.join("stages")).with_context(|| format!("creating {}", a.out.display()))?;
     let runner = Runner { out: a.out.clone(), backend, started: Instant::now() };
-    eprintln!("matmap demo: config {} ({}), backend {backend:?}, out {}", a.config.display(), config.name, a.out.display());
+    eprintln!(
+        "matmap demo: config {} ({}), backend {backend:?}, out {}",
+        a.config.display(),
+        config.name,
+        a.out.display()
+    );
     let mut records = Vec::new();
     for (i, stage) in STAGES.iter().enumerate() {
         let v = match *stage {
-            "world" => runner.stage(i, stage, "synthesise the training rooms and the held-out test room", |d| {
-                stages::world(&config, d)
-            })?,
-            "detector" => runner.stage(i, stage, "train the detector", |d| stages::detector(&config, &runner, d))?,
-            "classifier" => {
-                runner.stage(i, stage, "train the material classifier", |d| stages::classifier(&config, &runner, d))?
+            "world" => {
+                runner.stage(i, stage, "synthesise the training rooms and the held-out test room", |d| {
+                    stages::world(&config, d)
+                })?
             }
-            "cv" => runner.stage(i, stage, "cross-validate the classifier", |d| stages::cv(&config, &runner, d))?,
+            "detector" => {
+                runner.stage(i, stage, "train the detector", |d| stages::detector(&config, &runner, d))?
+            }
+            "classifier" => runner.stage(i, stage, "train the material classifier", |d| {
+                stages::classifier(&config, &runner, d)
+            })?,
+            "cv" => runner
+                .stage(i, stage, "cross-validate the classifier", |d| stages::cv(&config, &runner, d))?,
             "export" => runner.stage(i, stage, "export the classifier to ONNX and check it", |d| {
                 stages::export(&config, &runner, d)
             })?,
@@ -122,7 +134,14 @@ pub fn run(a: DemoArgs, backend: BackendKind) -> anyhow::Result<()> {
                 stages::maps(&config, &runner, d)
             })?,
             _ => runner.stage(i, stage, "write summary.md", |_| {
-                summary::write(&config, &a.config, &runner.out, &records, runner.started.elapsed().as_secs_f64())
+                summary::write(
+                    &config,
+                    &a.config,
+                    &runner.out,
+                    &records,
+                    runner.started.elapsed().as_secs_f64(),
+                    &format!("{backend:?}"),
+                )
             })?,
         };
         records.push(v);

@@ -36,7 +36,12 @@ fn parse_align(s: &str) -> Result<MapAlignment, String> {
 }
 
 pub fn run(a: EvalMapArgs) -> anyhow::Result<()> {
-    let opts = MapEvalOptions { voxel: a.voxel, frame_stride: a.frame_stride, align: a.align, ..MapEvalOptions::default() };
+    let opts = MapEvalOptions {
+        voxel: a.voxel,
+        frame_stride: a.frame_stride,
+        align: a.align,
+        ..MapEvalOptions::default()
+    };
     let e = evaluate_map_folder(&a.dir, &a.ground_truth, &opts)?;
     if a.json {
         return super::print_json(&e);

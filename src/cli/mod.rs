@@ -1,8 +1,8 @@
 //! Subcommands of `matmap`, one file each.
 
 mod cv;
-mod demo;
 mod data;
+mod demo;
 mod detect;
 mod eval;
 mod eval_map;

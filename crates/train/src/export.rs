@@ -362,3 +362,27 @@ pub fn check_with_onnxruntime_library(
     }
     Ok(report)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn onnxruntime_is_found_in_an_unpacked_wheel_but_not_its_providers() {
+        let tmp = tempfile::tempdir().unwrap();
+        let capi = tmp.path().join("wheel/onnxruntime/capi");
+        std::fs::create_dir_all(&capi).unwrap();
+        std::fs::write(capi.join("libonnxruntime_providers_shared.so"), b"").unwrap();
+        let lib = capi.join("libonnxruntime.so.1.32.0");
+        std::fs::write(&lib, b"").unwrap();
+        let found = find_onnxruntime(tmp.path());
+        match onnxruntime_from_env() {
+            // ORT_DYLIB_PATH wins when it is set (as in an environment prepared for --check).
+            Ok(env) => assert_eq!(found, Some(env)),
+            Err(_) => {
+                assert_eq!(found, Some(lib));
+                assert_eq!(find_onnxruntime(&tmp.path().join("wheel/onnxruntime/missing")), None);
+            }
+        }
+    }
+}

@@ -107,7 +107,8 @@ pub struct TopDownStage {
 impl DemoConfig {
     pub fn load(path: &Path) -> anyhow::Result<DemoConfig> {
         let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        let mut c: DemoConfig = toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+        let mut c: DemoConfig =
+            toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
         let dir = path.parent().unwrap_or(Path::new("."));
         for p in [
             &mut c.synth,

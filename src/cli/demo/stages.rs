@@ -4,11 +4,11 @@
 use std::path::Path;
 
 use anyhow::Context;
+use matmap_data::RgbdSource;
 use matmap_data::detections::read_detections;
 use matmap_data::synth::{SynthConfig, SynthOptions, synthesize};
 use matmap_data::trajectory::read_trajectory;
 use matmap_data::tum::{TumOptions, TumSequence};
-use matmap_data::RgbdSource;
 use matmap_mapping::eval::map_folder::{MapEvalOptions, evaluate_map_folder};
 use matmap_mapping::eval::{AteOptions, DeltaUnit, RpeOptions, ate, rpe};
 use matmap_mapping::semantic::MappingConfig;
@@ -166,7 +166,10 @@ pub fn export(config: &DemoConfig, runner: &Runner, dir: &Path) -> anyhow::Resul
     match find_onnxruntime(&config.export.ort_cache) {
         Some(lib) => {
             let c = check_with_onnxruntime_library(&lib, &checkpoint, &onnx, config.export.batch, &device)?;
-            eprintln!("  onnxruntime check: max abs diff {:.3e} (tolerance {:.0e}) OK", c.max_abs_diff, c.tolerance);
+            eprintln!(
+                "  onnxruntime check: max abs diff {:.3e} (tolerance {:.0e}) OK",
+                c.max_abs_diff, c.tolerance
+            );
             v["check"] = serde_json::to_value(&c)?;
         }
         None => {
@@ -262,7 +265,8 @@ pub fn maps(config: &DemoConfig, runner: &Runner, dir: &Path) -> anyhow::Result<
     }
     std::fs::create_dir_all(&main).with_context(|| format!("creating {}", main.display()))?;
     for f in ["map.ply", "objects.json", "trajectory.txt", "profile.json"] {
-        std::fs::copy(first.join(f), main.join(f)).with_context(|| format!("copying {f} to {}", main.display()))?;
+        std::fs::copy(first.join(f), main.join(f))
+            .with_context(|| format!("copying {f} to {}", main.display()))?;
     }
     // Drawn in the ground truth's z-up room frame when the map could be aligned to it.
     let (transform, frame) = match evaluate_map_folder(&main, &sequence, &eval_options(config)) {

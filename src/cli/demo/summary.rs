@@ -11,14 +11,8 @@ use super::STAGES;
 use super::config::DemoConfig;
 
 /// The paper's per-keyframe profile (§IV, GTX 1050 Ti laptop), in milliseconds.
-const PAPER_PROFILE_MS: [(&str, f64); 6] = [
-    ("obj", 56.0),
-    ("mcn", 3.27),
-    ("vslam", 6.34),
-    ("voxm", 92.0),
-    ("propagation", 8.26),
-    ("total", 165.87),
-];
+const PAPER_PROFILE_MS: [(&str, f64); 6] =
+    [("obj", 56.0), ("mcn", 3.27), ("vslam", 6.34), ("voxm", 92.0), ("propagation", 8.26), ("total", 165.87)];
 
 fn num(v: &Value, path: &str) -> Option<f64> {
     path.split('.').try_fold(v, |v, k| v.get(k)).and_then(Value::as_f64)
@@ -38,6 +32,7 @@ pub fn write(
     out: &Path,
     records: &[Value],
     wall_s: f64,
+    backend: &str,
 ) -> anyhow::Result<Value> {
     let rec = |stage: &str| STAGES.iter().position(|s| *s == stage).and_then(|i| records.get(i)).cloned();
     let (world, det, cls, cv, export, maps) = (
@@ -68,7 +63,10 @@ pub fn write(
         writeln!(w, "| {stage} | {secs:.1} |")?;
     }
     writeln!(w, "| **all stages** | **{total:.1}** |\n")?;
-    writeln!(w, "(this process: {wall_s:.1} s; stages reused from an earlier run count their original time)\n")?;
+    writeln!(
+        w,
+        "(this process: {wall_s:.1} s; stages reused from an earlier run count their original time)\n"
+    )?;
 
     writeln!(w, "## World\n")?;
     writeln!(
@@ -114,7 +112,11 @@ pub fn write(
         f(&cls, "valid_macro_f1", 3),
         f(&cls, "images_per_second", 1),
     )?;
-    writeln!(w, "Cross-validation, {} instance-disjoint folds (`cv/report.md`, `cv/confusion.png`):\n", config.classifier.folds)?;
+    writeln!(
+        w,
+        "Cross-validation, {} instance-disjoint folds (`cv/report.md`, `cv/confusion.png`):\n",
+        config.classifier.folds
+    )?;
     let table = cv.get("report_md").and_then(Value::as_str).unwrap_or("");
     // The report's own title is replaced by this section's.
     for line in table.lines().filter(|l| !l.starts_with('#')) {
@@ -171,7 +173,10 @@ pub fn write(
         "Voxels of {} m, maps aligned to the ground truth by {:?} (see `matmap eval map --align`).\n",
         config.eval.voxel, config.eval.align
     )?;
-    writeln!(w, "| map | points | objects (gt) | mean IoU | coverage | mAP@0.25 | mAP@0.5 |\n|---|---|---|---|---|---|---|")?;
+    writeln!(
+        w,
+        "| map | points | objects (gt) | mean IoU | coverage | mAP@0.25 | mAP@0.5 |\n|---|---|---|---|---|---|---|"
+    )?;
     for r in runs {
         writeln!(
             w,
@@ -191,7 +196,12 @@ pub fn write(
         writeln!(w, "\nPer material, map `{name}` (the paper's Table IV layout; `map/`):\n")?;
         write!(w, "| material | #objects |")?;
         for r in runs {
-            write!(w, " IoU {} | AP@0.25 {} |", r["name"].as_str().unwrap_or("?"), r["name"].as_str().unwrap_or("?"))?;
+            write!(
+                w,
+                " IoU {} | AP@0.25 {} |",
+                r["name"].as_str().unwrap_or("?"),
+                r["name"].as_str().unwrap_or("?")
+            )?;
         }
         write!(w, "\n|---|---|")?;
         for _ in runs {
@@ -221,14 +231,18 @@ pub fn write(
         }
         writeln!(
             w,
-            "\nOurs: {} keyframes on this machine's CPU ({} backend); the paper's: GTX 1050 Ti laptop.\n",
+            "\nOurs: {} keyframes on this machine, backend {backend}; the paper's: GTX 1050 Ti laptop.\n",
             f(first, "profile.keyframes", 0),
-            "flex/cpu"
         )?;
     }
 
     for r in runs.iter().filter(|r| r.get("eval_error").is_some()) {
-        writeln!(w, "Map `{}` was not evaluated: {}\n", r["name"].as_str().unwrap_or("?"), r["eval_error"].as_str().unwrap_or("?"))?;
+        writeln!(
+            w,
+            "Map `{}` was not evaluated: {}\n",
+            r["name"].as_str().unwrap_or("?"),
+            r["eval_error"].as_str().unwrap_or("?")
+        )?;
     }
     writeln!(w, "## Top-down view of the labelled map `map/map.ply`\n")?;
     writeln!(w, "![top-down map](topdown.png)\n")?;
@@ -249,9 +263,19 @@ pub fn write(
     }
 
     writeln!(w, "## Files\n")?;
-    writeln!(w, "- `map/`: `map.ply` (opens in CloudCompare, MeshLab, Open3D), `objects.json`, `trajectory.txt`, `profile.json`; every map in `maps/<name>/`")?;
-    writeln!(w, "- TensorBoard: `tensorboard --logdir {}` (runs `detector/tensorboard`, `classifier/tensorboard`, `cv/<method>/fold-<k>/tensorboard`)", out.display())?;
-    writeln!(w, "- `world/train/` (crops, YOLO set), `world/test/sequence/` (TUM layout + ground truth), `stages/*.json` (each stage's figures)")?;
+    writeln!(
+        w,
+        "- `map/`: `map.ply` (opens in CloudCompare, MeshLab, Open3D), `objects.json`, `trajectory.txt`, `profile.json`; every map in `maps/<name>/`"
+    )?;
+    writeln!(
+        w,
+        "- TensorBoard: `tensorboard --logdir {}` (runs `detector/tensorboard`, `classifier/tensorboard`, `cv/<method>/fold-<k>/tensorboard`)",
+        out.display()
+    )?;
+    writeln!(
+        w,
+        "- `world/train/` (crops, YOLO set), `world/test/sequence/` (TUM layout + ground truth), `stages/*.json` (each stage's figures)"
+    )?;
     matmap_data::fsutil::write_atomic(&out.join("summary.md"), s.as_bytes())?;
     Ok(json!({ "summary": out.join("summary.md") }))
 }

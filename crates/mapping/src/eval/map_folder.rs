@@ -87,7 +87,12 @@ pub fn pose_alignment(
     let (mut model, mut data) = (Vec::new(), Vec::new());
     for &(tg, te, _) in matches {
         let (Some(g), Some(e)) = (find(ground_truth, tg), find(estimate, te)) else { continue };
-        for tip in [nalgebra::Vector3::zeros(), nalgebra::Vector3::x(), nalgebra::Vector3::y(), nalgebra::Vector3::z()] {
+        for tip in [
+            nalgebra::Vector3::zeros(),
+            nalgebra::Vector3::x(),
+            nalgebra::Vector3::y(),
+            nalgebra::Vector3::z(),
+        ] {
             let local = nalgebra::Point3::from(tip * POSE_TRIPOD_M);
             model.push((e * local).coords);
             data.push((g * local).coords);
@@ -137,4 +142,34 @@ pub fn evaluate_map_folder(dir: &Path, sequence: &Path, opts: &MapEvalOptions) -
         alignment: opts.align,
         transform: alignment.isometry(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use matmap_data::trajectory::StampedPose;
+    use nalgebra::{Isometry3, Point3, Vector3};
+
+    use super::*;
+
+    #[test]
+    fn pose_alignment_recovers_the_rotation_about_a_straight_path() {
+        // Ground truth: a camera moving straight along x, turning; the estimate is the same
+        // path in a frame rotated by 40 degrees about x (the path's own axis) and shifted.
+        let truth = Isometry3::new(Vector3::new(0.3, -1.0, 2.0), Vector3::x() * 40f64.to_radians());
+        let (mut gt, mut est) = (Vec::new(), Vec::new());
+        for i in 0..20 {
+            let t = i as f64 * 0.1;
+            let pose = Isometry3::new(Vector3::new(t, 0.0, 0.0), Vector3::y() * 0.05 * t);
+            gt.push(StampedPose { timestamp: t, pose: truth * pose });
+            est.push(StampedPose { timestamp: t, pose });
+        }
+        let a = ate(&gt, &est, &AteOptions::default()).unwrap();
+        let p = pose_alignment(&gt, &est, &a.matches).unwrap().isometry();
+        let q = Point3::new(0.5, 0.7, -0.4); // a map point off the path
+        assert!(((p * q) - (truth * q)).norm() < 1e-6, "poses: {:?}", p * q);
+        // The positions alone leave the rotation about the path free: the same point lands
+        // somewhere else (that is why the demo aligns by poses).
+        let by_positions = a.alignment.isometry() * q;
+        assert!((by_positions - (truth * q)).norm() > 0.05, "positions: {by_positions:?}");
+    }
 }

@@ -32,6 +32,8 @@ pub struct TopDownOptions {
     pub max_height: Option<f32>,
     /// Draw the legend (one swatch and name per material present) to the right of the map.
     pub legend: bool,
+    /// Side of the square drawn per point, in pixels (a map cloud is sparse at fine scales).
+    pub point_px: u32,
     pub background: [u8; 3],
 }
 
@@ -42,6 +44,7 @@ impl Default for TopDownOptions {
             margin_px: 16,
             max_height: Some(2.0),
             legend: true,
+            point_px: 2,
             background: [255; 3],
         }
     }
@@ -134,17 +137,17 @@ pub fn render_topdown(
         let colour = match Material::from_index(*m) {
             Some(Material::Unlabeled) | None => {
                 let t = (q[2] - lo[2]) / height_span;
-                let g = (200.0 + 40.0 * t).clamp(0.0, 255.0) as u8;
+                let g = (170.0 + 50.0 * t).clamp(0.0, 255.0) as u8;
                 [g, g, g]
             }
             Some(mat) => mat.colour(),
         };
-        img.put_pixel(px, py, image::Rgb(colour));
+        fill_rect(&mut img, px, py, opts.point_px.max(1), opts.point_px.max(1), colour);
     }
     if opts.legend {
         let x0 = opts.margin_px * 2 + map_w;
         let mut y = opts.margin_px;
-        let entries = std::iter::once(("unlabelled", [215, 215, 215]))
+        let entries = std::iter::once(("unlabelled", [195, 195, 195]))
             .chain(present.iter().map(|(m, _)| (m.name(), m.colour())));
         for (name, colour) in entries {
             fill_rect(&mut img, x0, y, 14, text_height(scale), [60, 60, 60]);
@@ -217,7 +220,7 @@ mod tests {
         pts.push(([1.5, 0.5, 0.9], glass));
         pts.push(([1.5, 0.5, 0.3], wood)); // below the glass point: hidden
         pts.push(([1.0, 0.5, 2.5], glass)); // above max_height: left out
-        let opts = TopDownOptions { size_px: 100, ..TopDownOptions::default() };
+        let opts = TopDownOptions { size_px: 100, point_px: 1, ..TopDownOptions::default() };
         let (img, info) = render_topdown(&cloud(pts), &Isometry3::identity(), &opts).unwrap();
         assert_eq!(info.points_drawn, 41 * 21 + 3);
         assert!((info.metres_per_pixel - 0.02).abs() < 1e-6, "{}", info.metres_per_pixel);
