@@ -32,6 +32,8 @@ pub struct TopDownOptions {
     pub max_height: Option<f32>,
     /// Draw the legend (one swatch and name per material present) to the right of the map.
     pub legend: bool,
+    /// Fraction of points cut at each side of the x and y ranges (outliers, see `render_topdown`).
+    pub extent_quantile: f32,
     /// Side of the square drawn per point, in pixels (a map cloud is sparse at fine scales).
     pub point_px: u32,
     pub background: [u8; 3],
@@ -45,6 +47,7 @@ impl Default for TopDownOptions {
             max_height: Some(2.0),
             legend: true,
             point_px: 2,
+            extent_quantile: 0.002,
             background: [255; 3],
         }
     }
@@ -91,13 +94,17 @@ pub fn render_topdown(
     if pts.is_empty() {
         return Err(MappingError::invalid(origin, "the map has no points to draw".to_string()));
     }
+    // The picture spans the `extent_quantile` .. 1 - `extent_quantile` range of x and y, so a few
+    // stray depth points far outside the room do not shrink it; points outside are left out.
     let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
-    for (q, _) in &pts {
-        for k in 0..3 {
-            lo[k] = lo[k].min(q[k]);
-            hi[k] = hi[k].max(q[k]);
-        }
+    for k in 0..3 {
+        let mut v: Vec<f32> = pts.iter().map(|(q, _)| q[k]).collect();
+        v.sort_by(f32::total_cmp);
+        let cut = if k < 2 { (opts.extent_quantile.clamp(0.0, 0.49) * v.len() as f32) as usize } else { 0 };
+        lo[k] = v[cut];
+        hi[k] = v[v.len() - 1 - cut];
     }
+    pts.retain(|(q, _)| (0..2).all(|k| q[k] >= lo[k] && q[k] <= hi[k]));
     let span = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1e-3);
     let mpp = span / opts.size_px as f32;
     let map_w = (((hi[0] - lo[0]) / mpp).ceil() as u32).clamp(1, opts.size_px);
@@ -220,7 +227,8 @@ mod tests {
         pts.push(([1.5, 0.5, 0.9], glass));
         pts.push(([1.5, 0.5, 0.3], wood)); // below the glass point: hidden
         pts.push(([1.0, 0.5, 2.5], glass)); // above max_height: left out
-        let opts = TopDownOptions { size_px: 100, point_px: 1, ..TopDownOptions::default() };
+        let opts =
+            TopDownOptions { size_px: 100, point_px: 1, extent_quantile: 0.0, ..TopDownOptions::default() };
         let (img, info) = render_topdown(&cloud(pts), &Isometry3::identity(), &opts).unwrap();
         assert_eq!(info.points_drawn, 41 * 21 + 3);
         assert!((info.metres_per_pixel - 0.02).abs() < 1e-6, "{}", info.metres_per_pixel);
@@ -246,9 +254,21 @@ mod tests {
         // A cloud in a y-down camera-like frame: rotating it by -90 degrees about x makes z up.
         let to_z_up = Isometry3::rotation(nalgebra::Vector3::x() * (-std::f64::consts::FRAC_PI_2));
         let pts = vec![([0.0, 0.0, 0.0], 255), ([1.0, 0.0, 1.0], Material::Metal.index())];
-        let opts = TopDownOptions { size_px: 50, max_height: None, ..TopDownOptions::default() };
+        let opts = TopDownOptions {
+            size_px: 50,
+            max_height: None,
+            extent_quantile: 0.0,
+            ..TopDownOptions::default()
+        };
         let (_, info) = render_topdown(&cloud(pts), &to_z_up, &opts).unwrap();
         assert!((info.extent_max[1] - info.extent_min[1] - 1.0).abs() < 1e-5, "{info:?}");
+        // A stray point 50 m away does not stretch the picture (0.2 % cut per side).
+        let mut pts: Vec<([f32; 3], u8)> =
+            (0..1000).map(|i| ([(i % 32) as f32 / 31.0, (i / 32) as f32 / 31.0, 0.0], 255)).collect();
+        pts.push(([50.0, 0.5, 0.0], 255));
+        let (_, info) =
+            render_topdown(&cloud(pts), &Isometry3::identity(), &TopDownOptions::default()).unwrap();
+        assert!(info.extent_max[0] <= 1.0 + 1e-6 && info.points_drawn < 1001, "{info:?}");
         let err = render_topdown(&cloud(vec![]), &Isometry3::identity(), &opts).unwrap_err().to_string();
         assert!(err.contains("no points"), "{err}");
     }
