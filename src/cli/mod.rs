@@ -2,6 +2,7 @@
 
 mod cv;
 mod data;
+mod demo;
 mod detect;
 mod eval;
 mod eval_map;
@@ -38,6 +39,9 @@ fn parse_backend(s: &str) -> Result<BackendKind, String> {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// The main job end to end on a synthetic world: train the detector and the classifier,
+    /// cross-validate, export ONNX, map a held-out sequence, evaluate, write summary.md.
+    Demo(demo::DemoArgs),
     /// Inspect datasets (MINC-2500, FMD, Washington RGB-D, TUM RGB-D, ROS1 bags).
     #[command(subcommand)]
     Data(data::DataCommand),
@@ -72,6 +76,7 @@ pub enum Command {
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Demo(a) => demo::run(a, cli.backend),
         Command::Data(cmd) => data::run(cmd),
         Command::Eval(cmd) => eval::run(cmd, cli.backend),
         Command::Train(a) => train::run(a, cli.backend),
