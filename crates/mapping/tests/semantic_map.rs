@@ -325,3 +325,59 @@ fn a_resumed_run_ends_with_the_same_map() {
     assert_eq!(resumed.trajectory.len(), whole.trajectory.len());
     assert_eq!(resumed.cloud.objects, whole.cloud.objects);
 }
+
+/// Dirty-region VOXM + MSCC after every keyframe and after a pose correction gives exactly the
+/// labels of a recompute from scratch over the same dense map.
+#[test]
+fn incremental_labels_equal_a_full_recompute() {
+    let cam = camera();
+    let scene = [
+        Cuboid { min: [-0.35, -0.15, 0.0], max: [-0.12, 0.08, 0.22], colour: [200, 40, 40] },
+        Cuboid { min: [0.05, -0.1, 0.0], max: [0.3, 0.12, 0.12], colour: [40, 60, 210] },
+        Cuboid { min: [0.35, 0.2, 0.0], max: [0.5, 0.35, 0.3], colour: [190, 190, 60] },
+    ];
+    let labels = [("box", Material::Wood), ("tray", Material::Plastic), ("bin", Material::Metal)];
+    let mut map = SemanticMap::new(MappingConfig::default(), cam);
+    let check = |map: &SemanticMap, when: &str| {
+        let mut full = map.clone();
+        full.reset_labels();
+        full.update();
+        assert_eq!(map.voxel_objects(), full.voxel_objects(), "{when}: per-voxel objects differ");
+        let (a, b) = (map.cloud(), full.cloud());
+        assert_eq!(a.instance, b.instance, "{when}");
+        assert_eq!(a.objects, b.objects, "{when}");
+    };
+    let mut poses = Vec::new();
+    for k in 0..6 {
+        let pose = pose_at([-0.3 + 0.12 * k as f64, 0.04 * (k % 3) as f64, 1.1 + 0.03 * k as f64]);
+        let frame = render(&cam, &pose, &scene, k as f64);
+        let dets: Vec<Detection> = scene
+            .iter()
+            .zip(labels)
+            .map(|(b, (class, m))| Detection {
+                bbox: project_box(&cam, &pose, b),
+                class: class.into(),
+                score: 0.9,
+                material: m,
+                material_probs: None,
+            })
+            .collect();
+        map.add_keyframe(&frame, pose, &dets);
+        map.update();
+        check(&map, &format!("keyframe {k}"));
+        poses.push(pose);
+    }
+    assert!(map.voxel_objects().values().collect::<std::collections::HashSet<_>>().len() >= 3);
+    // SLAM corrects one keyframe by 3 cm; a second correction below the threshold is ignored.
+    poses[2].translation.vector.x += 0.03;
+    map.update_poses(&poses);
+    map.update();
+    check(&map, "after a pose correction");
+    let before = map.cloud();
+    poses[4].translation.vector.y += 0.001;
+    map.update_poses(&poses);
+    assert!(!map.has_pending_changes());
+    assert_eq!(map.keyframes[4].pose.translation.vector.y + 0.001, poses[4].translation.vector.y);
+    map.update();
+    assert_eq!(map.cloud().points, before.points);
+}

@@ -17,7 +17,28 @@ pub struct MappingConfig {
     pub voxm: VoxmConfig,
     pub mscc: MsccConfig,
     pub fusion: FusionConfig,
+    pub propagation: PropagationConfig,
     pub keyframes: KeyframeConfig,
+}
+
+/// How labels reach the map points: the paper's VOXM + MSCC, or the ablation without clustering.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PropagationMode {
+    /// VOXM + MSCC + propagation to clusters (paper §III-D).
+    Mscc,
+    /// Plain per-box propagation: a point inside a 3D box takes its label (the smallest box wins).
+    PerBox,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PropagationConfig {
+    pub mode: PropagationMode,
+    /// A pose correction moves a keyframe's points only when it moves the camera at least this
+    /// far (metres) or turns it at least `pose_rotation_deg`; smaller corrections leave them.
+    pub pose_translation: f64,
+    pub pose_rotation_deg: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -121,6 +142,9 @@ impl MappingConfig {
         }
         if ![6, 18, 26].contains(&self.mscc.connectivity) {
             return bad("mscc.connectivity must be 6, 18 or 26");
+        }
+        if !(self.propagation.pose_translation >= 0.0 && self.propagation.pose_rotation_deg >= 0.0) {
+            return bad("propagation pose thresholds must be non-negative");
         }
         if !(0.0..=1.0).contains(&self.lift.percentile_low)
             || self.lift.percentile_low >= self.lift.percentile_high

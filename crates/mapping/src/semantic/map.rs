@@ -2,9 +2,17 @@
 //! and the per-point material/object labels that VOXM + MSCC + propagation give.
 //!
 //! Points are stored per keyframe in the camera frame, so when SLAM corrects poses (bundle
-//! adjustment, loop closure) [`SemanticMap::update_poses`] re-projects the whole map and the labels
-//! follow; new keyframes are added incrementally.
+//! adjustment, loop closure) [`SemanticMap::update_poses`] moves the points of every keyframe whose
+//! pose changed by more than `[propagation] pose_translation` / `pose_rotation_deg` and the labels
+//! follow.
+//!
+//! Labelling is incremental: [`SemanticMap::update`] (once per keyframe) hands VOXM only the
+//! dense-map cells that changed since the last update and the boxes that appeared or moved, and
+//! MSCC only the blocks VOXM changed (see `voxm` and `mscc`); the result equals a recompute from
+//! scratch ([`SemanticMap::reset_labels`] + `update`). [`SemanticMap::cloud`] expands the per-voxel
+//! labels to the labelled point cloud when the map is written.
 
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::time::Instant;
 
 use matmap_data::detections::Detection;
@@ -13,12 +21,12 @@ use nalgebra::Isometry3;
 use serde::Serialize;
 
 use super::aabb::Aabb;
-use super::config::MappingConfig;
+use super::config::{MappingConfig, PropagationMode};
 use super::fusion::{FusedMaterial, ObjectTrack, Observation, associate};
 use super::lift::{lift_detection, transform_points};
-use super::mscc::mscc;
-use super::voxel::PointGrid;
-use super::voxm::voxm;
+use super::mscc::Mscc;
+use super::voxel::{PointGrid, VoxelKey, centre_of, key_of};
+use super::voxm::VoxelMap;
 
 #[derive(Debug, Clone)]
 pub struct Keyframe {
@@ -76,22 +84,35 @@ pub struct SemanticMap {
     pub tracks: Vec<ObjectTrack>,
     classes: Vec<String>,
     grid: PointGrid,
+    voxels: VoxelMap,
+    mscc: Mscc,
+    /// `per-box` propagation: the object of each dense-map cell inside a box.
+    per_box: HashMap<VoxelKey, usize>,
+    /// Dense-map cells changed since the last [`SemanticMap::update`].
+    changed_cells: HashSet<VoxelKey>,
+    /// Each track's box as the last update used it (`None`: not live then).
+    used_boxes: Vec<Option<Aabb>>,
 }
 
 impl SemanticMap {
     pub fn new(config: MappingConfig, camera: Camera) -> Self {
-        let grid = PointGrid::new(config.cloud.point_voxel);
         SemanticMap {
+            grid: PointGrid::new(config.cloud.point_voxel),
+            voxels: VoxelMap::new(config.voxm.voxel),
+            mscc: Mscc::new(&config.mscc),
             config,
             camera,
             keyframes: Vec::new(),
             tracks: Vec::new(),
             classes: vec!["none".into()],
-            grid,
+            per_box: HashMap::new(),
+            changed_cells: HashSet::new(),
+            used_boxes: Vec::new(),
         }
     }
 
-    /// Rebuilds a map from saved keyframes and objects (`--resume`).
+    /// Rebuilds a map from saved keyframes and objects (`--resume`); the next
+    /// [`SemanticMap::update`] labels it from scratch.
     pub fn restore(
         config: MappingConfig,
         camera: Camera,
@@ -105,9 +126,27 @@ impl SemanticMap {
         if !classes.is_empty() {
             map.classes = classes;
         }
+        for k in &map.keyframes {
+            for (p, c) in transform_points(&k.points_cam, &k.pose).into_iter().zip(&k.colours) {
+                map.grid.insert(p, *c);
+            }
+        }
         let poses: Vec<Isometry3<f64>> = map.keyframes.iter().map(|k| k.pose).collect();
-        map.update_poses(&poses);
+        for t in &mut map.tracks {
+            t.recompute_box(&poses, &map.config.lift);
+        }
+        map.reset_labels();
         map
+    }
+
+    /// Forgets every incremental result: the next [`SemanticMap::update`] recomputes VOXM, MSCC
+    /// and propagation over the whole map.
+    pub fn reset_labels(&mut self) {
+        self.voxels = VoxelMap::new(self.config.voxm.voxel);
+        self.mscc = Mscc::new(&self.config.mscc);
+        self.per_box.clear();
+        self.used_boxes.clear();
+        self.changed_cells = self.grid.cells.keys().copied().collect();
     }
 
     /// Object class names; index 0 is `none`.
@@ -130,7 +169,7 @@ impl SemanticMap {
             }
         }
         for (p, col) in transform_points(&pts, &pose).into_iter().zip(&cols) {
-            self.grid.insert(p, *col);
+            self.changed_cells.insert(self.grid.insert(p, *col));
         }
         let kf = self.keyframes.len();
         self.keyframes.push(Keyframe { timestamp: frame.timestamp, pose, points_cam: pts, colours: cols });
@@ -168,20 +207,36 @@ impl SemanticMap {
         }
     }
 
-    /// Replaces keyframe poses after SLAM optimised them and re-projects points and boxes.
+    /// Replaces keyframe poses after SLAM optimised them: the points of every keyframe whose pose
+    /// moved by at least the `[propagation]` thresholds leave their old cells for new ones, and
+    /// the boxes of the objects seen from those keyframes are recomputed.
     pub fn update_poses(&mut self, poses: &[Isometry3<f64>]) {
-        for (k, p) in self.keyframes.iter_mut().zip(poses) {
-            k.pose = *p;
-        }
-        self.grid = PointGrid::new(self.config.cloud.point_voxel);
-        for k in &self.keyframes {
-            for (p, c) in transform_points(&k.points_cam, &k.pose).into_iter().zip(&k.colours) {
-                self.grid.insert(p, *c);
+        let cfg = &self.config.propagation;
+        let mut moved = HashSet::new();
+        for (i, (k, p)) in self.keyframes.iter_mut().zip(poses).enumerate() {
+            let d = k.pose.inverse() * p;
+            if d.translation.vector.norm() < cfg.pose_translation
+                && d.rotation.angle().to_degrees() < cfg.pose_rotation_deg
+            {
+                continue;
             }
+            for (q, c) in transform_points(&k.points_cam, &k.pose).into_iter().zip(&k.colours) {
+                self.changed_cells.insert(self.grid.remove(q, *c));
+            }
+            k.pose = *p;
+            for (q, c) in transform_points(&k.points_cam, &k.pose).into_iter().zip(&k.colours) {
+                self.changed_cells.insert(self.grid.insert(q, *c));
+            }
+            moved.insert(i);
+        }
+        if moved.is_empty() {
+            return;
         }
         let all: Vec<Isometry3<f64>> = self.keyframes.iter().map(|k| k.pose).collect();
         for t in &mut self.tracks {
-            t.recompute_box(&all, &self.config.lift);
+            if t.observations.iter().any(|o| moved.contains(&o.keyframe)) {
+                t.recompute_box(&all, &self.config.lift);
+            }
         }
     }
 
@@ -189,66 +244,148 @@ impl SemanticMap {
         self.grid.len()
     }
 
-    /// Runs VOXM, MSCC and label propagation over the current map.
-    pub fn label(&self) -> (LabelledCloud, StageTimes) {
+    /// Whether points or boxes changed since the last [`SemanticMap::update`].
+    pub fn has_pending_changes(&self) -> bool {
+        !self.changed_cells.is_empty() || self.used_boxes.len() != self.tracks.len()
+    }
+
+    fn is_live(&self, t: &ObjectTrack) -> bool {
+        t.observations.len() >= self.config.fusion.min_observations
+    }
+
+    /// VOXM, MSCC and label propagation for what changed since the last call (paper §III-D, once
+    /// per keyframe); returns the time of the paper's two stages.
+    pub fn update(&mut self) -> StageTimes {
         let t0 = Instant::now();
-        let (points, colours) = self.grid.points();
-        let live: Vec<&ObjectTrack> = self
+        let boxes: Vec<(usize, Aabb)> = (0..self.tracks.len())
+            .filter(|&i| self.is_live(&self.tracks[i]))
+            .map(|i| (i, self.tracks[i].world_box))
+            .collect();
+        self.used_boxes.resize(self.tracks.len(), None);
+        let mut regions = Vec::new();
+        let mut now: Vec<Option<Aabb>> = vec![None; self.tracks.len()];
+        for (i, b) in &boxes {
+            now[*i] = Some(*b);
+        }
+        for (used, now) in self.used_boxes.iter_mut().zip(now) {
+            if *used != now {
+                regions.extend(*used);
+                regions.extend(now);
+                *used = now;
+            }
+        }
+        let mut cells: Vec<VoxelKey> = self.changed_cells.drain().collect();
+        cells.sort_unstable();
+        match self.config.propagation.mode {
+            PropagationMode::Mscc => {
+                let change = self.voxels.update(&self.grid, &cells, &boxes, &regions, &self.config.voxm);
+                let t1 = Instant::now();
+                self.mscc.update(&self.voxels, &change, &self.config.mscc);
+                let t2 = Instant::now();
+                StageTimes { voxm_ms: ms(t1 - t0), propagation_ms: ms(t2 - t1) }
+            }
+            PropagationMode::PerBox => {
+                // No voxels and no clusters: every point inside a box takes the smallest such box.
+                self.per_box = self
+                    .grid
+                    .cells
+                    .iter()
+                    .filter_map(|(k, c)| {
+                        let p = c.mean();
+                        boxes
+                            .iter()
+                            .filter(|(_, b)| b.contains(p))
+                            .min_by(|a, b| a.1.volume().total_cmp(&b.1.volume()).then(a.0.cmp(&b.0)))
+                            .map(|(i, _)| (*k, *i))
+                    })
+                    .collect();
+                StageTimes { voxm_ms: 0.0, propagation_ms: ms(t0.elapsed()) }
+            }
+        }
+    }
+
+    /// The object (track index) the last update gave to the dense-map cell `cell`.
+    fn object_of_cell(&self, cell: &VoxelKey) -> Option<usize> {
+        match self.config.propagation.mode {
+            PropagationMode::Mscc => {
+                let key = key_of(centre_of(*cell, self.grid.size), self.voxels.size);
+                let vi = *self.voxels.index.get(&key)?;
+                self.mscc.voxel_object.get(vi).copied().flatten()
+            }
+            PropagationMode::PerBox => self.per_box.get(cell).copied(),
+        }
+    }
+
+    /// Per-voxel object labels of the last update, keyed by voxel (for comparing two maps).
+    pub fn voxel_objects(&self) -> BTreeMap<VoxelKey, usize> {
+        self.voxels
+            .voxels
+            .iter()
+            .zip(&self.mscc.voxel_object)
+            .filter_map(|(v, o)| o.map(|o| (v.key, o)))
+            .collect()
+    }
+
+    /// The labelled point cloud and its objects, from the last [`SemanticMap::update`].
+    pub fn cloud(&self) -> LabelledCloud {
+        let keys = self.grid.sorted_keys();
+        let n = keys.len();
+        let fused: Vec<Option<FusedMaterial>> =
+            self.tracks.iter().map(|t| self.is_live(t).then(|| t.fuse(&self.config.fusion))).collect();
+        let class_of: Vec<u16> = self
             .tracks
             .iter()
-            .filter(|t| t.observations.len() >= self.config.fusion.min_observations)
+            .map(|t| self.classes.iter().position(|x| *x == t.class).unwrap_or(0) as u16)
             .collect();
-        let boxes: Vec<(usize, Aabb)> = live.iter().enumerate().map(|(i, t)| (i, t.world_box)).collect();
-        let vm = voxm(&points, &colours, &boxes, &self.config.voxm);
-        let t1 = Instant::now();
-        let (cluster, object) = mscc(&vm, &self.config.mscc);
-        let fused: Vec<FusedMaterial> = live.iter().map(|t| t.fuse(&self.config.fusion)).collect();
-        let n = points.len();
         let mut cloud = LabelledCloud {
+            points: Vec::with_capacity(n),
+            colours: Vec::with_capacity(n),
             material: vec![Material::Unlabeled.index(); n],
             instance: vec![0; n],
             class: vec![0; n],
             classes: self.classes.clone(),
-            ..Default::default()
+            objects: Vec::new(),
         };
-        for (v, &c) in vm.voxels.iter().zip(&cluster) {
-            if let Some(o) = object[c] {
-                let class = self.classes.iter().position(|x| *x == live[o].class).unwrap_or(0) as u16;
-                for &i in &v.points {
-                    cloud.material[i] = fused[o].material.index();
-                    cloud.instance[i] = live[o].id;
-                    cloud.class[i] = class;
-                }
+        let mut members: Vec<Vec<usize>> = vec![Vec::new(); self.tracks.len()];
+        for (i, k) in keys.iter().enumerate() {
+            let cell = &self.grid.cells[k];
+            cloud.points.push(cell.mean());
+            cloud.colours.push(cell.colour());
+            if let Some(o) = self.object_of_cell(k)
+                && let Some(f) = &fused[o]
+            {
+                cloud.material[i] = f.material.index();
+                cloud.instance[i] = self.tracks[o].id;
+                cloud.class[i] = class_of[o];
+                members[o].push(i);
             }
         }
-        cloud.objects = live
-            .iter()
-            .zip(&fused)
-            .filter_map(|(t, f)| {
-                let pts: Vec<[f32; 3]> =
-                    (0..n).filter(|&i| cloud.instance[i] == t.id).map(|i| points[i]).collect();
-                let b = Aabb::from_percentiles(&pts, 0.0, 1.0)?;
-                let centroid =
-                    std::array::from_fn(|k| pts.iter().map(|p| p[k]).sum::<f32>() / pts.len() as f32);
-                Some(MapObject {
-                    id: t.id,
-                    class: t.class.clone(),
-                    material: f.material,
-                    material_confidence: f.confidence,
-                    centroid,
-                    aabb_min: b.min,
-                    aabb_max: b.max,
-                    size: b.size(),
-                    points: pts.len(),
-                    observations: t.observations.len(),
-                    material_distribution: f.distribution.to_vec(),
-                })
-            })
-            .collect();
-        cloud.points = points;
-        cloud.colours = colours;
-        let t2 = Instant::now();
-        (cloud, StageTimes { voxm_ms: ms(t1 - t0), propagation_ms: ms(t2 - t1) })
+        for (o, t) in self.tracks.iter().enumerate() {
+            let Some(f) = &fused[o] else { continue };
+            let pts: Vec<[f32; 3]> = members[o].iter().map(|&i| cloud.points[i]).collect();
+            let Some(b) = Aabb::from_percentiles(&pts, 0.0, 1.0) else { continue };
+            let centroid = std::array::from_fn(|k| pts.iter().map(|p| p[k]).sum::<f32>() / pts.len() as f32);
+            cloud.objects.push(MapObject {
+                id: t.id,
+                class: t.class.clone(),
+                material: f.material,
+                material_confidence: f.confidence,
+                centroid,
+                aabb_min: b.min,
+                aabb_max: b.max,
+                size: b.size(),
+                points: pts.len(),
+                observations: t.observations.len(),
+                material_distribution: f.distribution.to_vec(),
+            });
+        }
+        cloud
+    }
+
+    /// [`SemanticMap::update`] then [`SemanticMap::cloud`].
+    pub fn label(&mut self) -> (LabelledCloud, StageTimes) {
+        let times = self.update();
+        (self.cloud(), times)
     }
 }
 

@@ -4,33 +4,45 @@
 //! The paper cites an MSCC paper that we could not find, so this is our definition, with every
 //! parameter in `[mscc]` of the mapping config:
 //!
-//! For each scale s_i (block size, coarse to fine), over the occupied voxels of V:
-//! 1. every voxel belongs to the block `floor(centre / s_i)`;
+//! For each scale s_i (block size, coarse to fine), over the live voxels of V:
+//! 1. every voxel belongs to the block `floor(voxel centre / s_i)`;
 //! 2. inside each block, neighbouring voxels (6/18/26-connectivity) are joined when they are
 //!    *similar* — mean colours closer than `colour_threshold` and normals within
 //!    `normal_threshold_deg` (sign-free) — and *compatible*: they carry the same VOXM label (the
 //!    same object, or both none), so two detected objects never merge; voxels of the same object
-//!    need only one of the two similarities, so textured and curved objects stay whole;
-//! 3. across adjacent blocks, components are merged when their *component* means are similar and
-//!    their labels compatible (one pass on the statistics before merging, so the result does not
-//!    depend on visiting order);
-//! 4. components are numbered.
+//!    need only one of the two similarities, so textured and curved objects stay whole. The
+//!    components of a block are its *pieces*;
+//! 3. across adjacent blocks, pieces are merged when their means are similar and the adjacent
+//!    voxels' labels compatible (piece statistics are fixed before any merge, so the result does
+//!    not depend on visiting order); the segments of Seg(s_i) are the connected components of
+//!    this piece graph.
 //!
 //! `merge` refines the coarsest segmentation by each finer one in turn: every finer segment joins
-//! the coarser segment holding the majority of its voxels, so coarse scales decide the grouping of
+//! the coarser segment holding the majority of its points, so coarse scales decide the grouping of
 //! large surfaces and fine scales move the boundaries.
 //!
-//! Propagation ("each cluster takes the material of its closest box"): an object keeps one main
-//! cluster — the one holding its anchor voxel M(b), else its largest; other clusters carrying its
-//! label are box background (table under a mug, wall behind a monitor) and lose it. Small unlabelled
-//! clusters adjacent and similar to an object's main cluster are absorbed into it (the object parts
-//! outside a tight box).
+//! Propagation ("each cluster takes the material of its closest box"): a cluster takes the object
+//! holding at least `min_label_fraction` of its points; an object keeps one main cluster — the one
+//! holding its anchor voxel M(b), else its largest; other clusters carrying its label are box
+//! background (table under a mug, wall behind a monitor) and lose it. Small unlabelled clusters
+//! adjacent and similar to an object's main cluster are absorbed into it (the object parts outside
+//! a tight box).
+//!
+//! **Incremental (dirty blocks).** Step 2 is local to a block, so after a keyframe only the blocks
+//! holding a voxel VOXM changed are re-segmented, at every scale; step 3 re-tests only the piece
+//! pairs that touch such a block (their edges are the only ones that can change); the piece graph's
+//! components, `merge` and propagation are then recomputed over pieces and clusters, which is
+//! cheap. Every tie is broken by voxel key, never by storage order, so the incremental result is
+//! exactly a full recompute's (tested in `semantic::map`).
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 
 use super::config::MsccConfig;
-use super::voxel::neighbour_offsets;
-use super::voxm::VoxelMap;
+use super::voxel::{VoxelKey, centre_of};
+use super::voxm::{VoxelMap, VoxmChange};
+
+const NONE: u32 = u32::MAX;
+type Block = [i32; 3];
 
 struct Dsu(Vec<usize>);
 
@@ -48,25 +60,13 @@ impl Dsu {
     fn union(&mut self, a: usize, b: usize) {
         let (a, b) = (self.find(a), self.find(b));
         if a != b {
-            // The smaller root wins so that results do not depend on union order.
             let (lo, hi) = if a < b { (a, b) } else { (b, a) };
             self.0[hi] = lo;
         }
     }
-    /// Dense 0..k labels in order of first appearance.
-    fn labels(&mut self) -> Vec<usize> {
-        let mut map = HashMap::new();
-        (0..self.0.len())
-            .map(|i| {
-                let r = self.find(i);
-                let n = map.len();
-                *map.entry(r).or_insert(n)
-            })
-            .collect()
-    }
 }
 
-#[derive(Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct Stats {
     colour: [f32; 3],
     normal: [f32; 3],
@@ -79,151 +79,323 @@ fn similar(a: &Stats, b: &Stats, cfg: &MsccConfig) -> bool {
 
 /// (colour similar, normal similar).
 fn similarity(a: &Stats, b: &Stats, cfg: &MsccConfig) -> (bool, bool) {
-    let dc = (0..3).map(|k| (a.colour[k] - b.colour[k]).powi(2)).sum::<f32>().sqrt();
+    let dc2 = (0..3).map(|k| (a.colour[k] - b.colour[k]).powi(2)).sum::<f32>();
     let dot = (0..3).map(|k| a.normal[k] * b.normal[k]).sum::<f32>().abs().min(1.0);
-    (dc < cfg.colour_threshold, dot.acos().to_degrees() < cfg.normal_threshold_deg)
+    // acos(dot) < threshold, without the acos.
+    (dc2 < cfg.colour_threshold * cfg.colour_threshold, dot > cfg.normal_threshold_deg.to_radians().cos())
 }
 
 /// Voxel-pair test of step 2. Two voxels VOXM gave to the same object join when they agree in
 /// colour *or* in normal: textured objects (wood grain, printed boxes) and curved ones (mugs)
 /// would otherwise fall apart; unlabelled voxels need both.
-fn joinable(vm: &VoxelMap, stats: &[Stats], i: usize, j: usize, cfg: &MsccConfig) -> bool {
-    let (li, lj) = (vm.voxels[i].label, vm.voxels[j].label);
-    if li != lj {
+fn joinable(vm: &VoxelMap, i: usize, j: usize, cfg: &MsccConfig) -> bool {
+    let (a, b) = (&vm.voxels[i], &vm.voxels[j]);
+    if a.label != b.label {
         return false;
     }
-    let (colour, normal) = similarity(&stats[i], &stats[j], cfg);
-    if li.is_some() { colour || normal } else { colour && normal }
+    let sa = Stats { colour: a.colour, normal: a.normal };
+    let sb = Stats { colour: b.colour, normal: b.normal };
+    let (colour, normal) = similarity(&sa, &sb, cfg);
+    if a.label.is_some() { colour || normal } else { colour && normal }
 }
 
-/// Neighbouring voxel pairs (i < j), each listed once.
-fn adjacency(vm: &VoxelMap, connectivity: u8) -> Vec<(usize, usize)> {
-    let offsets = neighbour_offsets(connectivity);
-    let mut pairs = Vec::new();
-    for (i, v) in vm.voxels.iter().enumerate() {
-        for o in &offsets {
-            let k = [v.key[0] + o[0], v.key[1] + o[1], v.key[2] + o[2]];
-            if let Some(&j) = vm.index.get(&k)
-                && i < j
-            {
-                pairs.push((i, j));
+/// Largest L1 length of a neighbour offset under `connectivity`.
+fn max_l1(connectivity: u8) -> u8 {
+    match connectivity {
+        6 => 1,
+        18 => 2,
+        _ => 3,
+    }
+}
+
+/// Point-weighted mean colour and normal of `voxels`; normals are sign-aligned to the first voxel
+/// (callers pass them smallest key first).
+fn stats_of(vm: &VoxelMap, voxels: impl Iterator<Item = usize>) -> Stats {
+    let (mut c, mut nrm, mut w, mut reference) = ([0f32; 3], [0f32; 3], 0f32, None::<[f32; 3]>);
+    for vi in voxels {
+        let v = &vm.voxels[vi];
+        let wv = v.weight() as f32;
+        let r = *reference.get_or_insert(v.normal);
+        let sign = if (0..3).map(|k| r[k] * v.normal[k]).sum::<f32>() < 0.0 { -1.0 } else { 1.0 };
+        for k in 0..3 {
+            c[k] += wv * v.colour[k];
+            nrm[k] += wv * sign * v.normal[k];
+        }
+        w += wv;
+    }
+    let len = (nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2]).sqrt().max(1e-9);
+    Stats { colour: c.map(|x| x / w.max(1e-9)), normal: nrm.map(|x| x / len) }
+}
+
+#[derive(Debug, Clone, Default)]
+struct Piece {
+    /// Voxels, sorted by key.
+    voxels: Vec<u32>,
+    stats: Stats,
+    /// Pieces of adjacent blocks this one merges with (step 3).
+    edges: Vec<u32>,
+    alive: bool,
+}
+
+/// Seg(s_i), kept across keyframes.
+#[derive(Debug, Clone)]
+struct ScaleState {
+    scale: f32,
+    block_of: Vec<Block>,
+    block_voxels: HashMap<Block, Vec<u32>>,
+    piece_of: Vec<u32>,
+    pieces: Vec<Piece>,
+    free: Vec<u32>,
+    /// Scratch: position of a voxel in the block being re-segmented (NONE elsewhere).
+    local: Vec<u32>,
+}
+
+impl ScaleState {
+    fn new(scale: f32) -> Self {
+        ScaleState {
+            scale,
+            block_of: Vec::new(),
+            block_voxels: HashMap::new(),
+            piece_of: Vec::new(),
+            pieces: Vec::new(),
+            free: Vec::new(),
+            local: Vec::new(),
+        }
+    }
+
+    fn grow(&mut self, vm: &VoxelMap) {
+        for vi in self.block_of.len()..vm.voxels.len() {
+            let c = centre_of(vm.voxels[vi].key, vm.size);
+            let b = c.map(|x| (x / self.scale).floor() as i32);
+            self.block_of.push(b);
+            self.block_voxels.entry(b).or_default().push(vi as u32);
+            self.piece_of.push(NONE);
+            self.local.push(NONE);
+        }
+    }
+
+    fn kill(&mut self, p: u32) {
+        let edges = std::mem::take(&mut self.pieces[p as usize].edges);
+        for e in edges {
+            self.pieces[e as usize].edges.retain(|&x| x != p);
+        }
+        self.pieces[p as usize] = Piece::default();
+        self.free.push(p);
+    }
+
+    /// Step 2 for one block: its pieces from scratch.
+    fn rebuild_block(&mut self, vm: &VoxelMap, b: Block, cfg: &MsccConfig) {
+        let all = self.block_voxels.remove(&b).unwrap_or_default();
+        for &v in &all {
+            let p = self.piece_of[v as usize];
+            if p != NONE && self.pieces[p as usize].alive {
+                self.kill(p);
+            }
+            self.piece_of[v as usize] = NONE;
+        }
+        let mut vs: Vec<u32> = all.iter().copied().filter(|&v| vm.voxels[v as usize].alive()).collect();
+        self.block_voxels.insert(b, all);
+        vs.sort_unstable_by_key(|&v| vm.voxels[v as usize].key);
+        for (i, &v) in vs.iter().enumerate() {
+            self.local[v as usize] = i as u32;
+        }
+        let l1max = max_l1(cfg.connectivity);
+        let mut dsu = Dsu::new(vs.len());
+        for (li, &v) in vs.iter().enumerate() {
+            for &(j, l1) in &vm.neighbours[v as usize] {
+                let lj = self.local[j as usize];
+                if l1 <= l1max && lj != NONE && lj as usize > li && joinable(vm, v as usize, j as usize, cfg)
+                {
+                    dsu.union(li, lj as usize);
+                }
             }
         }
+        // Roots are the smallest local index, i.e. the smallest key: pieces come out in key order.
+        let mut piece_at = vec![NONE; vs.len()];
+        let mut made = Vec::new();
+        for (li, &v) in vs.iter().enumerate() {
+            let root = dsu.find(li);
+            if piece_at[root] == NONE {
+                let piece = Piece { alive: true, ..Default::default() };
+                piece_at[root] = match self.free.pop() {
+                    Some(p) => {
+                        self.pieces[p as usize] = piece;
+                        p
+                    }
+                    None => {
+                        self.pieces.push(piece);
+                        (self.pieces.len() - 1) as u32
+                    }
+                };
+                made.push(piece_at[root]);
+            }
+            let p = piece_at[root];
+            self.pieces[p as usize].voxels.push(v);
+            self.piece_of[v as usize] = p;
+        }
+        for &v in &vs {
+            self.local[v as usize] = NONE;
+        }
+        for p in made {
+            let stats = stats_of(vm, self.pieces[p as usize].voxels.iter().map(|&v| v as usize));
+            self.pieces[p as usize].stats = stats;
+        }
     }
-    pairs
+
+    /// Step 3 for the pairs touching one (re-segmented) block.
+    fn link_block(&mut self, vm: &VoxelMap, b: Block, cfg: &MsccConfig) {
+        let l1max = max_l1(cfg.connectivity);
+        let vs = self.block_voxels.remove(&b).unwrap_or_default();
+        for &v in &vs {
+            let p = self.piece_of[v as usize];
+            if p == NONE {
+                continue;
+            }
+            for &(j, l1) in &vm.neighbours[v as usize] {
+                let q = self.piece_of[j as usize];
+                if l1 > l1max
+                    || q == NONE
+                    || q == p
+                    || self.block_of[j as usize] == b
+                    || vm.voxels[v as usize].label != vm.voxels[j as usize].label
+                    || self.pieces[p as usize].edges.contains(&q)
+                {
+                    continue;
+                }
+                if similar(&self.pieces[p as usize].stats, &self.pieces[q as usize].stats, cfg) {
+                    self.pieces[p as usize].edges.push(q);
+                    self.pieces[q as usize].edges.push(p);
+                }
+            }
+        }
+        self.block_voxels.insert(b, vs);
+    }
+
+    /// Segment of every voxel (NONE for dead voxels): components of the piece graph.
+    fn segments(&self, n: usize) -> Vec<u32> {
+        let mut comp = vec![NONE; self.pieces.len()];
+        let mut next = 0u32;
+        let mut stack = Vec::new();
+        for start in 0..self.pieces.len() {
+            if !self.pieces[start].alive || comp[start] != NONE {
+                continue;
+            }
+            comp[start] = next;
+            stack.push(start as u32);
+            while let Some(p) = stack.pop() {
+                for &q in &self.pieces[p as usize].edges {
+                    if comp[q as usize] == NONE {
+                        comp[q as usize] = next;
+                        stack.push(q);
+                    }
+                }
+            }
+            next += 1;
+        }
+        (0..n).map(|v| self.piece_of[v]).map(|p| if p == NONE { NONE } else { comp[p as usize] }).collect()
+    }
 }
 
-/// Weighted mean statistics of each segment; normals are sign-aligned to the segment's first voxel.
-fn segment_stats(vm: &VoxelMap, seg: &[usize], n: usize) -> Vec<Stats> {
-    let mut acc = vec![([0f32; 3], [0f32; 3], 0f32, None::<[f32; 3]>); n];
-    for (v, &s) in vm.voxels.iter().zip(seg) {
-        let w = v.points.len() as f32;
-        let a = &mut acc[s];
-        let reference = *a.3.get_or_insert(v.normal);
-        let sign = if (0..3).map(|k| reference[k] * v.normal[k]).sum::<f32>() < 0.0 { -1.0 } else { 1.0 };
-        for k in 0..3 {
-            a.0[k] += w * v.colour[k];
-            a.1[k] += w * sign * v.normal[k];
-        }
-        a.2 += w;
+/// MSCC and propagation, kept across keyframes.
+#[derive(Debug, Clone)]
+pub struct Mscc {
+    scales: Vec<ScaleState>,
+    /// Object (index of the matched box) of each voxel after propagation.
+    pub voxel_object: Vec<Option<usize>>,
+}
+
+impl Mscc {
+    pub fn new(cfg: &MsccConfig) -> Self {
+        Mscc { scales: cfg.scales.iter().map(|&s| ScaleState::new(s)).collect(), voxel_object: Vec::new() }
     }
-    acc.into_iter()
-        .map(|(c, nrm, w, _)| {
-            let len = (nrm[0] * nrm[0] + nrm[1] * nrm[1] + nrm[2] * nrm[2]).sqrt().max(1e-9);
-            Stats { colour: c.map(|x| x / w.max(1e-9)), normal: nrm.map(|x| x / len) }
+
+    /// Re-segments the blocks `change` touched and propagates object labels to clusters again.
+    pub fn update(&mut self, vm: &VoxelMap, change: &VoxmChange, cfg: &MsccConfig) {
+        let n = vm.voxels.len();
+        let mut segs = Vec::with_capacity(self.scales.len());
+        for st in &mut self.scales {
+            st.grow(vm);
+            let mut dirty: Vec<Block> = change.voxels.iter().map(|&v| st.block_of[v]).collect();
+            dirty.sort_unstable();
+            dirty.dedup();
+            for &b in &dirty {
+                st.rebuild_block(vm, b, cfg);
+            }
+            for &b in &dirty {
+                st.link_block(vm, b, cfg);
+            }
+            segs.push(st.segments(n));
+        }
+        let cluster = merge_scales(vm, &segs);
+        self.voxel_object = propagate(vm, &cluster, cfg);
+    }
+}
+
+/// Dense renumbering of segment ids; returns the ids and each segment's smallest voxel key.
+fn dense(vm: &VoxelMap, seg: &[u32]) -> (Vec<u32>, Vec<VoxelKey>) {
+    let mut map: HashMap<u32, u32> = HashMap::new();
+    let mut keys: Vec<VoxelKey> = Vec::new();
+    let out = seg
+        .iter()
+        .enumerate()
+        .map(|(v, &s)| {
+            if s == NONE {
+                return NONE;
+            }
+            let key = vm.voxels[v].key;
+            let d = *map.entry(s).or_insert_with(|| {
+                keys.push(key);
+                (keys.len() - 1) as u32
+            });
+            if key < keys[d as usize] {
+                keys[d as usize] = key;
+            }
+            d
         })
-        .collect()
+        .collect();
+    (out, keys)
 }
 
-/// Seg(s_i): the segmentation of V at one block size.
-fn segment_at_scale(vm: &VoxelMap, pairs: &[(usize, usize)], scale: f32, cfg: &MsccConfig) -> Vec<usize> {
-    let n = vm.voxels.len();
-    let block = |i: usize| -> [i32; 3] { vm.voxels[i].centroid.map(|c| (c / scale).floor() as i32) };
-    let vstats: Vec<Stats> = vm.voxels.iter().map(|v| Stats { colour: v.colour, normal: v.normal }).collect();
-    let mut dsu = Dsu::new(n);
-    for &(i, j) in pairs {
-        if block(i) == block(j) && joinable(vm, &vstats, i, j, cfg) {
-            dsu.union(i, j);
-        }
-    }
-    let seg = dsu.labels();
-    let nseg = seg.iter().max().map_or(0, |m| m + 1);
-    let stats = segment_stats(vm, &seg, nseg);
-    let mut merges = Vec::new();
-    for &(i, j) in pairs {
-        let (a, b) = (seg[i], seg[j]);
-        if a != b
-            && block(i) != block(j)
-            && vm.voxels[i].label == vm.voxels[j].label
-            && similar(&stats[a], &stats[b], cfg)
-        {
-            merges.push((a, b));
-        }
-    }
-    let mut seg_dsu = Dsu::new(nseg);
-    for (a, b) in merges {
-        seg_dsu.union(a, b);
-    }
-    let relabel = seg_dsu.labels();
-    seg.iter().map(|&s| relabel[s]).collect()
-}
-
-/// merge(Seg(s_1), …, Seg(s_n)): each finer segment joins the coarser segment holding most of it.
-fn merge_scales(segs: &[Vec<usize>], weights: &[usize]) -> Vec<usize> {
+/// merge(Seg(s_1), …, Seg(s_n)): each finer segment joins the coarser segment holding most of its
+/// points (ties: the coarser segment with the smaller key).
+fn merge_scales(vm: &VoxelMap, segs: &[Vec<u32>]) -> Vec<u32> {
     let mut result = segs[0].clone();
     for fine in &segs[1..] {
-        let mut votes: HashMap<(usize, usize), usize> = HashMap::new();
-        for (v, (&f, &c)) in fine.iter().zip(&result).enumerate() {
-            *votes.entry((f, c)).or_insert(0) += weights[v];
+        let (r, rkey) = dense(vm, &result);
+        let mut votes: HashMap<(u32, u32), usize> = HashMap::new();
+        for (v, (&f, &c)) in fine.iter().zip(&r).enumerate() {
+            if f != NONE {
+                *votes.entry((f, c)).or_insert(0) += vm.voxels[v].weight();
+            }
         }
-        let mut best: HashMap<usize, (usize, usize)> = HashMap::new();
+        let mut best: HashMap<u32, (u32, usize)> = HashMap::new();
         for ((f, c), w) in votes {
-            let e = best.entry(f).or_insert((c, 0));
-            if w > e.1 || (w == e.1 && c < e.0) {
+            let e = best.entry(f).or_insert((c, w));
+            if w > e.1 || (w == e.1 && rkey[c as usize] < rkey[e.0 as usize]) {
                 *e = (c, w);
             }
         }
-        result = fine.iter().map(|f| best[f].0).collect();
+        result = fine.iter().map(|f| if *f == NONE { NONE } else { best[f].0 }).collect();
     }
     result
 }
 
-/// Clusters V and propagates object labels to clusters: returns each voxel's cluster and each
-/// cluster's object (index into the boxes VOXM matched).
-pub fn mscc(vm: &VoxelMap, cfg: &MsccConfig) -> (Vec<usize>, Vec<Option<usize>>) {
-    let n = vm.voxels.len();
-    if n == 0 {
-        return (Vec::new(), Vec::new());
-    }
-    let pairs = adjacency(vm, cfg.connectivity);
-    let segs: Vec<Vec<usize>> = cfg.scales.iter().map(|&s| segment_at_scale(vm, &pairs, s, cfg)).collect();
-    let weights: Vec<usize> = vm.voxels.iter().map(|v| v.points.len()).collect();
-    let mut cluster = merge_scales(&segs, &weights);
-    // Renumber densely.
-    let mut dense = HashMap::new();
-    for c in cluster.iter_mut() {
-        let k = dense.len();
-        *c = *dense.entry(*c).or_insert(k);
-    }
-    let k = dense.len();
-    let object = propagate(vm, &mut cluster, k, &pairs, cfg);
-    (cluster, object)
-}
-
-fn propagate(
-    vm: &VoxelMap,
-    cluster: &mut [usize],
-    k: usize,
-    pairs: &[(usize, usize)],
-    cfg: &MsccConfig,
-) -> Vec<Option<usize>> {
-    // Label share per cluster.
+/// Propagation over the clusters of `cluster` (see the module docs); returns each voxel's object.
+fn propagate(vm: &VoxelMap, cluster: &[u32], cfg: &MsccConfig) -> Vec<Option<usize>> {
+    let (cluster, key) = dense(vm, cluster);
+    let k = key.len();
     let mut size = vec![0usize; k];
-    let mut label_votes: Vec<HashMap<usize, usize>> = vec![HashMap::new(); k];
-    for (v, &c) in vm.voxels.iter().zip(cluster.iter()) {
-        size[c] += v.points.len();
-        if let Some(l) = v.label {
-            *label_votes[c].entry(l).or_insert(0) += v.points.len();
+    let mut voxel_count = vec![0usize; k];
+    let mut label_votes: Vec<BTreeMap<usize, usize>> = vec![BTreeMap::new(); k];
+    for (v, &c) in cluster.iter().enumerate() {
+        if c == NONE {
+            continue;
+        }
+        let (c, vx) = (c as usize, &vm.voxels[v]);
+        size[c] += vx.weight();
+        voxel_count[c] += 1;
+        if let Some(l) = vx.label {
+            *label_votes[c].entry(l).or_insert(0) += vx.weight();
         }
     }
     let mut object: Vec<Option<usize>> = (0..k)
@@ -236,16 +408,21 @@ fn propagate(
         })
         .collect();
     // One main cluster per object: the anchor's cluster, else the largest.
-    let mut by_object: HashMap<usize, Vec<usize>> = HashMap::new();
+    let mut by_object: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
     for (c, o) in object.iter().enumerate() {
         if let Some(o) = o {
             by_object.entry(*o).or_default().push(c);
         }
     }
     for (o, cs) in by_object {
-        let anchor_cluster = vm.anchors.get(&o).map(|&v| cluster[v]).filter(|c| cs.contains(c));
+        let anchor_cluster = vm
+            .anchors
+            .get(&o)
+            .map(|&v| cluster[v])
+            .filter(|&c| c != NONE && cs.contains(&(c as usize)))
+            .map(|c| c as usize);
         let main = anchor_cluster.unwrap_or_else(|| {
-            *cs.iter().max_by_key(|&&c| (size[c], std::cmp::Reverse(c))).expect("non-empty")
+            *cs.iter().max_by(|&&a, &&b| size[a].cmp(&size[b]).then(key[b].cmp(&key[a]))).expect("non-empty")
         });
         for c in cs {
             if c != main {
@@ -256,34 +433,53 @@ fn propagate(
     // Clusters that hold an object's anchor voxel but no majority label take that object.
     for (&o, &v) in &vm.anchors {
         let c = cluster[v];
-        if object[c].is_none() && !object.contains(&Some(o)) {
-            object[c] = Some(o);
+        if c != NONE && object[c as usize].is_none() && !object.contains(&Some(o)) {
+            object[c as usize] = Some(o);
         }
     }
-    // Absorb small unlabelled clusters adjacent and similar to an object cluster.
-    let seg: Vec<usize> = cluster.to_vec();
-    let stats = segment_stats(vm, &seg, k);
-    let mut voxel_count = vec![0usize; k];
-    for &c in &seg {
-        voxel_count[c] += 1;
+    // Absorb small unlabelled clusters adjacent and similar to an object cluster (the one with the
+    // smallest key when several qualify).
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); k];
+    for (v, &c) in cluster.iter().enumerate() {
+        if c != NONE {
+            members[c as usize].push(v);
+        }
     }
-    let mut absorbed: HashMap<usize, usize> = HashMap::new();
-    for &(i, j) in pairs {
-        for (a, b) in [(seg[i], seg[j]), (seg[j], seg[i])] {
-            if a != b
-                && object[a].is_none()
-                && object[b].is_some()
-                && voxel_count[a] <= cfg.absorb_max_voxels
-                && similar(&stats[a], &stats[b], cfg)
-            {
-                absorbed.entry(a).or_insert(b);
+    // Sums in key order, so that they do not depend on storage order.
+    for m in &mut members {
+        m.sort_unstable_by_key(|&v| vm.voxels[v].key);
+    }
+    let stats: Vec<Stats> = members.iter().map(|m| stats_of(vm, m.iter().copied())).collect();
+    let l1max = max_l1(cfg.connectivity);
+    let mut absorbed: Vec<Option<usize>> = vec![None; k];
+    for a in 0..k {
+        if object[a].is_some() || voxel_count[a] > cfg.absorb_max_voxels {
+            continue;
+        }
+        for &v in &members[a] {
+            for &(j, l1) in &vm.neighbours[v] {
+                let b = cluster[j as usize];
+                if l1 > l1max || b == NONE || b as usize == a {
+                    continue;
+                }
+                let b = b as usize;
+                if object[b].is_some()
+                    && absorbed[a].is_none_or(|x| key[b] < key[x])
+                    && similar(&stats[a], &stats[b], cfg)
+                {
+                    absorbed[a] = Some(b);
+                }
             }
         }
     }
-    for c in cluster.iter_mut() {
-        if let Some(&into) = absorbed.get(c) {
-            *c = into;
-        }
-    }
-    object
+    cluster
+        .iter()
+        .map(|&c| {
+            if c == NONE {
+                return None;
+            }
+            let c = c as usize;
+            object[absorbed[c].unwrap_or(c)]
+        })
+        .collect()
 }

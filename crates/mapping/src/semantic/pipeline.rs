@@ -189,7 +189,6 @@ pub fn run_mapping(
         }
         None => (SemanticMap::new(config, camera), Vec::new(), Vec::new(), 0, 0, 0),
     };
-    let mut cloud = if map.keyframes.is_empty() { LabelledCloud::default() } else { map.label().0 };
     while let Some(frame) = source.next_frame() {
         let frame = frame?;
         let index = frames;
@@ -207,8 +206,7 @@ pub fn run_mapping(
         if keyframe {
             let det = detector.detect(&frame)?;
             map.add_keyframe(&frame, est.pose, &det.detections);
-            let (c, stage) = map.label();
-            cloud = c;
+            let stage = map.update();
             times.push(KeyframeTimes {
                 obj: det.obj_ms,
                 mcn: det.mcn_ms,
@@ -240,6 +238,10 @@ pub fn run_mapping(
             "no keyframe was mapped: {frames} frames read, {lost} without a pose"
         )));
     }
+    if map.has_pending_changes() {
+        map.update();
+    }
+    let cloud = map.cloud();
     Ok(MapRun {
         profile: Profile::from_keyframes(&times, frames),
         map,

@@ -50,6 +50,14 @@ impl PointAccumulator {
         }
         self.count += 1;
     }
+    /// Takes back one `add` (a keyframe whose pose SLAM corrected moves its points elsewhere).
+    pub fn remove(&mut self, p: [f32; 3], c: [u8; 3]) {
+        for k in 0..3 {
+            self.sum[k] -= p[k] as f64;
+            self.rgb[k] = self.rgb[k].saturating_sub(c[k] as u64);
+        }
+        self.count = self.count.saturating_sub(1);
+    }
     pub fn mean(&self) -> [f32; 3] {
         std::array::from_fn(|k| (self.sum[k] / self.count.max(1) as f64) as f32)
     }
@@ -69,8 +77,29 @@ impl PointGrid {
     pub fn new(size: f32) -> Self {
         PointGrid { size, cells: HashMap::new() }
     }
-    pub fn insert(&mut self, p: [f32; 3], c: [u8; 3]) {
-        self.cells.entry(key_of(p, self.size)).or_default().add(p, c);
+    /// Adds a point; returns the key of the cell it fell in.
+    pub fn insert(&mut self, p: [f32; 3], c: [u8; 3]) -> VoxelKey {
+        let key = key_of(p, self.size);
+        self.cells.entry(key).or_default().add(p, c);
+        key
+    }
+    /// Removes a point added before with the same position and colour; a cell left without
+    /// points disappears. Returns the cell's key.
+    pub fn remove(&mut self, p: [f32; 3], c: [u8; 3]) -> VoxelKey {
+        let key = key_of(p, self.size);
+        if let Some(cell) = self.cells.get_mut(&key) {
+            cell.remove(p, c);
+            if cell.count == 0 {
+                self.cells.remove(&key);
+            }
+        }
+        key
+    }
+    /// Cell keys in a deterministic (sorted) order: the order of [`PointGrid::points`].
+    pub fn sorted_keys(&self) -> Vec<VoxelKey> {
+        let mut keys: Vec<VoxelKey> = self.cells.keys().copied().collect();
+        keys.sort();
+        keys
     }
     pub fn len(&self) -> usize {
         self.cells.len()
@@ -80,9 +109,7 @@ impl PointGrid {
     }
     /// Points and colours in a deterministic order (sorted by voxel key).
     pub fn points(&self) -> (Vec<[f32; 3]>, Vec<[u8; 3]>) {
-        let mut keys: Vec<&VoxelKey> = self.cells.keys().collect();
-        keys.sort();
-        keys.iter().map(|k| (self.cells[*k].mean(), self.cells[*k].colour())).unzip()
+        self.sorted_keys().iter().map(|k| (self.cells[k].mean(), self.cells[k].colour())).unzip()
     }
 }
 

@@ -1,31 +1,89 @@
 //! VOXM, the voxel-based matching component (paper §III-D, Algorithm 1 lines "Divide P into a voxel
 //! grid V ... for each voxel find the closest 3D bounding box").
 //!
-//! Each map point falls in one voxel of size `voxm.voxel`. Each voxel takes the closest object box:
-//! the smallest box containing its centroid (nested boxes: the more specific object wins), else the
-//! nearest box within `max_box_distance`, else none. The paper's mapping M : b → V (the voxel that
-//! holds the majority of a box's points) is kept per object as its anchor voxel; MSCC clusters
-//! without a majority label fall back to the object whose anchor they contain.
+//! Each cell of the dense map (one averaged point per `cloud.point_voxel`) falls in the voxel of
+//! size `voxm.voxel` holding the cell's centre, so a cell never changes voxel as points are
+//! averaged in. Each voxel takes the closest object box: the smallest box containing its centroid
+//! (nested boxes: the more specific object wins), else the nearest box within `max_box_distance`,
+//! else none. The paper's mapping M : b → V (the voxel that holds the majority of a box's points)
+//! is kept per object as its anchor voxel; MSCC clusters without a majority label fall back to the
+//! object whose anchor they contain.
+//!
+//! **Incremental.** V lives across keyframes ([`VoxelMap::update`]): only voxels whose cells changed
+//! (the new keyframe's points, or a corrected keyframe's old and new points) get new statistics;
+//! normals are recomputed for those voxels and their 26 neighbours (the PCA neighbourhood); labels
+//! for them and for every voxel near a box that appeared, moved or vanished; anchors for boxes that
+//! changed or hold a changed voxel. Every statistic is a function of the voxel's sorted cells and
+//! its neighbours only, so an incremental update gives exactly what a rebuild from the same dense
+//! map gives (tested in `semantic::map`). Voxels are never removed from the slab: one whose cells
+//! all left (pose correction) is *dead* — no cells — and every consumer skips it.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap, HashSet};
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 use super::aabb::Aabb;
 use super::config::VoxmConfig;
-use super::voxel::{VoxelKey, key_of, neighbour_offsets};
+use super::voxel::{PointGrid, VoxelKey, centre_of, key_of, neighbour_offsets};
 
-/// One occupied voxel of V with the statistics MSCC needs.
+/// Voxel regions bigger than this many voxel keys are scanned over the occupied voxels instead.
+const MAX_REGION_KEYS: i64 = 1 << 16;
+
+/// One voxel of V with the statistics MSCC needs.
 #[derive(Debug, Clone)]
 pub struct Voxel {
     pub key: VoxelKey,
-    pub points: Vec<usize>,
+    /// Dense-map cells in this voxel, sorted (sums run in key order, so they are reproducible).
+    pub cells: Vec<VoxelKey>,
     pub centroid: [f32; 3],
     pub colour: [f32; 3],
     /// Unit surface normal from the PCA of the voxel's neighbourhood (sign-free).
     pub normal: [f32; 3],
-    /// Index of the matched object, if any.
+    /// Matched object (index into the map's tracks), if any.
     pub label: Option<usize>,
+    /// Point count, sum and sum of outer products of the cell means (PCA of neighbourhoods).
+    moments: Moments,
+}
+
+impl Voxel {
+    /// A voxel whose cells all left it (after a pose correction) takes no part in anything.
+    pub fn alive(&self) -> bool {
+        !self.cells.is_empty()
+    }
+    /// Weight of the voxel in cluster statistics: its number of map points.
+    pub fn weight(&self) -> usize {
+        self.cells.len()
+    }
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Moments {
+    n: f64,
+    s: [f64; 3],
+    ss: [f64; 6],
+}
+
+impl Moments {
+    fn add_point(&mut self, p: [f32; 3]) {
+        let p = p.map(|x| x as f64);
+        self.n += 1.0;
+        for (s, x) in self.s.iter_mut().zip(p) {
+            *s += x;
+        }
+        let outer = [p[0] * p[0], p[0] * p[1], p[0] * p[2], p[1] * p[1], p[1] * p[2], p[2] * p[2]];
+        for (a, b) in self.ss.iter_mut().zip(outer) {
+            *a += b;
+        }
+    }
+    fn add(&mut self, o: &Moments) {
+        self.n += o.n;
+        for k in 0..3 {
+            self.s[k] += o.s[k];
+        }
+        for k in 0..6 {
+            self.ss[k] += o.ss[k];
+        }
+    }
 }
 
 /// The voxel grid V over the map points, matched to the object boxes.
@@ -34,64 +92,177 @@ pub struct VoxelMap {
     pub size: f32,
     pub voxels: Vec<Voxel>,
     pub index: HashMap<VoxelKey, usize>,
+    /// The 26 neighbours of each voxel that exist: (voxel, L1 length of the offset: 1, 2 or 3).
+    pub neighbours: Vec<Vec<(u32, u8)>>,
     /// M: object index → voxel holding the majority of the object's points (paper §III-D).
-    pub anchors: HashMap<usize, usize>,
+    pub anchors: BTreeMap<usize, usize>,
 }
 
-/// Builds V over `points` and matches every voxel to the closest of `boxes` (object index, box).
-pub fn voxm(points: &[[f32; 3]], colours: &[[u8; 3]], boxes: &[(usize, Aabb)], cfg: &VoxmConfig) -> VoxelMap {
-    let size = cfg.voxel;
-    let mut index: HashMap<VoxelKey, usize> = HashMap::new();
-    let mut voxels: Vec<Voxel> = Vec::new();
-    for (i, p) in points.iter().enumerate() {
-        let key = key_of(*p, size);
-        let vi = *index.entry(key).or_insert_with(|| {
-            voxels.push(Voxel {
-                key,
-                points: Vec::new(),
-                centroid: [0.0; 3],
-                colour: [0.0; 3],
-                normal: [0.0, 0.0, 1.0],
-                label: None,
-            });
-            voxels.len() - 1
-        });
-        voxels[vi].points.push(i);
+/// What one [`VoxelMap::update`] changed, for MSCC.
+#[derive(Debug, Clone, Default)]
+pub struct VoxmChange {
+    /// Voxels whose colour, normal, label, weight or liveness may have changed, sorted.
+    pub voxels: Vec<usize>,
+}
+
+impl VoxelMap {
+    pub fn new(size: f32) -> Self {
+        VoxelMap { size, ..Default::default() }
     }
-    for v in &mut voxels {
-        let n = v.points.len() as f32;
-        for &i in &v.points {
-            for k in 0..3 {
-                v.centroid[k] += points[i][k] / n;
-                v.colour[k] += colours[i][k] as f32 / n;
+
+    fn voxel_for(&mut self, key: VoxelKey) -> usize {
+        if let Some(&i) = self.index.get(&key) {
+            return i;
+        }
+        let i = self.voxels.len();
+        self.voxels.push(Voxel {
+            key,
+            cells: Vec::new(),
+            centroid: [0.0; 3],
+            colour: [0.0; 3],
+            normal: [0.0, 0.0, 1.0],
+            label: None,
+            moments: Moments::default(),
+        });
+        self.index.insert(key, i);
+        let mut mine = Vec::new();
+        for o in neighbour_offsets(26) {
+            let k = [key[0] + o[0], key[1] + o[1], key[2] + o[2]];
+            if let Some(&j) = self.index.get(&k) {
+                let l1 = (o[0].abs() + o[1].abs() + o[2].abs()) as u8;
+                mine.push((j as u32, l1));
+                self.neighbours[j].push((i as u32, l1));
             }
         }
+        self.neighbours.push(mine);
+        i
     }
-    let offsets = neighbour_offsets(26);
-    let normals: Vec<[f32; 3]> = voxels
-        .iter()
-        .map(|v| {
-            let mut nb: Vec<[f32; 3]> = v.points.iter().map(|&i| points[i]).collect();
-            for o in &offsets {
-                let k = [v.key[0] + o[0], v.key[1] + o[1], v.key[2] + o[2]];
-                if let Some(&j) = index.get(&k) {
-                    nb.extend(voxels[j].points.iter().map(|&i| points[i]));
+
+    /// Brings V up to date with `grid` after the dense-map cells `changed_cells` were added to,
+    /// removed from or created, and with the object `boxes` (object index, box) after the boxes
+    /// in `changed_regions` appeared, moved or vanished (old and new extents).
+    pub fn update(
+        &mut self,
+        grid: &PointGrid,
+        changed_cells: &[VoxelKey],
+        boxes: &[(usize, Aabb)],
+        changed_regions: &[Aabb],
+        cfg: &VoxmConfig,
+    ) -> VoxmChange {
+        // Cells → voxels; a cell keeps the voxel of its centre.
+        let mut stats_dirty: HashSet<usize> = HashSet::new();
+        for &c in changed_cells {
+            let vi = self.voxel_for(key_of(centre_of(c, grid.size), self.size));
+            let cells = &mut self.voxels[vi].cells;
+            let present = cells.binary_search(&c);
+            match (present, grid.cells.contains_key(&c)) {
+                (Err(at), true) => cells.insert(at, c),
+                (Ok(at), false) => {
+                    cells.remove(at);
+                }
+                _ => {}
+            }
+            stats_dirty.insert(vi);
+        }
+        for &vi in &stats_dirty {
+            let v = &mut self.voxels[vi];
+            let (mut centroid, mut colour, mut m) = ([0f64; 3], [0f64; 3], Moments::default());
+            for c in &v.cells {
+                let cell = &grid.cells[c];
+                let (p, rgb) = (cell.mean(), cell.colour());
+                for k in 0..3 {
+                    centroid[k] += p[k] as f64;
+                    colour[k] += rgb[k] as f64;
+                }
+                m.add_point(p);
+            }
+            let n = v.cells.len().max(1) as f64;
+            v.centroid = centroid.map(|x| (x / n) as f32);
+            v.colour = colour.map(|x| (x / n) as f32);
+            v.moments = m;
+        }
+        // Normals: the PCA neighbourhood of a voxel is itself and its 26 neighbours.
+        let mut normal_dirty: HashSet<usize> = stats_dirty.clone();
+        for &vi in &stats_dirty {
+            normal_dirty.extend(self.neighbours[vi].iter().map(|&(j, _)| j as usize));
+        }
+        for &vi in &normal_dirty {
+            let mut m = self.voxels[vi].moments;
+            for &(j, _) in &self.neighbours[vi] {
+                m.add(&self.voxels[j as usize].moments);
+            }
+            self.voxels[vi].normal = pca_normal(&m);
+        }
+        // Labels: voxels whose centroid moved and voxels near a box that changed.
+        let mut label_candidates: HashSet<usize> = stats_dirty.clone();
+        for r in changed_regions {
+            label_candidates.extend(self.voxels_near(r, cfg.max_box_distance));
+        }
+        for &vi in &label_candidates {
+            let v = &mut self.voxels[vi];
+            v.label = if v.alive() { closest_box(v.centroid, boxes, cfg.max_box_distance) } else { None };
+        }
+        // M : b → V for boxes that changed or hold a changed voxel.
+        let live: HashSet<usize> = boxes.iter().map(|(id, _)| *id).collect();
+        self.anchors.retain(|id, _| live.contains(id));
+        for (id, b) in boxes {
+            let touched = !self.anchors.contains_key(id)
+                || changed_regions.iter().any(|r| r.intersection(b) > 0.0 || r == b)
+                || stats_dirty.iter().any(|&vi| b.distance(self.voxels[vi].centroid) <= 2.0 * self.size);
+            if touched {
+                match self.anchor_voxel(grid, b) {
+                    Some(vi) => self.anchors.insert(*id, vi),
+                    None => self.anchors.remove(id),
+                };
+            }
+        }
+        let mut voxels: Vec<usize> = normal_dirty.union(&label_candidates).copied().collect();
+        voxels.sort_unstable();
+        VoxmChange { voxels }
+    }
+
+    /// Voxels whose key cell lies within `margin` of `b`.
+    fn voxels_near(&self, b: &Aabb, margin: f32) -> Vec<usize> {
+        let lo = key_of(b.min.map(|x| x - margin), self.size);
+        let hi = key_of(b.max.map(|x| x + margin), self.size);
+        let span: i64 = (0..3).map(|k| (hi[k] - lo[k] + 1).max(0) as i64).product();
+        if span > MAX_REGION_KEYS {
+            return (0..self.voxels.len())
+                .filter(|&i| (0..3).all(|k| (lo[k]..=hi[k]).contains(&self.voxels[i].key[k])))
+                .collect();
+        }
+        let mut out = Vec::new();
+        for x in lo[0]..=hi[0] {
+            for y in lo[1]..=hi[1] {
+                for z in lo[2]..=hi[2] {
+                    if let Some(&i) = self.index.get(&[x, y, z]) {
+                        out.push(i);
+                    }
                 }
             }
-            pca_normal(&nb)
-        })
-        .collect();
-    for (v, n) in voxels.iter_mut().zip(normals) {
-        v.normal = n;
-        v.label = closest_box(v.centroid, boxes, cfg.max_box_distance);
+        }
+        out
     }
-    let anchors = anchor_voxels(points, boxes, &index, size);
-    VoxelMap { size, voxels, index, anchors }
+
+    /// The voxel containing most of the map points inside `b` (ties: the smaller key).
+    fn anchor_voxel(&self, grid: &PointGrid, b: &Aabb) -> Option<usize> {
+        self.voxels_near(b, 0.0)
+            .into_iter()
+            .map(|vi| {
+                let v = &self.voxels[vi];
+                (vi, v.cells.iter().filter(|c| b.contains(grid.cells[*c].mean())).count())
+            })
+            .filter(|(_, n)| *n > 0)
+            .max_by(|a, b| a.1.cmp(&b.1).then(self.voxels[b.0].key.cmp(&self.voxels[a.0].key)))
+            .map(|(vi, _)| vi)
+    }
 }
 
 fn closest_box(c: [f32; 3], boxes: &[(usize, Aabb)], max_distance: f32) -> Option<usize> {
-    let containing =
-        boxes.iter().filter(|(_, b)| b.contains(c)).min_by(|a, b| a.1.volume().total_cmp(&b.1.volume()));
+    let containing = boxes
+        .iter()
+        .filter(|(_, b)| b.contains(c))
+        .min_by(|a, b| a.1.volume().total_cmp(&b.1.volume()).then(a.0.cmp(&b.0)));
     if let Some((id, _)) = containing {
         return Some(*id);
     }
@@ -99,58 +270,47 @@ fn closest_box(c: [f32; 3], boxes: &[(usize, Aabb)], max_distance: f32) -> Optio
         .iter()
         .map(|(id, b)| (*id, b.distance(c)))
         .filter(|(_, d)| *d <= max_distance)
-        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
         .map(|(id, _)| id)
 }
 
-/// M : b → V — for each box, the voxel containing most of the map points inside the box.
-fn anchor_voxels(
-    points: &[[f32; 3]],
-    boxes: &[(usize, Aabb)],
-    index: &HashMap<VoxelKey, usize>,
-    size: f32,
-) -> HashMap<usize, usize> {
-    let mut out = HashMap::new();
-    for (id, b) in boxes {
-        let mut counts: HashMap<usize, usize> = HashMap::new();
-        for p in points.iter().filter(|p| b.contains(**p)) {
-            if let Some(&vi) = index.get(&key_of(*p, size)) {
-                *counts.entry(vi).or_insert(0) += 1;
-            }
-        }
-        if let Some((vi, _)) = counts.into_iter().max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0))) {
-            out.insert(*id, vi);
-        }
-    }
-    out
-}
-
-/// Normal of the best-fit plane through `pts` (eigenvector of the smallest covariance eigenvalue).
-fn pca_normal(pts: &[[f32; 3]]) -> [f32; 3] {
-    if pts.len() < 3 {
+/// Normal of the best-fit plane through the points summarised by `m` (eigenvector of the smallest
+/// covariance eigenvalue).
+fn pca_normal(m: &Moments) -> [f32; 3] {
+    if m.n < 3.0 {
         return [0.0, 0.0, 1.0];
     }
-    let n = pts.len() as f32;
-    let mean = pts.iter().fold(Vector3::zeros(), |a, p| a + Vector3::new(p[0], p[1], p[2])) / n;
-    let mut cov = Matrix3::<f32>::zeros();
-    for p in pts {
-        let d = Vector3::new(p[0], p[1], p[2]) - mean;
-        cov += d * d.transpose();
-    }
-    let eig = SymmetricEigen::new(cov / n);
+    let mean = Vector3::new(m.s[0], m.s[1], m.s[2]) / m.n;
+    let e = |v: f64| v / m.n;
+    let (xx, xy, xz, yy, yz, zz) = (e(m.ss[0]), e(m.ss[1]), e(m.ss[2]), e(m.ss[3]), e(m.ss[4]), e(m.ss[5]));
+    let cov = Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz) - mean * mean.transpose();
+    let eig = SymmetricEigen::new(cov);
     let (imin, _) = eig
         .eigenvalues
         .iter()
         .enumerate()
-        .fold((0, f32::INFINITY), |a, (i, &e)| if e < a.1 { (i, e) } else { a });
+        .fold((0, f64::INFINITY), |a, (i, &e)| if e < a.1 { (i, e) } else { a });
     let v = eig.eigenvectors.column(imin);
     let norm = v.norm();
-    if norm > 0.0 && norm.is_finite() { [v[0] / norm, v[1] / norm, v[2] / norm] } else { [0.0, 0.0, 1.0] }
+    if norm > 0.0 && norm.is_finite() {
+        [(v[0] / norm) as f32, (v[1] / norm) as f32, (v[2] / norm) as f32]
+    } else {
+        [0.0, 0.0, 1.0]
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn build(pts: &[[f32; 3]], boxes: &[(usize, Aabb)], cfg: &VoxmConfig) -> (PointGrid, VoxelMap) {
+        let mut grid = PointGrid::new(0.02);
+        let cells: Vec<VoxelKey> = pts.iter().map(|p| grid.insert(*p, [100, 100, 100])).collect();
+        let mut vm = VoxelMap::new(cfg.voxel);
+        let regions: Vec<Aabb> = boxes.iter().map(|b| b.1).collect();
+        vm.update(&grid, &cells, boxes, &regions, cfg);
+        (grid, vm)
+    }
 
     #[test]
     fn voxels_match_containing_then_nearest_box_and_anchor() {
@@ -158,18 +318,17 @@ mod tests {
         let mut pts = Vec::new();
         for i in 0..40 {
             for j in 0..40 {
-                pts.push([i as f32 * 0.02, j as f32 * 0.02, 0.0]);
+                pts.push([i as f32 * 0.02 + 0.01, j as f32 * 0.02 + 0.01, 0.001]);
             }
         }
         for i in 0..8 {
             for j in 0..8 {
-                pts.push([0.3 + i as f32 * 0.02, 0.3 + j as f32 * 0.02, 0.16]);
+                pts.push([0.3 + i as f32 * 0.02 + 0.01, 0.3 + j as f32 * 0.02 + 0.01, 0.16]);
             }
         }
-        let cols = vec![[100u8, 100, 100]; pts.len()];
-        let boxes = vec![(7usize, Aabb::new([0.29, 0.29, 0.1], [0.45, 0.45, 0.2]))];
+        let boxes = vec![(7usize, Aabb::new([0.29, 0.29, 0.1], [0.47, 0.47, 0.2]))];
         let cfg = VoxmConfig { voxel: 0.05, max_box_distance: 0.0 };
-        let vm = voxm(&pts, &cols, &boxes, &cfg);
+        let (_, vm) = build(&pts, &boxes, &cfg);
         let labelled: Vec<&Voxel> = vm.voxels.iter().filter(|v| v.label == Some(7)).collect();
         assert!(!labelled.is_empty());
         assert!(labelled.iter().all(|v| v.centroid[2] > 0.1), "floor voxels must stay unlabelled");
@@ -178,5 +337,27 @@ mod tests {
         // Floor normals are vertical.
         let floor = vm.voxels.iter().find(|v| v.centroid[2] < 0.01 && v.centroid[0] > 0.6).unwrap();
         assert!(floor.normal[2].abs() > 0.99, "{:?}", floor.normal);
+        // Neighbour lists are symmetric.
+        for (i, ns) in vm.neighbours.iter().enumerate() {
+            for &(j, l1) in ns {
+                assert!(vm.neighbours[j as usize].contains(&(i as u32, l1)));
+            }
+        }
+    }
+
+    #[test]
+    fn a_moved_box_relabels_only_around_it() {
+        let pts: Vec<[f32; 3]> =
+            (0..50).flat_map(|i| (0..50).map(move |j| [i as f32 * 0.02, j as f32 * 0.02, 0.0])).collect();
+        let cfg = VoxmConfig { voxel: 0.05, max_box_distance: 0.0 };
+        let first = Aabb::new([0.0, 0.0, -0.1], [0.2, 0.2, 0.1]);
+        let (grid, mut vm) = build(&pts, &[(0, first)], &cfg);
+        let moved = Aabb::new([0.6, 0.6, -0.1], [0.8, 0.8, 0.1]);
+        let change = vm.update(&grid, &[], &[(0, moved)], &[first, moved], &cfg);
+        assert!(change.voxels.len() < vm.voxels.len() / 4, "{} of {}", change.voxels.len(), vm.voxels.len());
+        for v in &vm.voxels {
+            assert_eq!(v.label == Some(0), moved.contains(v.centroid), "{:?}", v.centroid);
+        }
+        assert!(moved.contains(vm.voxels[vm.anchors[&0]].centroid));
     }
 }
