@@ -88,6 +88,18 @@ pub struct MsccConfig {
     pub normal_threshold_deg: f32,
     pub absorb_max_voxels: usize,
     pub min_label_fraction: f32,
+    /// Which similarities two voxels of the same object need to join (step 2 of MSCC).
+    pub object_similarity: ObjectSimilarity,
+}
+
+/// `either` joins same-object voxels that agree in colour *or* normal (textured and curved objects
+/// stay whole); `both` asks what unlabelled voxels need (flat objects on walls and floors — doors,
+/// posters, cushions — stay apart from the surface behind them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ObjectSimilarity {
+    Either,
+    Both,
 }
 
 /// How repeated observations of an object are fused (paper: voting; Kimera-style Bayesian as ablation).

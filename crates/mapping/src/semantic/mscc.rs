@@ -35,10 +35,10 @@
 //! cheap. Every tie is broken by voxel key, never by storage order, so the incremental result is
 //! exactly a full recompute's (tested in `semantic::map`).
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 
-use super::config::MsccConfig;
-use super::voxel::{VoxelKey, centre_of};
+use super::config::{MsccConfig, ObjectSimilarity};
+use super::voxel::{FastMap, VoxelKey, centre_of};
 use super::voxm::{VoxelMap, VoxmChange};
 
 const NONE: u32 = u32::MAX;
@@ -86,8 +86,9 @@ fn similarity(a: &Stats, b: &Stats, cfg: &MsccConfig) -> (bool, bool) {
 }
 
 /// Voxel-pair test of step 2. Two voxels VOXM gave to the same object join when they agree in
-/// colour *or* in normal: textured objects (wood grain, printed boxes) and curved ones (mugs)
-/// would otherwise fall apart; unlabelled voxels need both.
+/// colour *or* in normal under `object_similarity = "either"` (textured objects such as wood
+/// grain and printed boxes, and curved ones such as mugs, would otherwise fall apart), in both
+/// under `"both"`; unlabelled voxels always need both.
 fn joinable(vm: &VoxelMap, i: usize, j: usize, cfg: &MsccConfig) -> bool {
     let (a, b) = (&vm.voxels[i], &vm.voxels[j]);
     if a.label != b.label {
@@ -96,7 +97,11 @@ fn joinable(vm: &VoxelMap, i: usize, j: usize, cfg: &MsccConfig) -> bool {
     let sa = Stats { colour: a.colour, normal: a.normal };
     let sb = Stats { colour: b.colour, normal: b.normal };
     let (colour, normal) = similarity(&sa, &sb, cfg);
-    if a.label.is_some() { colour || normal } else { colour && normal }
+    if a.label.is_some() && cfg.object_similarity == ObjectSimilarity::Either {
+        colour || normal
+    } else {
+        colour && normal
+    }
 }
 
 /// Largest L1 length of a neighbour offset under `connectivity`.
@@ -142,7 +147,7 @@ struct Piece {
 struct ScaleState {
     scale: f32,
     block_of: Vec<Block>,
-    block_voxels: HashMap<Block, Vec<u32>>,
+    block_voxels: FastMap<Block, Vec<u32>>,
     piece_of: Vec<u32>,
     pieces: Vec<Piece>,
     free: Vec<u32>,
@@ -155,7 +160,7 @@ impl ScaleState {
         ScaleState {
             scale,
             block_of: Vec::new(),
-            block_voxels: HashMap::new(),
+            block_voxels: FastMap::default(),
             piece_of: Vec::new(),
             pieces: Vec::new(),
             free: Vec::new(),
@@ -333,7 +338,7 @@ impl Mscc {
 
 /// Dense renumbering of segment ids; returns the ids and each segment's smallest voxel key.
 fn dense(vm: &VoxelMap, seg: &[u32]) -> (Vec<u32>, Vec<VoxelKey>) {
-    let mut map: HashMap<u32, u32> = HashMap::new();
+    let mut map: FastMap<u32, u32> = FastMap::default();
     let mut keys: Vec<VoxelKey> = Vec::new();
     let out = seg
         .iter()
@@ -362,13 +367,13 @@ fn merge_scales(vm: &VoxelMap, segs: &[Vec<u32>]) -> Vec<u32> {
     let mut result = segs[0].clone();
     for fine in &segs[1..] {
         let (r, rkey) = dense(vm, &result);
-        let mut votes: HashMap<(u32, u32), usize> = HashMap::new();
+        let mut votes: FastMap<(u32, u32), usize> = FastMap::default();
         for (v, (&f, &c)) in fine.iter().zip(&r).enumerate() {
             if f != NONE {
                 *votes.entry((f, c)).or_insert(0) += vm.voxels[v].weight();
             }
         }
-        let mut best: HashMap<u32, (u32, usize)> = HashMap::new();
+        let mut best: FastMap<u32, (u32, usize)> = FastMap::default();
         for ((f, c), w) in votes {
             let e = best.entry(f).or_insert((c, w));
             if w > e.1 || (w == e.1 && rkey[c as usize] < rkey[e.0 as usize]) {

@@ -107,13 +107,17 @@ impl DetectionProvider for FileDetections {
 }
 
 /// Decides keyframes by motion when the pose source does not.
-struct KeyframePolicy {
+pub struct KeyframePolicy {
     cfg: KeyframeConfig,
     last: Option<(Isometry3<f64>, usize)>,
 }
 
 impl KeyframePolicy {
-    fn is_keyframe(&mut self, pose: &Isometry3<f64>, frame_index: usize) -> bool {
+    pub fn new(cfg: KeyframeConfig) -> Self {
+        KeyframePolicy { cfg, last: None }
+    }
+
+    pub fn is_keyframe(&mut self, pose: &Isometry3<f64>, frame_index: usize) -> bool {
         let take = match &self.last {
             None => true,
             Some((p, i)) => {
@@ -169,7 +173,7 @@ pub fn run_mapping(
 ) -> Result<MapRun> {
     let hint = source.len_hint();
     let hash = config_hash(&config);
-    let mut policy = KeyframePolicy { cfg: config.keyframes.clone(), last: None };
+    let mut policy = KeyframePolicy::new(config.keyframes.clone());
     let camera = source.camera();
     let (mut map, mut trajectory, mut times, mut frames, mut lost, resumed) = match options.resume {
         Some(st) => {

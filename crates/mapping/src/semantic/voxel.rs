@@ -1,9 +1,60 @@
 //! Sparse voxel grids keyed by integer voxel index (hash map, no bounds: rooms grow as the robot
 //! explores).
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
+use std::hash::{BuildHasherDefault, Hasher};
 
 pub type VoxelKey = [i32; 3];
+
+/// A fast hasher for the mapper's integer keys (voxel keys, indices): multiply-rotate over 32-bit
+/// words, as rustc's Fx hash. The keys come from our own geometry, so hash flooding is no concern,
+/// and SipHash dominated the per-keyframe update.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct KeyHasher(u64);
+
+impl KeyHasher {
+    #[inline]
+    fn add(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+}
+
+impl Hasher for KeyHasher {
+    #[inline]
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    #[inline]
+    fn write(&mut self, bytes: &[u8]) {
+        let mut chunks = bytes.chunks_exact(4);
+        for c in &mut chunks {
+            self.add(u32::from_le_bytes([c[0], c[1], c[2], c[3]]) as u64);
+        }
+        for &b in chunks.remainder() {
+            self.add(b as u64);
+        }
+    }
+    #[inline]
+    fn write_u32(&mut self, i: u32) {
+        self.add(i as u64);
+    }
+    #[inline]
+    fn write_i32(&mut self, i: i32) {
+        self.add(i as u32 as u64);
+    }
+    #[inline]
+    fn write_u64(&mut self, i: u64) {
+        self.add(i);
+    }
+    #[inline]
+    fn write_usize(&mut self, i: usize) {
+        self.add(i as u64);
+    }
+}
+
+/// Hash map and set with [`KeyHasher`].
+pub type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<KeyHasher>>;
+pub type FastSet<K> = HashSet<K, BuildHasherDefault<KeyHasher>>;
 
 pub fn key_of(p: [f32; 3], size: f32) -> VoxelKey {
     std::array::from_fn(|k| (p[k] / size).floor() as i32)
@@ -70,12 +121,12 @@ impl PointAccumulator {
 #[derive(Debug, Clone, Default)]
 pub struct PointGrid {
     pub size: f32,
-    pub cells: HashMap<VoxelKey, PointAccumulator>,
+    pub cells: FastMap<VoxelKey, PointAccumulator>,
 }
 
 impl PointGrid {
     pub fn new(size: f32) -> Self {
-        PointGrid { size, cells: HashMap::new() }
+        PointGrid { size, cells: FastMap::default() }
     }
     /// Adds a point; returns the key of the cell it fell in.
     pub fn insert(&mut self, p: [f32; 3], c: [u8; 3]) -> VoxelKey {

@@ -18,13 +18,13 @@
 //! map gives (tested in `semantic::map`). Voxels are never removed from the slab: one whose cells
 //! all left (pose correction) is *dead* — no cells — and every consumer skips it.
 
-use std::collections::{BTreeMap, HashMap, HashSet};
+use std::collections::BTreeMap;
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 use super::aabb::Aabb;
 use super::config::VoxmConfig;
-use super::voxel::{PointGrid, VoxelKey, centre_of, key_of, neighbour_offsets};
+use super::voxel::{FastMap, FastSet, PointGrid, VoxelKey, centre_of, key_of, neighbour_offsets};
 
 /// Voxel regions bigger than this many voxel keys are scanned over the occupied voxels instead.
 const MAX_REGION_KEYS: i64 = 1 << 16;
@@ -91,7 +91,7 @@ impl Moments {
 pub struct VoxelMap {
     pub size: f32,
     pub voxels: Vec<Voxel>,
-    pub index: HashMap<VoxelKey, usize>,
+    pub index: FastMap<VoxelKey, usize>,
     /// The 26 neighbours of each voxel that exist: (voxel, L1 length of the offset: 1, 2 or 3).
     pub neighbours: Vec<Vec<(u32, u8)>>,
     /// M: object index → voxel holding the majority of the object's points (paper §III-D).
@@ -125,13 +125,17 @@ impl VoxelMap {
             moments: Moments::default(),
         });
         self.index.insert(key, i);
+        // Neighbour lists stay sorted by key, so sums over them run in the same order whatever
+        // order the voxels were created in.
         let mut mine = Vec::new();
         for o in neighbour_offsets(26) {
             let k = [key[0] + o[0], key[1] + o[1], key[2] + o[2]];
             if let Some(&j) = self.index.get(&k) {
                 let l1 = (o[0].abs() + o[1].abs() + o[2].abs()) as u8;
                 mine.push((j as u32, l1));
-                self.neighbours[j].push((i as u32, l1));
+                let theirs = &self.neighbours[j];
+                let at = theirs.partition_point(|&(n, _)| self.voxels[n as usize].key < key);
+                self.neighbours[j].insert(at, (i as u32, l1));
             }
         }
         self.neighbours.push(mine);
@@ -150,7 +154,7 @@ impl VoxelMap {
         cfg: &VoxmConfig,
     ) -> VoxmChange {
         // Cells → voxels; a cell keeps the voxel of its centre.
-        let mut stats_dirty: HashSet<usize> = HashSet::new();
+        let mut stats_dirty: FastSet<usize> = FastSet::default();
         for &c in changed_cells {
             let vi = self.voxel_for(key_of(centre_of(c, grid.size), self.size));
             let cells = &mut self.voxels[vi].cells;
@@ -182,7 +186,7 @@ impl VoxelMap {
             v.moments = m;
         }
         // Normals: the PCA neighbourhood of a voxel is itself and its 26 neighbours.
-        let mut normal_dirty: HashSet<usize> = stats_dirty.clone();
+        let mut normal_dirty: FastSet<usize> = stats_dirty.clone();
         for &vi in &stats_dirty {
             normal_dirty.extend(self.neighbours[vi].iter().map(|&(j, _)| j as usize));
         }
@@ -194,7 +198,7 @@ impl VoxelMap {
             self.voxels[vi].normal = pca_normal(&m);
         }
         // Labels: voxels whose centroid moved and voxels near a box that changed.
-        let mut label_candidates: HashSet<usize> = stats_dirty.clone();
+        let mut label_candidates: FastSet<usize> = stats_dirty.clone();
         for r in changed_regions {
             label_candidates.extend(self.voxels_near(r, cfg.max_box_distance));
         }
@@ -203,7 +207,7 @@ impl VoxelMap {
             v.label = if v.alive() { closest_box(v.centroid, boxes, cfg.max_box_distance) } else { None };
         }
         // M : b → V for boxes that changed or hold a changed voxel.
-        let live: HashSet<usize> = boxes.iter().map(|(id, _)| *id).collect();
+        let live: FastSet<usize> = boxes.iter().map(|(id, _)| *id).collect();
         self.anchors.retain(|id, _| live.contains(id));
         for (id, b) in boxes {
             let touched = !self.anchors.contains_key(id)
@@ -221,10 +225,11 @@ impl VoxelMap {
         VoxmChange { voxels }
     }
 
-    /// Voxels whose key cell lies within `margin` of `b`.
+    /// Every voxel whose centroid or cells may lie within `margin` of `b` (a cell's mean can sit
+    /// up to one dense-map cell outside its voxel: one voxel of slack covers it).
     fn voxels_near(&self, b: &Aabb, margin: f32) -> Vec<usize> {
-        let lo = key_of(b.min.map(|x| x - margin), self.size);
-        let hi = key_of(b.max.map(|x| x + margin), self.size);
+        let lo = key_of(b.min.map(|x| x - margin - self.size), self.size);
+        let hi = key_of(b.max.map(|x| x + margin + self.size), self.size);
         let span: i64 = (0..3).map(|k| (hi[k] - lo[k] + 1).max(0) as i64).product();
         if span > MAX_REGION_KEYS {
             return (0..self.voxels.len())

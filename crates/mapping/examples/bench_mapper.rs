@@ -1,0 +1,97 @@
+//! Benchmark (not a test): VOXM + propagation ms per keyframe of the semantic mapper on a
+//! synthetic sequence with ground-truth poses and ground-truth detections, for the incremental
+//! (dirty-region) update that `matmap map` runs and for a full recompute at every keyframe, in
+//! wall time and in this thread's CPU time (`/proc/thread-self/schedstat`: the machine is often
+//! shared, and wall time then overstates the cost). It also checks, at every keyframe, that both
+//! give the same per-voxel labels. `scripts/bench-mapper.sh` runs it.
+//!
+//! `cargo run -p matmap-mapping --example bench_mapper -- SEQUENCE [CONFIG.toml]`
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use matmap_data::RgbdSource;
+use matmap_data::detections::read_detections;
+use matmap_data::tum::{TumOptions, TumSequence};
+use matmap_mapping::semantic::pipeline::{
+    DetectionProvider, FileDetections, GroundTruthPoses, KeyframePolicy, PoseProvider,
+};
+use matmap_mapping::semantic::{MappingConfig, SemanticMap};
+
+/// Nanoseconds this thread has run on a CPU (Linux).
+fn thread_cpu_ns() -> Option<u64> {
+    std::fs::read_to_string("/proc/thread-self/schedstat").ok()?.split_whitespace().next()?.parse().ok()
+}
+
+/// Wall and CPU milliseconds of `f`.
+fn timed(f: impl FnOnce()) -> (f64, f64) {
+    let (c0, t0) = (thread_cpu_ns(), Instant::now());
+    f();
+    let wall = t0.elapsed().as_secs_f64() * 1e3;
+    let cpu = match (c0, thread_cpu_ns()) {
+        (Some(a), Some(b)) => (b - a) as f64 / 1e6,
+        _ => f64::NAN,
+    };
+    (wall, cpu)
+}
+
+fn summary(v: &[f64]) -> String {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let mean = s.iter().sum::<f64>() / s.len().max(1) as f64;
+    let rank = ((0.95 * s.len() as f64).ceil() as usize).clamp(1, s.len().max(1));
+    format!("mean {mean:7.1} p95 {:7.1}", s.get(rank - 1).copied().unwrap_or(f64::NAN))
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let seq_path = PathBuf::from(args.next().ok_or("usage: bench_mapper SEQUENCE [CONFIG.toml]")?);
+    let config = match args.next() {
+        Some(p) => MappingConfig::load(&PathBuf::from(p))?,
+        None => MappingConfig::default(),
+    };
+    let seq = TumSequence::open(&seq_path, &TumOptions::default())?;
+    let gt = seq.groundtruth().ok_or("the sequence has no groundtruth.txt")?.to_vec();
+    let mut poses = GroundTruthPoses::new(gt, 0.02);
+    let mut detector = FileDetections::new(
+        read_detections(&seq_path.join("detections.jsonl"))?,
+        config.keyframes.detection_time_tolerance,
+    );
+    let mut policy = KeyframePolicy::new(config.keyframes.clone());
+    let mut incremental = SemanticMap::new(config.clone(), seq.camera());
+    let mut full = SemanticMap::new(config, seq.camera());
+    let (mut inc_wall, mut inc_cpu, mut full_wall, mut full_cpu) = (vec![], vec![], vec![], vec![]);
+    let mut identical = true;
+    for i in 0..seq.len() {
+        let frame = seq.read_frame(i)?;
+        let Some(est) = poses.pose(&frame)? else { continue };
+        if !policy.is_keyframe(&est.pose, i) {
+            continue;
+        }
+        let det = detector.detect(&frame)?;
+        incremental.add_keyframe(&frame, est.pose, &det.detections);
+        full.add_keyframe(&frame, est.pose, &det.detections);
+        let (w, c) = timed(|| {
+            incremental.update();
+        });
+        inc_wall.push(w);
+        inc_cpu.push(c);
+        let (w, c) = timed(|| {
+            full.reset_labels();
+            full.update();
+        });
+        full_wall.push(w);
+        full_cpu.push(c);
+        identical &= incremental.voxel_objects() == full.voxel_objects();
+    }
+    println!(
+        "{}: {} keyframes, {} map points; VOXM + propagation ms per keyframe",
+        seq_path.display(),
+        inc_wall.len(),
+        incremental.num_points()
+    );
+    println!("incremental  wall {}  cpu {}", summary(&inc_wall), summary(&inc_cpu));
+    println!("full         wall {}  cpu {}", summary(&full_wall), summary(&full_cpu));
+    println!("identical per-voxel labels at every keyframe: {identical}");
+    Ok(())
+}
