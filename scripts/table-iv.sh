@@ -41,7 +41,7 @@ for s in "${settings[@]}"; do
   sed -e "/^\[fusion\]/,/^\[/ s/^mode = .*/mode = \"$fusion\"/" \
       -e "/^\[propagation\]/,/^\[/ s/^mode = .*/mode = \"$propagation\"/" "$base" >"$cfg"
   "$bin" map --sequence "$seq" --detections "$seq/detections.jsonl" --poses groundtruth \
-    --config "$cfg" --out "$work/$name" >/dev/null
+    --config "$cfg" --out "$work/$name" >/dev/null 2>"$work/$name.log" || { cat "$work/$name.log" >&2; exit 1; }
   "$bin" eval map "$work/$name" --ground-truth "$seq" --json >"$work/$name.json"
   files+=("$work/$name.json")
 done

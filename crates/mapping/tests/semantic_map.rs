@@ -381,3 +381,33 @@ fn incremental_labels_equal_a_full_recompute() {
     map.update();
     assert_eq!(map.cloud().points, before.points);
 }
+
+/// The `per-box` ablation labels exactly the points inside the lifted 3D boxes, without MSCC.
+#[test]
+fn per_box_propagation_labels_the_points_inside_each_box() {
+    use matmap_mapping::semantic::config::PropagationMode;
+    let cam = camera();
+    let scene = [Cuboid { min: [-0.1, -0.1, 0.0], max: [0.1, 0.1, 0.2], colour: [200, 40, 40] }];
+    let mut config = MappingConfig::default();
+    config.propagation.mode = PropagationMode::PerBox;
+    let mut map = SemanticMap::new(config, cam);
+    let pose = pose_at([0.02, 0.0, 1.2]);
+    let frame = render(&cam, &pose, &scene, 0.0);
+    let det = Detection {
+        bbox: project_box(&cam, &pose, &scene[0]),
+        class: "box".into(),
+        score: 0.9,
+        material: Material::Paper,
+        material_probs: None,
+    };
+    map.add_keyframe(&frame, pose, &[det]);
+    let (cloud, times) = map.label();
+    assert_eq!(times.voxm_ms, 0.0);
+    let b = map.tracks[0].world_box;
+    let inside = cloud.points.iter().filter(|p| b.contains(**p)).count();
+    assert!(inside > 20, "{inside}");
+    for (p, id) in cloud.points.iter().zip(&cloud.instance) {
+        assert_eq!(*id == 1, b.contains(*p), "{p:?}");
+    }
+    assert_eq!(cloud.objects[0].material, Material::Paper);
+}

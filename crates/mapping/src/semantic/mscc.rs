@@ -72,35 +72,48 @@ struct Stats {
     normal: [f32; 3],
 }
 
-fn similar(a: &Stats, b: &Stats, cfg: &MsccConfig) -> bool {
-    let (colour, normal) = similarity(a, b, cfg);
-    colour && normal
+/// The similarity thresholds of `[mscc]`, squared and as a cosine once, not per voxel pair.
+struct Similarity {
+    colour2: f32,
+    cos_normal: f32,
+    either: bool,
 }
 
-/// (colour similar, normal similar).
-fn similarity(a: &Stats, b: &Stats, cfg: &MsccConfig) -> (bool, bool) {
-    let dc2 = (0..3).map(|k| (a.colour[k] - b.colour[k]).powi(2)).sum::<f32>();
-    let dot = (0..3).map(|k| a.normal[k] * b.normal[k]).sum::<f32>().abs().min(1.0);
-    // acos(dot) < threshold, without the acos.
-    (dc2 < cfg.colour_threshold * cfg.colour_threshold, dot > cfg.normal_threshold_deg.to_radians().cos())
-}
-
-/// Voxel-pair test of step 2. Two voxels VOXM gave to the same object join when they agree in
-/// colour *or* in normal under `object_similarity = "either"` (textured objects such as wood
-/// grain and printed boxes, and curved ones such as mugs, would otherwise fall apart), in both
-/// under `"both"`; unlabelled voxels always need both.
-fn joinable(vm: &VoxelMap, i: usize, j: usize, cfg: &MsccConfig) -> bool {
-    let (a, b) = (&vm.voxels[i], &vm.voxels[j]);
-    if a.label != b.label {
-        return false;
+impl Similarity {
+    fn new(cfg: &MsccConfig) -> Self {
+        Similarity {
+            colour2: cfg.colour_threshold * cfg.colour_threshold,
+            cos_normal: cfg.normal_threshold_deg.to_radians().cos(),
+            either: cfg.object_similarity == ObjectSimilarity::Either,
+        }
     }
-    let sa = Stats { colour: a.colour, normal: a.normal };
-    let sb = Stats { colour: b.colour, normal: b.normal };
-    let (colour, normal) = similarity(&sa, &sb, cfg);
-    if a.label.is_some() && cfg.object_similarity == ObjectSimilarity::Either {
-        colour || normal
-    } else {
+
+    fn similar(&self, a: &Stats, b: &Stats) -> bool {
+        let (colour, normal) = self.similarity(a, b);
         colour && normal
+    }
+
+    /// (colour similar, normal similar): colour distance below `colour_threshold`, normal angle
+    /// (sign-free) below `normal_threshold_deg`.
+    fn similarity(&self, a: &Stats, b: &Stats) -> (bool, bool) {
+        let dc2 = (0..3).map(|k| (a.colour[k] - b.colour[k]).powi(2)).sum::<f32>();
+        let dot = (0..3).map(|k| a.normal[k] * b.normal[k]).sum::<f32>().abs().min(1.0);
+        (dc2 < self.colour2, dot > self.cos_normal)
+    }
+
+    /// Voxel-pair test of step 2. Two voxels VOXM gave to the same object join when they agree
+    /// in colour *or* in normal under `object_similarity = "either"` (textured objects such as
+    /// wood grain and printed boxes, and curved ones such as mugs, would otherwise fall apart),
+    /// in both under `"both"`; unlabelled voxels always need both.
+    fn joinable(&self, vm: &VoxelMap, i: usize, j: usize) -> bool {
+        let (a, b) = (&vm.voxels[i], &vm.voxels[j]);
+        if a.label != b.label {
+            return false;
+        }
+        let sa = Stats { colour: a.colour, normal: a.normal };
+        let sb = Stats { colour: b.colour, normal: b.normal };
+        let (colour, normal) = self.similarity(&sa, &sb);
+        if a.label.is_some() && self.either { colour || normal } else { colour && normal }
     }
 }
 
@@ -205,12 +218,12 @@ impl ScaleState {
             self.local[v as usize] = i as u32;
         }
         let l1max = max_l1(cfg.connectivity);
+        let sim = Similarity::new(cfg);
         let mut dsu = Dsu::new(vs.len());
         for (li, &v) in vs.iter().enumerate() {
             for &(j, l1) in &vm.neighbours[v as usize] {
                 let lj = self.local[j as usize];
-                if l1 <= l1max && lj != NONE && lj as usize > li && joinable(vm, v as usize, j as usize, cfg)
-                {
+                if l1 <= l1max && lj != NONE && lj as usize > li && sim.joinable(vm, v as usize, j as usize) {
                     dsu.union(li, lj as usize);
                 }
             }
@@ -250,6 +263,7 @@ impl ScaleState {
     /// Step 3 for the pairs touching one (re-segmented) block.
     fn link_block(&mut self, vm: &VoxelMap, b: Block, cfg: &MsccConfig) {
         let l1max = max_l1(cfg.connectivity);
+        let sim = Similarity::new(cfg);
         let vs = self.block_voxels.remove(&b).unwrap_or_default();
         for &v in &vs {
             let p = self.piece_of[v as usize];
@@ -267,7 +281,7 @@ impl ScaleState {
                 {
                     continue;
                 }
-                if similar(&self.pieces[p as usize].stats, &self.pieces[q as usize].stats, cfg) {
+                if sim.similar(&self.pieces[p as usize].stats, &self.pieces[q as usize].stats) {
                     self.pieces[p as usize].edges.push(q);
                     self.pieces[q as usize].edges.push(p);
                 }
@@ -338,7 +352,9 @@ impl Mscc {
 
 /// Dense renumbering of segment ids; returns the ids and each segment's smallest voxel key.
 fn dense(vm: &VoxelMap, seg: &[u32]) -> (Vec<u32>, Vec<VoxelKey>) {
-    let mut map: FastMap<u32, u32> = FastMap::default();
+    // Segment ids are small (at most the number of pieces): a table beats a hash map.
+    let bound = seg.iter().filter(|&&s| s != NONE).max().map_or(0, |&m| m as usize + 1);
+    let mut map = vec![NONE; bound];
     let mut keys: Vec<VoxelKey> = Vec::new();
     let out = seg
         .iter()
@@ -348,10 +364,11 @@ fn dense(vm: &VoxelMap, seg: &[u32]) -> (Vec<u32>, Vec<VoxelKey>) {
                 return NONE;
             }
             let key = vm.voxels[v].key;
-            let d = *map.entry(s).or_insert_with(|| {
+            if map[s as usize] == NONE {
                 keys.push(key);
-                (keys.len() - 1) as u32
-            });
+                map[s as usize] = (keys.len() - 1) as u32;
+            }
+            let d = map[s as usize];
             if key < keys[d as usize] {
                 keys[d as usize] = key;
             }
@@ -367,20 +384,22 @@ fn merge_scales(vm: &VoxelMap, segs: &[Vec<u32>]) -> Vec<u32> {
     let mut result = segs[0].clone();
     for fine in &segs[1..] {
         let (r, rkey) = dense(vm, &result);
-        let mut votes: FastMap<(u32, u32), usize> = FastMap::default();
+        let mut votes: FastMap<u64, usize> = FastMap::default();
         for (v, (&f, &c)) in fine.iter().zip(&r).enumerate() {
             if f != NONE {
-                *votes.entry((f, c)).or_insert(0) += vm.voxels[v].weight();
+                *votes.entry(((f as u64) << 32) | c as u64).or_insert(0) += vm.voxels[v].weight();
             }
         }
-        let mut best: FastMap<u32, (u32, usize)> = FastMap::default();
-        for ((f, c), w) in votes {
-            let e = best.entry(f).or_insert((c, w));
-            if w > e.1 || (w == e.1 && rkey[c as usize] < rkey[e.0 as usize]) {
+        let nf = fine.iter().filter(|&&f| f != NONE).max().map_or(0, |&m| m as usize + 1);
+        let mut best: Vec<(u32, usize)> = vec![(NONE, 0); nf];
+        for (fc, w) in votes {
+            let (f, c) = ((fc >> 32) as usize, fc as u32);
+            let e = &mut best[f];
+            if e.0 == NONE || w > e.1 || (w == e.1 && rkey[c as usize] < rkey[e.0 as usize]) {
                 *e = (c, w);
             }
         }
-        result = fine.iter().map(|f| if *f == NONE { NONE } else { best[f].0 }).collect();
+        result = fine.iter().map(|&f| if f == NONE { NONE } else { best[f as usize].0 }).collect();
     }
     result
 }
@@ -450,12 +469,17 @@ fn propagate(vm: &VoxelMap, cluster: &[u32], cfg: &MsccConfig) -> Vec<Option<usi
             members[c as usize].push(v);
         }
     }
-    // Sums in key order, so that they do not depend on storage order.
-    for m in &mut members {
-        m.sort_unstable_by_key(|&v| vm.voxels[v].key);
+    // Statistics only of the clusters absorption compares (small unlabelled ones and object
+    // clusters), summed in key order so that they do not depend on storage order.
+    let mut stats: Vec<Option<Stats>> = vec![None; k];
+    for c in 0..k {
+        if object[c].is_some() || voxel_count[c] <= cfg.absorb_max_voxels {
+            members[c].sort_unstable_by_key(|&v| vm.voxels[v].key);
+            stats[c] = Some(stats_of(vm, members[c].iter().copied()));
+        }
     }
-    let stats: Vec<Stats> = members.iter().map(|m| stats_of(vm, m.iter().copied())).collect();
     let l1max = max_l1(cfg.connectivity);
+    let sim = Similarity::new(cfg);
     let mut absorbed: Vec<Option<usize>> = vec![None; k];
     for a in 0..k {
         if object[a].is_some() || voxel_count[a] > cfg.absorb_max_voxels {
@@ -470,7 +494,8 @@ fn propagate(vm: &VoxelMap, cluster: &[u32], cfg: &MsccConfig) -> Vec<Option<usi
                 let b = b as usize;
                 if object[b].is_some()
                     && absorbed[a].is_none_or(|x| key[b] < key[x])
-                    && similar(&stats[a], &stats[b], cfg)
+                    && let (Some(sa), Some(sb)) = (&stats[a], &stats[b])
+                    && sim.similar(sa, sb)
                 {
                     absorbed[a] = Some(b);
                 }

@@ -251,11 +251,21 @@ impl VoxelMap {
 
     /// The voxel containing most of the map points inside `b` (ties: the smaller key).
     fn anchor_voxel(&self, grid: &PointGrid, b: &Aabb) -> Option<usize> {
+        // A voxel well inside the box (by more than one dense-map cell) has all its points inside.
+        let slack = grid.size;
+        let inner = Aabb::new(b.min.map(|x| x + slack), b.max.map(|x| x - slack));
         self.voxels_near(b, 0.0)
             .into_iter()
             .map(|vi| {
                 let v = &self.voxels[vi];
-                (vi, v.cells.iter().filter(|c| b.contains(grid.cells[*c].mean())).count())
+                let lo = centre_of(v.key, self.size).map(|c| c - 0.5 * self.size);
+                let hi = lo.map(|c| c + self.size);
+                let n = if inner.contains(lo) && inner.contains(hi) {
+                    v.cells.len()
+                } else {
+                    v.cells.iter().filter(|c| b.contains(grid.cells[*c].mean())).count()
+                };
+                (vi, n)
             })
             .filter(|(_, n)| *n > 0)
             .max_by(|a, b| a.1.cmp(&b.1).then(self.voxels[b.0].key.cmp(&self.voxels[a.0].key)))
