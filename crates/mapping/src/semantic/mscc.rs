@@ -9,9 +9,10 @@
 //! 2. inside each block, neighbouring voxels (6/18/26-connectivity) are joined when they are
 //!    *similar* — mean colours closer than `colour_threshold` and normals within
 //!    `normal_threshold_deg` (sign-free) — and *compatible*: they carry the same VOXM label (the
-//!    same object, or both none), so two detected objects never merge; voxels of the same object
-//!    need only one of the two similarities, so textured and curved objects stay whole. The
-//!    components of a block are its *pieces*;
+//!    same object, or both none), so two detected objects never merge; under
+//!    `object_similarity = "either"` voxels of the same object need only one of the two
+//!    similarities, so textured and curved objects stay whole. The components of a block are its
+//!    *pieces*;
 //! 3. across adjacent blocks, pieces are merged when their means are similar and the adjacent
 //!    voxels' labels compatible (piece statistics are fixed before any merge, so the result does
 //!    not depend on visiting order); the segments of Seg(s_i) are the connected components of

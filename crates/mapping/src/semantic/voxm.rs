@@ -101,7 +101,7 @@ pub struct VoxelMap {
 /// What one [`VoxelMap::update`] changed, for MSCC.
 #[derive(Debug, Clone, Default)]
 pub struct VoxmChange {
-    /// Voxels whose colour, normal, label, weight or liveness may have changed, sorted.
+    /// Voxels whose colour, normal, label, weight or liveness changed, sorted.
     pub voxels: Vec<usize>,
 }
 
@@ -185,6 +185,8 @@ impl VoxelMap {
             v.colour = colour.map(|x| (x / n) as f32);
             v.moments = m;
         }
+        // What MSCC must see: new statistics, and below, normals and labels that really changed.
+        let mut changed: FastSet<usize> = stats_dirty.clone();
         // Normals: the PCA neighbourhood of a voxel is itself and its 26 neighbours.
         let mut normal_dirty: FastSet<usize> = stats_dirty.clone();
         for &vi in &stats_dirty {
@@ -195,7 +197,11 @@ impl VoxelMap {
             for &(j, _) in &self.neighbours[vi] {
                 m.add(&self.voxels[j as usize].moments);
             }
-            self.voxels[vi].normal = pca_normal(&m);
+            let normal = pca_normal(&m);
+            if normal != self.voxels[vi].normal {
+                self.voxels[vi].normal = normal;
+                changed.insert(vi);
+            }
         }
         // Labels: voxels whose centroid moved and voxels near a box that changed.
         let mut label_candidates: FastSet<usize> = stats_dirty.clone();
@@ -204,7 +210,11 @@ impl VoxelMap {
         }
         for &vi in &label_candidates {
             let v = &mut self.voxels[vi];
-            v.label = if v.alive() { closest_box(v.centroid, boxes, cfg.max_box_distance) } else { None };
+            let label = if v.alive() { closest_box(v.centroid, boxes, cfg.max_box_distance) } else { None };
+            if label != v.label {
+                v.label = label;
+                changed.insert(vi);
+            }
         }
         // M : b → V for boxes that changed or hold a changed voxel.
         let live: FastSet<usize> = boxes.iter().map(|(id, _)| *id).collect();
@@ -220,7 +230,7 @@ impl VoxelMap {
                 };
             }
         }
-        let mut voxels: Vec<usize> = normal_dirty.union(&label_candidates).copied().collect();
+        let mut voxels: Vec<usize> = changed.into_iter().collect();
         voxels.sort_unstable();
         VoxmChange { voxels }
     }
