@@ -175,7 +175,7 @@ mod tests {
     fn shipped_default_parses_and_validation_rejects_bad_scales() {
         let c = MappingConfig::default();
         assert_eq!(c.fusion.mode, FusionMode::Voting);
-        let text = DEFAULT_TOML.replace("scales = [0.4, 0.2, 0.1]", "scales = [0.1, 0.2]");
+        let text = DEFAULT_TOML.replace("scales = [0.4, 0.1]", "scales = [0.1, 0.2]");
         let e = MappingConfig::from_toml_str(&text).unwrap_err().to_string();
         assert!(e.contains("decreasing"), "{e}");
         let text = DEFAULT_TOML.replace("connectivity = 26", "connectivity = 8");
