@@ -17,7 +17,28 @@ pub struct MappingConfig {
     pub voxm: VoxmConfig,
     pub mscc: MsccConfig,
     pub fusion: FusionConfig,
+    pub propagation: PropagationConfig,
     pub keyframes: KeyframeConfig,
+}
+
+/// How labels reach the map points: the paper's VOXM + MSCC, or the ablation without clustering.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PropagationMode {
+    /// VOXM + MSCC + propagation to clusters (paper §III-D).
+    Mscc,
+    /// Plain per-box propagation: a point inside a 3D box takes its label (the smallest box wins).
+    PerBox,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PropagationConfig {
+    pub mode: PropagationMode,
+    /// A pose correction moves a keyframe's points only when it moves the camera at least this
+    /// far (metres) or turns it at least `pose_rotation_deg`; smaller corrections leave them.
+    pub pose_translation: f64,
+    pub pose_rotation_deg: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -67,6 +88,18 @@ pub struct MsccConfig {
     pub normal_threshold_deg: f32,
     pub absorb_max_voxels: usize,
     pub min_label_fraction: f32,
+    /// Which similarities two voxels of the same object need to join (step 2 of MSCC).
+    pub object_similarity: ObjectSimilarity,
+}
+
+/// `either` joins same-object voxels that agree in colour *or* normal (textured and curved objects
+/// stay whole); `both` asks what unlabelled voxels need (flat objects on walls and floors — doors,
+/// posters, cushions — stay apart from the surface behind them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ObjectSimilarity {
+    Either,
+    Both,
 }
 
 /// How repeated observations of an object are fused (paper: voting; Kimera-style Bayesian as ablation).
@@ -122,6 +155,9 @@ impl MappingConfig {
         if ![6, 18, 26].contains(&self.mscc.connectivity) {
             return bad("mscc.connectivity must be 6, 18 or 26");
         }
+        if !(self.propagation.pose_translation >= 0.0 && self.propagation.pose_rotation_deg >= 0.0) {
+            return bad("propagation pose thresholds must be non-negative");
+        }
         if !(0.0..=1.0).contains(&self.lift.percentile_low)
             || self.lift.percentile_low >= self.lift.percentile_high
         {
@@ -139,7 +175,7 @@ mod tests {
     fn shipped_default_parses_and_validation_rejects_bad_scales() {
         let c = MappingConfig::default();
         assert_eq!(c.fusion.mode, FusionMode::Voting);
-        let text = DEFAULT_TOML.replace("scales = [0.4, 0.2, 0.1]", "scales = [0.1, 0.2]");
+        let text = DEFAULT_TOML.replace("scales = [0.4, 0.1]", "scales = [0.1, 0.2]");
         let e = MappingConfig::from_toml_str(&text).unwrap_err().to_string();
         assert!(e.contains("decreasing"), "{e}");
         let text = DEFAULT_TOML.replace("connectivity = 26", "connectivity = 8");

@@ -107,13 +107,17 @@ impl DetectionProvider for FileDetections {
 }
 
 /// Decides keyframes by motion when the pose source does not.
-struct KeyframePolicy {
+pub struct KeyframePolicy {
     cfg: KeyframeConfig,
     last: Option<(Isometry3<f64>, usize)>,
 }
 
 impl KeyframePolicy {
-    fn is_keyframe(&mut self, pose: &Isometry3<f64>, frame_index: usize) -> bool {
+    pub fn new(cfg: KeyframeConfig) -> Self {
+        KeyframePolicy { cfg, last: None }
+    }
+
+    pub fn is_keyframe(&mut self, pose: &Isometry3<f64>, frame_index: usize) -> bool {
         let take = match &self.last {
             None => true,
             Some((p, i)) => {
@@ -169,7 +173,7 @@ pub fn run_mapping(
 ) -> Result<MapRun> {
     let hint = source.len_hint();
     let hash = config_hash(&config);
-    let mut policy = KeyframePolicy { cfg: config.keyframes.clone(), last: None };
+    let mut policy = KeyframePolicy::new(config.keyframes.clone());
     let camera = source.camera();
     let (mut map, mut trajectory, mut times, mut frames, mut lost, resumed) = match options.resume {
         Some(st) => {
@@ -189,7 +193,6 @@ pub fn run_mapping(
         }
         None => (SemanticMap::new(config, camera), Vec::new(), Vec::new(), 0, 0, 0),
     };
-    let mut cloud = if map.keyframes.is_empty() { LabelledCloud::default() } else { map.label().0 };
     while let Some(frame) = source.next_frame() {
         let frame = frame?;
         let index = frames;
@@ -207,8 +210,7 @@ pub fn run_mapping(
         if keyframe {
             let det = detector.detect(&frame)?;
             map.add_keyframe(&frame, est.pose, &det.detections);
-            let (c, stage) = map.label();
-            cloud = c;
+            let stage = map.update();
             times.push(KeyframeTimes {
                 obj: det.obj_ms,
                 mcn: det.mcn_ms,
@@ -240,6 +242,10 @@ pub fn run_mapping(
             "no keyframe was mapped: {frames} frames read, {lost} without a pose"
         )));
     }
+    if map.has_pending_changes() {
+        map.update();
+    }
+    let cloud = map.cloud();
     Ok(MapRun {
         profile: Profile::from_keyframes(&times, frames),
         map,
