@@ -8,7 +8,9 @@ EXPORT.json is the output of `matmap export --json` for MODEL.onnx: it holds the
 shapes and Burn's logits (`reference_logits`) on the check inputs
 rgb[i] = (i*7919 mod 1000)/500 - 1 and depth[i] = (i*104729 mod 997)/997 (row-major flat index).
 The script rebuilds those inputs, runs the model with onnxruntime's CPU provider and fails when
-any logit differs from Burn's by more than the tolerance. Test oracle only (pip install
+any logit differs from Burn's by more than the tolerance. A detector export (architecture
+`yolov5`) has one image input (the rgb pattern) and three outputs, compared flattened and
+concatenated in output order. Test oracle only (pip install
 onnxruntime onnx); matmap never runs Python.
 """
 import argparse
@@ -55,7 +57,8 @@ def main() -> int:
             feeds[inp.name] = pattern(shape, 104729, 997, 997.0, 0.0)
         else:
             feeds[inp.name] = pattern(shape, 7919, 1000, 500.0, 1.0)
-    got = sess.run(None, feeds)[0].astype(np.float32).ravel()
+    # All outputs flattened in order: the classifier's logits, or a detector's three head maps.
+    got = np.concatenate([o.astype(np.float32).ravel() for o in sess.run(None, feeds)])
     ref = np.asarray(export["reference_logits"], dtype=np.float32)
     if got.shape != ref.shape:
         print(f"check-onnx: FAIL {got.size} logits from onnxruntime, {ref.size} from Burn", file=sys.stderr)

@@ -1,4 +1,4 @@
-//! `matmap export`: a checkpoint's material classifier as ONNX (logic in `matmap_train::export`).
+//! `matmap export`: a checkpoint's material classifier or detector as ONNX (logic in `matmap_train::export`).
 
 use std::path::PathBuf;
 
@@ -8,7 +8,7 @@ use matmap_train::export::{check_with_onnxruntime, export_checkpoint};
 
 #[derive(Args, Debug)]
 pub struct ExportArgs {
-    /// Checkpoint folder (model.bpk + model.json).
+    /// Checkpoint folder (model.bpk + model.json): a material classifier or a detector.
     #[arg(long)]
     pub checkpoint: PathBuf,
     /// ONNX file to write.

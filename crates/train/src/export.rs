@@ -7,6 +7,9 @@
 //! modality models keep only the input they use); the output is the final logits `[N, classes]`.
 //! The ONNX Runtime library is loaded at run time from `ORT_DYLIB_PATH` (the `onnxruntime`
 //! PyPI wheel's `libonnxruntime.so.*`), so nothing is downloaded at build time.
+//!
+//! A detector checkpoint folder ([`matmap_model::yolo::is_detector_checkpoint`]) goes to
+//! [`crate::detector::export`] instead: one image input, the three raw head maps as outputs.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -80,6 +83,9 @@ pub fn export_checkpoint(
     batch: usize,
     device: &Device,
 ) -> Result<ExportReport> {
+    if matmap_model::yolo::is_detector_checkpoint(checkpoint_dir) {
+        return crate::detector::export::export_detector(checkpoint_dir, onnx, batch, device);
+    }
     if batch == 0 {
         return Err(TrainError::Config("--batch must be at least 1".into()));
     }
@@ -273,7 +279,7 @@ pub fn find_onnxruntime(cache: &Path) -> Option<PathBuf> {
 
 /// The one ONNX Runtime environment of the process, from the library at `path` (the first
 /// library loaded stays loaded: ONNX Runtime cannot be unloaded).
-fn ort_env(path: &Path) -> Result<&'static ort::environment::Environment> {
+pub(crate) fn ort_env(path: &Path) -> Result<&'static ort::environment::Environment> {
     if !path.is_file() {
         return Err(TrainError::invalid(path, "ONNX Runtime library: no such file"));
     }
@@ -309,6 +315,15 @@ pub fn check_with_onnxruntime_library(
     batch: usize,
     device: &Device,
 ) -> Result<CheckReport> {
+    if matmap_model::yolo::is_detector_checkpoint(checkpoint_dir) {
+        return crate::detector::export::check_detector_with_onnxruntime_library(
+            lib,
+            checkpoint_dir,
+            onnx,
+            batch,
+            device,
+        );
+    }
     let env = ort_env(lib)?;
     let lib = lib.to_path_buf();
     let (model, meta, _) = load_checkpoint(checkpoint_dir, device)?;

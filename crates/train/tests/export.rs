@@ -67,3 +67,64 @@ fn single_modality_model_keeps_only_its_input_and_bad_paths_are_errors() {
     assert!(err.contains("missing"), "{err}");
     assert!(inspect_onnx(b"\x08\x01").unwrap_err().contains("no graph"));
 }
+
+/// A detector of tiny widths from the shipped tiny config, randomly initialised.
+fn detector_checkpoint(dir: &Path, input_size: usize, seed: u64) -> matmap_model::yolo::YoloConfig {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let mut config = matmap_model::yolo::YoloConfig::load(root.join("configs/model/yolo-tiny.toml")).unwrap();
+    config.input_size = input_size;
+    config.width_multiple = 0.0625;
+    config.classes.truncate(3);
+    let device = Device::flex();
+    device.seed(seed);
+    matmap_model::yolo::checkpoint::save(dir, &config.init(&device), &config, serde_json::json!({})).unwrap();
+    config
+}
+
+#[test]
+fn detector_exports_one_image_input_and_the_three_head_maps() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ckpt = tmp.path().join("det");
+    detector_checkpoint(&ckpt, 64, 5);
+    let onnx = tmp.path().join("det.onnx");
+    let report = export_checkpoint(&ckpt, &onnx, 2, &Device::flex()).unwrap();
+    assert_eq!(report.architecture, "yolov5");
+    let graph = inspect_onnx(&std::fs::read(&onnx).unwrap()).unwrap();
+    assert_eq!(graph, report.graph);
+    let inputs: Vec<_> = graph.inputs.iter().map(|v| v.shape.clone()).collect();
+    assert_eq!(inputs, vec![vec![2, 3, 64, 64]]);
+    let outputs: Vec<_> = graph.outputs.iter().map(|v| v.shape.clone()).collect();
+    // Strides 8, 16, 32; 3 anchors; 5 + 3 classes; anchor-major [N, A, 5 + C, H, W].
+    assert_eq!(outputs, vec![vec![2, 3, 8, 8, 8], vec![2, 3, 8, 4, 4], vec![2, 3, 8, 2, 2]]);
+    for op in ["Conv", "Sigmoid", "Mul", "MaxPool", "Resize", "Concat", "Reshape"] {
+        assert!(graph.ops.contains_key(op), "no {op} in {:?}", graph.ops);
+    }
+    let expected_values = 2 * 3 * 8 * (64 + 16 + 4);
+    assert_eq!(report.reference_logits.len(), expected_values);
+    assert!(report.reference_logits.iter().all(|v| v.is_finite()));
+
+    // With ONNX Runtime at hand (ORT_DYLIB_PATH, or the wheel scripts/check-onnx.sh unpacks),
+    // the exported graph must reproduce Burn's forward.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    if let Some(lib) = matmap_train::export::find_onnxruntime(&root.join(".cache/ort")) {
+        let check =
+            matmap_train::export::check_with_onnxruntime_library(&lib, &ckpt, &onnx, 2, &Device::flex())
+                .unwrap();
+        assert!(check.max_abs_diff <= 1e-4, "{check:?}");
+        let (lo, hi) =
+            report.reference_logits.iter().fold((f32::MAX, f32::MIN), |(l, h), &v| (l.min(v), h.max(v)));
+        eprintln!(
+            "onnxruntime {}: max abs diff {:e}, outputs in [{lo}, {hi}]",
+            lib.display(),
+            check.max_abs_diff
+        );
+        // The check compares values: another detector's weights behind the same graph fail it.
+        let other = tmp.path().join("other");
+        detector_checkpoint(&other, 64, 6);
+        let err =
+            matmap_train::export::check_with_onnxruntime_library(&lib, &other, &onnx, 2, &Device::flex())
+                .unwrap_err()
+                .to_string();
+        assert!(err.contains("differ"), "{err}");
+    }
+}

@@ -63,13 +63,20 @@ impl Detect {
     /// Raw predictions per scale, each `[N, A, H, W, 5 + C]` (YOLOv5's training-mode output:
     /// `view(N, A, 5 + C, H, W).permute(0, 1, 3, 4, 2)`).
     pub fn forward(&self, features: [Tensor<4>; 3]) -> Vec<Tensor<5>> {
+        self.forward_anchor_major(features).into_iter().map(|y| y.permute([0, 1, 3, 4, 2])).collect()
+    }
+
+    /// The same predictions before the permute, each `[N, A, 5 + C, H, W]` (YOLOv5's
+    /// `view(N, A, 5 + C, H, W)`): the layout of the ONNX export, whose exporter has no
+    /// Transpose lowering in burn-onnx 0.22.
+    pub fn forward_anchor_major(&self, features: [Tensor<4>; 3]) -> Vec<Tensor<5>> {
         features
             .into_iter()
             .zip(&self.m)
             .map(|(x, conv)| {
                 let y = conv.forward(x);
                 let [n, _, h, w] = y.dims();
-                y.reshape([n, self.num_anchors, self.num_outputs, h, w]).permute([0, 1, 3, 4, 2])
+                y.reshape([n, self.num_anchors, self.num_outputs, h, w])
             })
             .collect()
     }

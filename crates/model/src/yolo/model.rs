@@ -36,6 +36,13 @@ impl Yolo {
         let neck = self.neck.forward(self.backbone.forward(images));
         self.detect.forward([neck.n3, neck.n4, neck.n5])
     }
+
+    /// [`Yolo::forward`] before the head's final permute: each scale `[N, 3, 5 + C, S/stride,
+    /// S/stride]` ([`Detect::forward_anchor_major`]), the layout of the ONNX export.
+    pub fn forward_anchor_major(&self, images: Tensor<4>) -> Vec<Tensor<5>> {
+        let neck = self.neck.forward(self.backbone.forward(images));
+        self.detect.forward_anchor_major([neck.n3, neck.n4, neck.n5])
+    }
 }
 
 /// Counts float tensors, leaving out BatchNorm running statistics (recognised by field name
