@@ -49,6 +49,10 @@ pub struct TrainConfigFile {
     /// saved with the epoch checkpoints); a constant `optimizer.learning_rate` when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lr_schedule: Option<LrScheduleConfig>,
+    /// Stop before `epochs` when a validation metric stops improving
+    /// ([`crate::early_stopping`]); all `epochs` run when absent (the paper's protocol).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub early_stopping: Option<crate::early_stopping::EarlyStoppingConfig>,
 }
 
 /// How the learning rate decays from `optimizer.learning_rate` to `final_factor` times it.
@@ -223,6 +227,9 @@ impl TrainConfig {
             && !(0.0..=1.0).contains(&s.final_factor)
         {
             return bad(format!("lr_schedule.final_factor must be in [0, 1], got {}", s.final_factor));
+        }
+        if let Some(e) = &f.early_stopping {
+            e.validate().map_err(|m| TrainError::invalid(&self.path, m))?;
         }
         if f.checkpoints_kept == 0 {
             return bad("checkpoints_kept must be at least 1".into());

@@ -6,6 +6,7 @@ pub mod cv;
 pub mod data;
 pub mod detection_metrics;
 pub mod detector;
+pub mod early_stopping;
 pub mod error;
 pub mod evaluate;
 pub mod export;

@@ -54,7 +54,12 @@ pub struct TrainSummary {
     pub data_hash: String,
     pub train_samples: usize,
     pub valid_samples: usize,
+    /// Configured epochs.
     pub epochs: usize,
+    /// Epochs trained in total (fewer than `epochs` when early stopping ended the run).
+    pub epochs_completed: usize,
+    /// Whether `[early_stopping]` ended the run before `epochs`.
+    pub stopped_early: bool,
     /// The epoch this process started after (0 unless resumed).
     pub resumed_from: usize,
     pub train_seconds: f64,
@@ -153,6 +158,9 @@ pub fn train_on(
     if let Some(k) = resume_epoch {
         training = training.checkpoint(k);
     }
+    if let Some(e) = &config.file.early_stopping {
+        training = training.early_stopping(e.init());
+    }
     let t0 = Instant::now();
     let iterations = config.file.epochs * loaders.train_items.div_ceil(batch);
     let scheduler = crate::config::lr_scheduler(&config.file, iterations)
@@ -160,7 +168,10 @@ pub fn train_on(
     let result = training.launch(Learner::new(learner_model, optim, scheduler));
     let train_seconds = t0.elapsed().as_secs_f64();
     let model = result.model.model;
-    let epochs_run = config.file.epochs.saturating_sub(start_epoch);
+    // Every finished epoch is checkpointed before the early-stopping check, so the last
+    // checkpoint is the last epoch trained (all `epochs` without early stopping).
+    let epochs_completed = last_complete_epoch(&ckpt_dir).unwrap_or(config.file.epochs);
+    let epochs_run = epochs_completed.saturating_sub(start_epoch);
 
     // Per-class accuracy on the validation split: burn-train's metrics are overall only.
     let valid_loader = crate::data::eval_loader(ds, &split.validate, &config.crops, &device.clone())?;
@@ -168,11 +179,11 @@ pub fn train_on(
     let mut tb = TensorBoardLogger::new(opts.out.join(TENSORBOARD_DIR))?;
     for (i, class) in config.model.classes.iter().enumerate() {
         if let Some(acc) = confusion.class_accuracy(i) {
-            tb.scalar(&format!("valid/final/accuracy/{class}"), acc, config.file.epochs);
+            tb.scalar(&format!("valid/final/accuracy/{class}"), acc, epochs_completed);
         }
     }
-    tb.scalar("valid/final/accuracy", confusion.accuracy(), config.file.epochs);
-    tb.scalar("valid/final/macro_f1", confusion.macro_f1(), config.file.epochs);
+    tb.scalar("valid/final/accuracy", confusion.accuracy(), epochs_completed);
+    tb.scalar("valid/final/macro_f1", confusion.macro_f1(), epochs_completed);
     drop(tb);
 
     let hash = data_hash(ds, &split.train);
@@ -187,6 +198,7 @@ pub fn train_on(
         "train_samples": split.train.len(),
         "valid_samples": split.validate.len(),
         "epochs": config.file.epochs,
+        "epochs_completed": epochs_completed,
         "seed": config.file.seed,
         "valid_accuracy": confusion.accuracy(),
         "valid_macro_f1": confusion.macro_f1(),
@@ -201,6 +213,8 @@ pub fn train_on(
         train_samples: split.train.len(),
         valid_samples: split.validate.len(),
         epochs: config.file.epochs,
+        epochs_completed,
+        stopped_early: epochs_completed < config.file.epochs,
         resumed_from: start_epoch,
         train_seconds,
         images_per_second: (epochs_run * split.train.len()) as f64 / train_seconds.max(1e-9),
