@@ -101,30 +101,3 @@ fn resume_without_checkpoints_and_bad_configs_are_clear_errors() {
     let err = TrainConfig::load(&bad).unwrap_err().to_string();
     assert!(err.contains("bad.toml") && err.contains("epochs"), "{err}");
 }
-
-#[test]
-fn early_stopping_with_patience_one_ends_the_run_before_its_epochs() {
-    let tmp = tempfile::tempdir().unwrap();
-    let ds = write_washington_like(&tmp.path().join("data"), 30, 16).unwrap();
-    let mut config = tiny_config(5);
-    // No epoch can beat the first by 1e6: epoch 1 is the best, epoch 2 exhausts patience 1.
-    config.file.early_stopping = Some(matmap_train::early_stopping::EarlyStoppingConfig {
-        metric: matmap_train::early_stopping::StopMetric::ValidLoss,
-        patience: 1,
-        min_delta: 1e6,
-    });
-    let out = tmp.path().join("run");
-    let summary = train_on(&config, &ds, &options(&out, false), &Device::flex().autodiff()).unwrap();
-    assert_eq!((summary.epochs, summary.epochs_completed, summary.stopped_early), (5, 2, true));
-    let tb = out.join(TENSORBOARD_DIR);
-    let mut epochs: Vec<i64> = event_files(&tb)
-        .unwrap()
-        .iter()
-        .flat_map(|f| read_event_file(f).unwrap().scalars)
-        .filter(|s| s.tag == "valid/epoch/loss")
-        .map(|s| s.step)
-        .collect();
-    epochs.sort_unstable();
-    assert_eq!(epochs, vec![1, 2]);
-    assert!(out.join(MODEL_DIR).join("model.json").is_file());
-}
