@@ -22,6 +22,10 @@ pub struct TrainArgs {
     /// Continue from the last complete epoch in --out (optimiser, scheduler and data order too).
     #[arg(long)]
     pub resume: bool,
+    /// Data-parallel training on this many devices of --backend (CUDA/wgpu GPUs 0..N; on the
+    /// CPU backends N worker threads). Material classifier configs only.
+    #[arg(long, default_value_t = 1)]
+    pub devices: usize,
     /// Print the run summary as one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -29,20 +33,23 @@ pub struct TrainArgs {
 
 pub fn run(a: TrainArgs, backend: BackendKind) -> anyhow::Result<()> {
     if task_of(&a.config)?.as_deref() == Some(DETECTION_TASK) {
+        anyhow::ensure!(a.devices == 1, "--devices: the detector trains on one device");
         return run_detector(a, backend);
     }
+    anyhow::ensure!(a.devices >= 1, "--devices must be at least 1");
     let config = TrainConfig::load(&a.config)?;
     let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(&config.file.name));
     let opts =
         TrainOptions { data: a.data, out, resume: a.resume, split: None, label: config.file.name.clone() };
-    let summary = matmap_train::train(&config, &opts, &backend.autodiff_device()?)?;
+    let summary = matmap_train::train::train_devices(&config, &opts, &backend.autodiff_devices(a.devices)?)?;
     if a.json {
         return super::print_json(&summary);
     }
     println!(
-        "{}: {} epochs on {} samples ({} validation): validation accuracy {:.1} %, macro F1 {:.3}; {:.2} images/s",
+        "{}: {} epochs{} on {} samples ({} validation): validation accuracy {:.1} %, macro F1 {:.3}; {:.2} images/s",
         summary.name,
-        summary.epochs,
+        summary.epochs_completed,
+        if summary.stopped_early { " (early stop)" } else { "" },
         summary.train_samples,
         summary.valid_samples,
         100.0 * summary.valid_accuracy,

@@ -71,6 +71,27 @@ impl BackendKind {
     pub fn autodiff_device(self) -> Result<Device> {
         Ok(self.device()?.autodiff())
     }
+
+    /// `n` autodiff devices for data-parallel training (`matmap train --devices N`): CUDA
+    /// devices 0..n, or wgpu's discrete GPUs 0..n; the CPU backends have one device, which
+    /// burn-train then drives from `n` worker threads (each takes a slice of every batch).
+    pub fn autodiff_devices(self, n: usize) -> Result<Vec<Device>> {
+        if n <= 1 {
+            return Ok(vec![self.autodiff_device()?]);
+        }
+        match self {
+            #[cfg(feature = "cuda")]
+            BackendKind::Cuda => Ok((0..n).map(|i| Device::cuda(i).autodiff()).collect()),
+            #[cfg(feature = "wgpu")]
+            BackendKind::Wgpu => Ok((0..n)
+                .map(|i| Device::wgpu(burn::tensor::DeviceKind::DiscreteGpu(i)).autodiff())
+                .collect()),
+            _ => {
+                let device = self.autodiff_device()?;
+                Ok(vec![device; n])
+            }
+        }
+    }
 }
 
 impl fmt::Display for BackendKind {

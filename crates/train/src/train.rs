@@ -10,7 +10,7 @@ use burn::optim::decay::WeightDecayConfig;
 use burn::tensor::Device;
 use burn::train::checkpoint::KeepLastNCheckpoints;
 use burn::train::metric::{AccuracyMetric, LearningRateMetric, LossMetric};
-use burn::train::{Learner, SupervisedTraining};
+use burn::train::{ExecutionStrategy, Learner, MultiDeviceOptim, SupervisedTraining};
 use matmap_data::sample::{MaterialDataset, Split};
 use serde::Serialize;
 
@@ -75,13 +75,18 @@ pub struct TrainSummary {
 /// Runs (or resumes) one training and writes `out/model` (the checkpoint folder),
 /// `out/tensorboard`, `out/checkpoint` (epoch records) and `out/summary.json`.
 pub fn train(config: &TrainConfig, opts: &TrainOptions, device: &Device) -> Result<TrainSummary> {
+    train_devices(config, opts, std::slice::from_ref(device))
+}
+
+/// [`train`] data-parallel over `devices` ([`train_on_devices`]).
+pub fn train_devices(config: &TrainConfig, opts: &TrainOptions, devices: &[Device]) -> Result<TrainSummary> {
     let data_root = opts
         .data
         .clone()
         .or_else(|| config.file.data.path.clone())
         .ok_or_else(|| TrainError::invalid(&config.path, "no data: pass --data or set data.path"))?;
     let loaded = load_dataset(&data_root, &config.file.data)?;
-    train_on(config, &loaded.dataset, opts, device)
+    train_on_devices(config, &loaded.dataset, opts, devices)
 }
 
 /// [`train`] on an already loaded dataset (`ds.root` is recorded as the data folder).
@@ -91,6 +96,20 @@ pub fn train_on(
     opts: &TrainOptions,
     device: &Device,
 ) -> Result<TrainSummary> {
+    train_on_devices(config, ds, opts, std::slice::from_ref(device))
+}
+
+/// [`train_on`] data-parallel over `devices` (autodiff devices, the first one holding the model
+/// and the optimiser): burn-train's `ExecutionStrategy::MultiDevice` with
+/// `MultiDeviceOptim::OptimMainDevice`, which splits every batch across the devices and sums
+/// their gradients on the first. One device is the ordinary single-device loop.
+pub fn train_on_devices(
+    config: &TrainConfig,
+    ds: &MaterialDataset,
+    opts: &TrainOptions,
+    devices: &[Device],
+) -> Result<TrainSummary> {
+    let device = devices.first().ok_or_else(|| TrainError::Config("--devices must be at least 1".into()))?;
     let data_root = ds.root.clone();
     let ckpt_dir = opts.out.join(EPOCH_CHECKPOINTS);
     let resume_epoch = if opts.resume {
@@ -157,6 +176,11 @@ pub fn train_on(
         .num_epochs(config.file.epochs);
     if let Some(k) = resume_epoch {
         training = training.checkpoint(k);
+    }
+    if devices.len() > 1 {
+        training = training.with_training_strategy(
+            ExecutionStrategy::MultiDevice(devices.to_vec(), MultiDeviceOptim::OptimMainDevice).into(),
+        );
     }
     if let Some(e) = &config.file.early_stopping {
         training = training.early_stopping(e.init());

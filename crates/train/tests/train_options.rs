@@ -1,6 +1,8 @@
-//! `[early_stopping]` end to end: a tiny CAFN run whose patience runs out stops before its
-//! configured epochs. Its own test binary (process): training seeds Burn's device RNG, which
-//! a parallel run in the same process (train_resume.rs's determinism test) would disturb.
+//! Training options end to end on a tiny CAFN: `[early_stopping]` (a run whose patience runs out
+//! stops before its configured epochs) and data-parallel training over two devices (burn-train's
+//! multi-device strategy; two handles of the CPU device here, as CI has no second GPU). Its own
+//! test binary (process): training seeds Burn's device RNG, which a parallel run in the same
+//! process (train_resume.rs's determinism test) would disturb.
 
 use std::path::{Path, PathBuf};
 
@@ -76,4 +78,17 @@ fn early_stopping_config_section_parses_and_bad_values_name_the_file() {
         .unwrap();
     let err = TrainConfig::load(&bad).unwrap_err().to_string();
     assert!(err.contains("bad.toml") && err.contains("patience"), "{err}");
+}
+
+#[test]
+fn two_device_data_parallel_run_trains_and_writes_its_checkpoint() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = write_washington_like(&tmp.path().join("data"), 30, 16).unwrap();
+    let out = tmp.path().join("multi");
+    let devices = [Device::flex().autodiff(), Device::flex().autodiff()];
+    let summary =
+        matmap_train::train::train_on_devices(&tiny_config(1), &ds, &options(&out), &devices).unwrap();
+    assert_eq!(summary.epochs_completed, 1);
+    assert!(summary.valid_accuracy.is_finite());
+    assert!(out.join(MODEL_DIR).join("model.json").is_file());
 }
