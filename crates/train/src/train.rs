@@ -10,7 +10,7 @@ use burn::optim::decay::WeightDecayConfig;
 use burn::tensor::Device;
 use burn::train::checkpoint::KeepLastNCheckpoints;
 use burn::train::metric::{AccuracyMetric, LearningRateMetric, LossMetric};
-use burn::train::{Learner, SupervisedTraining};
+use burn::train::{ExecutionStrategy, Learner, MultiDeviceOptim, SupervisedTraining};
 use matmap_data::sample::{MaterialDataset, Split};
 use serde::Serialize;
 
@@ -54,7 +54,12 @@ pub struct TrainSummary {
     pub data_hash: String,
     pub train_samples: usize,
     pub valid_samples: usize,
+    /// Configured epochs.
     pub epochs: usize,
+    /// Epochs trained in total (fewer than `epochs` when early stopping ended the run).
+    pub epochs_completed: usize,
+    /// Whether `[early_stopping]` ended the run before `epochs`.
+    pub stopped_early: bool,
     /// The epoch this process started after (0 unless resumed).
     pub resumed_from: usize,
     pub train_seconds: f64,
@@ -70,13 +75,18 @@ pub struct TrainSummary {
 /// Runs (or resumes) one training and writes `out/model` (the checkpoint folder),
 /// `out/tensorboard`, `out/checkpoint` (epoch records) and `out/summary.json`.
 pub fn train(config: &TrainConfig, opts: &TrainOptions, device: &Device) -> Result<TrainSummary> {
+    train_devices(config, opts, std::slice::from_ref(device))
+}
+
+/// [`train`] data-parallel over `devices` ([`train_on_devices`]).
+pub fn train_devices(config: &TrainConfig, opts: &TrainOptions, devices: &[Device]) -> Result<TrainSummary> {
     let data_root = opts
         .data
         .clone()
         .or_else(|| config.file.data.path.clone())
         .ok_or_else(|| TrainError::invalid(&config.path, "no data: pass --data or set data.path"))?;
     let loaded = load_dataset(&data_root, &config.file.data)?;
-    train_on(config, &loaded.dataset, opts, device)
+    train_on_devices(config, &loaded.dataset, opts, devices)
 }
 
 /// [`train`] on an already loaded dataset (`ds.root` is recorded as the data folder).
@@ -86,6 +96,20 @@ pub fn train_on(
     opts: &TrainOptions,
     device: &Device,
 ) -> Result<TrainSummary> {
+    train_on_devices(config, ds, opts, std::slice::from_ref(device))
+}
+
+/// [`train_on`] data-parallel over `devices` (autodiff devices, the first one holding the model
+/// and the optimiser): burn-train's `ExecutionStrategy::MultiDevice` with
+/// `MultiDeviceOptim::OptimMainDevice`, which splits every batch across the devices and sums
+/// their gradients on the first. One device is the ordinary single-device loop.
+pub fn train_on_devices(
+    config: &TrainConfig,
+    ds: &MaterialDataset,
+    opts: &TrainOptions,
+    devices: &[Device],
+) -> Result<TrainSummary> {
+    let device = devices.first().ok_or_else(|| TrainError::Config("--devices must be at least 1".into()))?;
     let data_root = ds.root.clone();
     let ckpt_dir = opts.out.join(EPOCH_CHECKPOINTS);
     let resume_epoch = if opts.resume {
@@ -153,6 +177,14 @@ pub fn train_on(
     if let Some(k) = resume_epoch {
         training = training.checkpoint(k);
     }
+    if devices.len() > 1 {
+        training = training.with_training_strategy(
+            ExecutionStrategy::MultiDevice(devices.to_vec(), MultiDeviceOptim::OptimMainDevice).into(),
+        );
+    }
+    if let Some(e) = &config.file.early_stopping {
+        training = training.early_stopping(e.init());
+    }
     let t0 = Instant::now();
     let iterations = config.file.epochs * loaders.train_items.div_ceil(batch);
     let scheduler = crate::config::lr_scheduler(&config.file, iterations)
@@ -160,7 +192,10 @@ pub fn train_on(
     let result = training.launch(Learner::new(learner_model, optim, scheduler));
     let train_seconds = t0.elapsed().as_secs_f64();
     let model = result.model.model;
-    let epochs_run = config.file.epochs.saturating_sub(start_epoch);
+    // Every finished epoch is checkpointed before the early-stopping check, so the last
+    // checkpoint is the last epoch trained (all `epochs` without early stopping).
+    let epochs_completed = last_complete_epoch(&ckpt_dir).unwrap_or(config.file.epochs);
+    let epochs_run = epochs_completed.saturating_sub(start_epoch);
 
     // Per-class accuracy on the validation split: burn-train's metrics are overall only.
     let valid_loader = crate::data::eval_loader(ds, &split.validate, &config.crops, &device.clone())?;
@@ -168,11 +203,11 @@ pub fn train_on(
     let mut tb = TensorBoardLogger::new(opts.out.join(TENSORBOARD_DIR))?;
     for (i, class) in config.model.classes.iter().enumerate() {
         if let Some(acc) = confusion.class_accuracy(i) {
-            tb.scalar(&format!("valid/final/accuracy/{class}"), acc, config.file.epochs);
+            tb.scalar(&format!("valid/final/accuracy/{class}"), acc, epochs_completed);
         }
     }
-    tb.scalar("valid/final/accuracy", confusion.accuracy(), config.file.epochs);
-    tb.scalar("valid/final/macro_f1", confusion.macro_f1(), config.file.epochs);
+    tb.scalar("valid/final/accuracy", confusion.accuracy(), epochs_completed);
+    tb.scalar("valid/final/macro_f1", confusion.macro_f1(), epochs_completed);
     drop(tb);
 
     let hash = data_hash(ds, &split.train);
@@ -187,6 +222,7 @@ pub fn train_on(
         "train_samples": split.train.len(),
         "valid_samples": split.validate.len(),
         "epochs": config.file.epochs,
+        "epochs_completed": epochs_completed,
         "seed": config.file.seed,
         "valid_accuracy": confusion.accuracy(),
         "valid_macro_f1": confusion.macro_f1(),
@@ -201,6 +237,8 @@ pub fn train_on(
         train_samples: split.train.len(),
         valid_samples: split.validate.len(),
         epochs: config.file.epochs,
+        epochs_completed,
+        stopped_early: epochs_completed < config.file.epochs,
         resumed_from: start_epoch,
         train_seconds,
         images_per_second: (epochs_run * split.train.len()) as f64 / train_seconds.max(1e-9),
