@@ -1,13 +1,25 @@
 #!/usr/bin/env python3
 """PyTorch CPU reference for scripts/bench-models.sh: torchvision ResNets (and a two-branch
 ResNet-101 + 5 gates stand-in for the CAFN: same backbone cost, gates are <1% of FLOPs)
-forward and forward+backward images/s. One JSON line per model, same keys as bench_models."""
-import json, sys, time
+forward and forward+backward images/s. One JSON line per model, same keys as bench_models.
+
+Fair against burn flex: the same thread count (RAYON_NUM_THREADS, else all CPUs; torch's own default
+is the number of *physical* cores, which is 1 on a 2-vCPU VM), inference in eval() under no_grad
+(burn: a non-autodiff device, BatchNorm on running statistics), training step = forward + backward
+of the same loss with fresh gradients each step (burn's backward() returns new gradients; torch
+would otherwise accumulate into .grad), no optimiser step on either side.
+  bench_models_torch.py [size=224] [batch=2] [iters=3] [MODEL...]   MODEL: resnet18 resnet50 resnet101 cafn101"""
+import json, os, sys, time
 import torch, torchvision
+
+threads = int(os.environ.get("RAYON_NUM_THREADS") or os.cpu_count())
+torch.set_num_threads(threads)
+torch.set_num_interop_threads(1)
 
 size = int(sys.argv[1]) if len(sys.argv) > 1 else 224
 batch = int(sys.argv[2]) if len(sys.argv) > 2 else 2
 iters = int(sys.argv[3]) if len(sys.argv) > 3 else 3
+models = sys.argv[4:] or ["resnet18", "resnet50", "resnet101", "cafn101"]
 
 def bench(name, make, inputs):
     model = make()
@@ -15,7 +27,7 @@ def bench(name, make, inputs):
         with torch.no_grad():
             model.eval(); model(*inputs)
     def train():
-        model.train(); out = model(*inputs); (out ** 2).mean().backward()
+        model.train(); model.zero_grad(set_to_none=True); out = model(*inputs); (out ** 2).mean().backward()
     res = {}
     for key, fn in (("forward_img_s", fwd), ("train_img_s", train)):
         fn()
@@ -23,7 +35,7 @@ def bench(name, make, inputs):
         for _ in range(iters):
             fn()
         res[key] = round(batch / ((time.perf_counter() - t) / iters), 3)
-    print(json.dumps({"impl": f"torch-{torch.__version__}", "model": name, "size": size, "batch": batch, **res}), flush=True)
+    print(json.dumps({"impl": f"torch-{torch.__version__}", "model": name, "size": size, "batch": batch, "threads": torch.get_num_threads(), **res}), flush=True)
 
 class TwoBranch(torch.nn.Module):
     def __init__(self):
@@ -37,6 +49,8 @@ class TwoBranch(torch.nn.Module):
         return self.head(self.rgb(r) * self.depth(d))
 
 x = torch.randn(batch, 3, size, size)
-for depth in (18, 50, 101):
-    bench(f"resnet{depth}", getattr(torchvision.models, f"resnet{depth}"), (x,))
-bench("cafn101 (two dilated resnet101 branches)", TwoBranch, (x, torch.randn(batch, 1, size, size)))
+for name in models:
+    if name == "cafn101":
+        bench("cafn101", TwoBranch, (x, torch.randn(batch, 1, size, size)))
+    else:
+        bench(name, getattr(torchvision.models, name), (x,))
