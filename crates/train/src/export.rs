@@ -362,20 +362,25 @@ pub fn check_with_onnxruntime_library(
         ));
     }
     let max_abs_diff = got.iter().zip(&expected).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
-    let report = CheckReport {
-        onnx: onnx.to_path_buf(),
-        onnxruntime: lib,
-        batch,
-        max_abs_diff,
-        tolerance: CHECK_TOLERANCE,
-    };
+    check_report(onnx, &lib, batch, max_abs_diff)
+}
+
+/// The verdict of a `--check`: the report, or an error naming `onnx` when the largest difference
+/// is NaN or above [`CHECK_TOLERANCE`].
+pub(crate) fn check_report(onnx: &Path, lib: &Path, batch: usize, max_abs_diff: f32) -> Result<CheckReport> {
     if max_abs_diff.is_nan() || max_abs_diff > CHECK_TOLERANCE {
         return Err(TrainError::invalid(
             onnx,
             format!("ONNX Runtime and Burn differ: max abs diff {max_abs_diff:e} > {CHECK_TOLERANCE:e}"),
         ));
     }
-    Ok(report)
+    Ok(CheckReport {
+        onnx: onnx.to_path_buf(),
+        onnxruntime: lib.to_path_buf(),
+        batch,
+        max_abs_diff,
+        tolerance: CHECK_TOLERANCE,
+    })
 }
 
 #[cfg(test)]

@@ -8,7 +8,7 @@
 //! `Permute` (ONNX `Transpose`); a consumer applies `transpose(0, 1, 3, 4, 2)` itself. Values are
 //! logits: box decoding and NMS stay outside the graph. The check feeds the classifier's RGB check pattern
 //! ([`crate::export::check_inputs`]), compares every value of the three maps with Burn's forward,
-//! and fails above [`CHECK_TOLERANCE`]; `reference_logits` holds Burn's three maps flattened and
+//! and fails above [`CHECK_TOLERANCE`](crate::export::CHECK_TOLERANCE); `reference_logits` holds Burn's three maps flattened and
 //! concatenated in output order (anchor-major layout) so that `scripts/check-onnx.py` can repeat the check.
 
 use std::path::Path;
@@ -19,7 +19,7 @@ use matmap_model::yolo::checkpoint::{ARCHITECTURE, load};
 use matmap_model::yolo::{DetectorMeta, Yolo};
 
 use crate::error::{Result, TrainError};
-use crate::export::{CHECK_TOLERANCE, CheckReport, ExportReport, inspect_onnx, ort_env};
+use crate::export::{CheckReport, ExportReport, inspect_onnx, ort_env};
 
 /// The check images: `x[i] = (i·7919 mod 1000)/500 − 1` over the row-major flat index, the
 /// classifier's RGB pattern, so one Python oracle serves both kinds.
@@ -89,7 +89,7 @@ pub fn export_detector(
 }
 
 /// Runs the exported detector with the ONNX Runtime library `lib` and compares all three head
-/// maps with Burn's forward of the same checkpoint; fails above [`CHECK_TOLERANCE`].
+/// maps with Burn's forward of the same checkpoint; fails above [`CHECK_TOLERANCE`](crate::export::CHECK_TOLERANCE).
 pub fn check_detector_with_onnxruntime_library(
     lib: &Path,
     checkpoint_dir: &Path,
@@ -142,18 +142,5 @@ pub fn check_detector_with_onnxruntime_library(
         let diff = got.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
         max_abs_diff = if diff.is_nan() { f32::NAN } else { max_abs_diff.max(diff) };
     }
-    let report = CheckReport {
-        onnx: onnx.to_path_buf(),
-        onnxruntime: lib.to_path_buf(),
-        batch,
-        max_abs_diff,
-        tolerance: CHECK_TOLERANCE,
-    };
-    if max_abs_diff.is_nan() || max_abs_diff > CHECK_TOLERANCE {
-        return Err(TrainError::invalid(
-            onnx,
-            format!("ONNX Runtime and Burn differ: max abs diff {max_abs_diff:e} > {CHECK_TOLERANCE:e}"),
-        ));
-    }
-    Ok(report)
+    crate::export::check_report(onnx, lib, batch, max_abs_diff)
 }
