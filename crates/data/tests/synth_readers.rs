@@ -76,3 +76,58 @@ fn real_readers_load_every_synthetic_output() {
     assert_eq!(m.splits.len(), 5);
     assert_eq!(inspect(&minc_dir, None).unwrap().format, Some(DatasetFormat::Minc));
 }
+
+/// `washington.framing = "room"`: the crops are the YOLO frames' ground-truth boxes, cut out of
+/// the same frames, and the real Washington and MINC readers load them unchanged.
+#[test]
+fn room_framed_crops_are_the_yolo_frames_boxes() {
+    let mut cfg = SynthConfig::load(&workspace().join("configs/synth/small.toml")).unwrap();
+    cfg.washington.rooms = 1;
+    cfg.washington.framing = matmap_data::synth::config::Framing::Room;
+    cfg.washington.min_pixels = 40;
+    cfg.washington.margin_px = 0;
+    cfg.yolo.views_per_room = 4;
+    cfg.yolo.val_fraction = 0.0;
+    let dir = tempfile::tempdir().unwrap();
+    let opts = SynthOptions {
+        out: dir.path().to_path_buf(),
+        seed: 5,
+        trajectory: None,
+        sequence: false,
+        crops: true,
+        yolo: true,
+        bag: None,
+    };
+    let summary = synthesize(&cfg, &opts, &quiet).unwrap();
+    let crops = summary.crops.as_ref().unwrap();
+    assert!(crops.views >= 4, "four frames aimed at objects show some: {}", crops.views);
+
+    let wash_dir = dir.path().join("washington");
+    let map = MaterialMap::load(&wash_dir.join("materials.toml")).unwrap();
+    let w = washington::load(&wash_dir, &map, &WashingtonOptions::default()).unwrap();
+    assert_eq!(w.dataset.samples.len(), crops.views, "skipped: {:?}", w.dataset.skipped);
+    assert_eq!(w.dataset.skipped_total(), 0);
+    let (fw, fh) = (cfg.camera.width as f64, cfg.camera.height as f64);
+    for s in &w.dataset.samples {
+        let (cw, ch) = image::image_dimensions(&s.rgb).unwrap();
+        let [lx, ly] = s.loc.expect("loc.txt");
+        let want = [lx - 1, ly - 1, lx - 1 + cw, ly - 1 + ch];
+        let frame = s.frame.expect("frame number") - 1;
+        let labels =
+            std::fs::read_to_string(dir.path().join(format!("yolo/labels/train/room00_{frame:04}.txt")))
+                .unwrap();
+        let found = labels.lines().any(|l| {
+            let v: Vec<f64> = l.split_whitespace().skip(1).map(|x| x.parse().unwrap()).collect();
+            let b = [
+                (v[0] - v[2] / 2.0) * fw,
+                (v[1] - v[3] / 2.0) * fh,
+                (v[0] + v[2] / 2.0) * fw,
+                (v[1] + v[3] / 2.0) * fh,
+            ];
+            b.iter().zip(want).all(|(a, e)| (a - e as f64).abs() < 0.01)
+        });
+        assert!(found, "{}: crop {want:?} is no box of frame {frame}", s.rgb.display());
+    }
+    let minc_dir = dir.path().join("minc");
+    assert_eq!(inspect(&minc_dir, None).unwrap().format, Some(DatasetFormat::Minc));
+}

@@ -184,6 +184,27 @@ pub struct WashingtonConfig {
     pub min_pixels: usize,
     /// Margin (pixels) around the mask's bounding box.
     pub margin_px: u32,
+    /// Where the crop views come from: `turntable` (object-centred views at the Washington
+    /// camera, as the real dataset) or `room` (objects cut at their ground-truth boxes out of the
+    /// YOLO set's full frames at the sequence camera, as the mapper's detector boxes are).
+    #[serde(default)]
+    pub framing: Framing,
+    /// With `room` framing, every `room_view_step`-th YOLO frame gives crops (1 = all).
+    #[serde(default = "one")]
+    pub room_view_step: usize,
+}
+
+fn one() -> usize {
+    1
+}
+
+/// How the crop datasets frame their objects (`washington.framing`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Framing {
+    #[default]
+    Turntable,
+    Room,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -365,6 +386,9 @@ impl SynthConfig {
         let w = &self.washington;
         if w.elevations_deg.is_empty() || w.elevations_deg.len() > 3 {
             return bad("washington.elevations_deg: one to three elevations (videos 1, 2, 4)".into());
+        }
+        if w.room_view_step == 0 {
+            return bad("washington.room_view_step: at least 1".into());
         }
         let m = &self.minc;
         if m.patch == 0

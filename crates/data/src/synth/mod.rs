@@ -16,6 +16,7 @@ pub mod minc;
 pub mod noise;
 pub mod path;
 pub mod render;
+pub mod room_views;
 pub mod rosbag;
 pub mod scene;
 pub mod sequence;

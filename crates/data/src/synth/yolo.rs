@@ -1,15 +1,14 @@
 //! Detection dataset in the standard YOLO text layout: `images/{train,val}/<name>.png`,
 //! `labels/{train,val}/<name>.txt` with one `class cx cy w h` line per box (normalised to the
 //! image size), `classes.txt` (line index = class id, the config's class order) and `data.yaml`.
-//! Views are full frames of the crop rooms, taken from free camera positions looking at objects.
+//! Views are full frames of the crop rooms, taken from free camera positions looking at objects
+//! (`room_views.rs`).
 
 use std::fmt::Write as _;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use image::DynamicImage;
-use nalgebra::Isometry3;
-use rand::RngExt;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -17,12 +16,10 @@ use crate::error::Result;
 use crate::fsutil::write_atomic;
 use crate::image_io::write_png_nosync as write_png;
 use crate::synth::config::SynthConfig;
-use crate::synth::geometry::V3;
 use crate::synth::materials::TextureLibrary;
-use crate::synth::noise::measure;
-use crate::synth::render::render_with_projector;
+use crate::synth::room_views::{plan_room_views, render_room_view};
 use crate::synth::sequence::instance_boxes;
-use crate::synth::world::{camera_free, crop_room, pose_looking_at, stream};
+use crate::synth::world::crop_room;
 
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct YoloStats {
@@ -47,50 +44,16 @@ pub fn write_yolo(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<YoloStats> {
     let rooms: Vec<_> = (0..cfg.washington.rooms).map(|r| crop_room(cfg, lib, seed, r)).collect();
-    let mut tasks: Vec<(usize, usize, Isometry3<f64>, bool)> = Vec::new();
-    for (r, scene) in rooms.iter().enumerate() {
-        let mut rng = stream(seed, 7000 + r as u64);
-        if scene.objects.is_empty() {
-            continue;
-        }
-        for k in 0..cfg.yolo.views_per_room {
-            for _try in 0..30 {
-                let target = scene.objects[rng.random_range(0..scene.objects.len())].aabb.centre();
-                let a = rng.random::<f64>() * std::f64::consts::TAU;
-                let d = rng.random_range(1.2..3.0);
-                let h = rng.random_range(cfg.trajectory.height_m[0] * 0.6..=cfg.trajectory.height_m[1]);
-                let pos = V3::new(target.x + d * a.cos(), target.y + d * a.sin(), h);
-                if camera_free(scene, &pos, 0.2) {
-                    let val = rng.random::<f64>() < cfg.yolo.val_fraction;
-                    tasks.push((r, k, pose_looking_at(pos, target), val));
-                    break;
-                }
-            }
-        }
-    }
+    let tasks = plan_room_views(cfg, &rooms, seed);
     let class_index = |name: &str| cfg.classes.iter().position(|c| c.name == name).unwrap_or(0);
     let cam = cfg.camera;
     let done = AtomicUsize::new(0);
     let counts: Vec<(bool, usize)> = tasks
         .par_iter()
-        .map(|(r, k, pose, val)| {
+        .map(|view| {
+            let (r, k, val) = (&view.room, &view.index, &view.val);
             let scene = &rooms[*r];
-            let rendered = render_with_projector(
-                scene,
-                &cfg.render,
-                &cam,
-                pose,
-                [0, 0, cam.width, cam.height],
-                cfg.sensor.projector_baseline_m,
-            );
-            let m = measure(
-                &rendered,
-                scene,
-                &cfg.sensor,
-                &cam,
-                cfg.render.exposure,
-                seed ^ ((*r as u64) << 32 | *k as u64),
-            );
+            let (rendered, m) = render_room_view(cfg, scene, view, seed);
             let split = if *val { "val" } else { "train" };
             let name = format!("room{r:02}_{k:04}");
             write_png(&dir.join(format!("images/{split}/{name}.png")), &DynamicImage::ImageRgb8(m.rgb))?;
