@@ -10,7 +10,7 @@ use std::process::{Command, Output};
 use burn::tensor::Device;
 use image::{DynamicImage, ImageBuffer, Luma};
 use matmap_data::Material;
-use matmap_data::detections::read_detections;
+use matmap_data::detections::{read_detections, write_detections};
 use matmap_data::image_io::{read_depth16, read_rgb, write_png};
 use matmap_mapping::semantic::detect::fixture::TinyCheckpoints;
 
@@ -121,6 +121,43 @@ fn detect_writes_one_line_per_frame_that_predict_and_map_agree_with() {
         let obj = j["profile"]["obj"]["mean"].as_f64().unwrap();
         assert_eq!(obj > 0.0, name == "from_checkpoints", "{name}: {j}");
     }
+
+    // `--detections FILE --classifier DIR` keeps the file's boxes and takes the classifier's
+    // materials: the same boxes with their materials erased map to the same objects as the
+    // detect run's own file.
+    let mut erased = frames.clone();
+    for d in erased.iter_mut().flat_map(|f| f.detections.iter_mut()) {
+        d.material = Material::Rubber;
+        d.material_probs = None;
+    }
+    let erased_file = dir.path().join("erased.jsonl");
+    write_detections(&erased_file, &erased).unwrap();
+    let map_dir = dir.path().join("reclassified");
+    let o = matmap(&[
+        &"map",
+        &"--poses",
+        &"groundtruth",
+        &"--json",
+        &"--sequence",
+        &FIXTURE,
+        &"--detections",
+        &erased_file,
+        &"--classifier",
+        &cls,
+        &"--out",
+        &map_dir,
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(j["profile"]["mcn"]["mean"].as_f64().unwrap() > 0.0, "{j}");
+    let objects = |d: &Path| -> Vec<(String, String)> {
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("objects.json")).unwrap()).unwrap();
+        v.as_array().unwrap().iter().map(|o| (o["class"].to_string(), o["material"].to_string())).collect()
+    };
+    let reference = objects(&dir.path().join("from_file"));
+    assert!(!reference.is_empty());
+    assert_eq!(objects(&map_dir), reference);
 }
 
 #[test]

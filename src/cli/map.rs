@@ -6,6 +6,7 @@ use anyhow::{Context, bail};
 use clap::{ArgGroup, Args, ValueEnum};
 use matmap_data::detections::read_detections;
 use matmap_mapping::semantic::MappingConfig;
+use matmap_mapping::semantic::detect::{ClassifiedBoxes, MaterialClassifier};
 use matmap_mapping::semantic::pipeline::{
     DetectionProvider, FileDetections, GroundTruthPoses, PoseProvider, RunOptions, SlamPoses, run_mapping,
     write_map_folder,
@@ -30,8 +31,10 @@ pub struct MapArgs {
     /// reading --detections.
     #[arg(long, requires = "classifier")]
     pub detector: Option<PathBuf>,
-    /// Material classifier checkpoint folder (with --detector).
-    #[arg(long, requires = "detector")]
+    /// Material classifier checkpoint folder: with --detector the paper's pipeline; with
+    /// --detections it re-classifies the file's boxes (materials from the classifier, boxes from
+    /// the file).
+    #[arg(long)]
     pub classifier: Option<PathBuf>,
     /// Detector confidence threshold, overriding the checkpoint's (with --detector).
     #[arg(long, requires = "detector")]
@@ -96,10 +99,21 @@ pub fn run(a: MapArgs, backend: BackendKind) -> anyhow::Result<()> {
         (Some(file), None, None) => {
             Box::new(FileDetections::new(read_detections(file)?, config.keyframes.detection_time_tolerance))
         }
+        (Some(file), None, Some(cls)) => {
+            let boxes = Box::new(FileDetections::new(
+                read_detections(file)?,
+                config.keyframes.detection_time_tolerance,
+            ));
+            let device = backend.device()?;
+            let classifier = MaterialClassifier::open(cls, &device)?;
+            Box::new(ClassifiedBoxes::new(boxes, classifier, opened.source.camera(), &device))
+        }
         (None, Some(det), Some(cls)) => {
             Box::new(super::detect::open_checkpoints(det, cls, a.conf, opened.source.camera(), backend)?)
         }
-        _ => bail!("give either --detections FILE or both --detector DIR and --classifier DIR"),
+        _ => bail!(
+            "give --detections FILE (optionally with --classifier DIR) or both --detector DIR and --classifier DIR"
+        ),
     };
     let state_path = a.out.join("map.state");
     let resume = if a.resume {

@@ -76,6 +76,9 @@ pub enum DetectionSource {
     Checkpoints,
     /// The synthetic ground-truth boxes and materials (`detections.jsonl`): a reference.
     GroundTruth,
+    /// The ground-truth boxes with the trained classifier's materials: the classifier without
+    /// the detector's errors.
+    GroundTruthBoxes,
 }
 
 #[derive(Debug, Clone, Deserialize)]

@@ -12,7 +12,9 @@ use matmap_data::tum::{TumOptions, TumSequence};
 use matmap_mapping::eval::map_folder::{MapEvalOptions, evaluate_map_folder};
 use matmap_mapping::eval::{AteOptions, DeltaUnit, RpeOptions, ate, rpe};
 use matmap_mapping::semantic::MappingConfig;
-use matmap_mapping::semantic::detect::{CheckpointDetections, DetectorOptions};
+use matmap_mapping::semantic::detect::{
+    CheckpointDetections, ClassifiedBoxes, DetectorOptions, MaterialClassifier,
+};
 use matmap_mapping::semantic::pipeline::{
     DetectionProvider, FileDetections, GroundTruthPoses, PoseProvider, RunOptions, SlamPoses, run_mapping,
     write_map_folder,
@@ -211,6 +213,18 @@ pub fn maps(config: &DemoConfig, runner: &Runner, dir: &Path) -> anyhow::Result<
                 read_detections(&sequence.join("detections.jsonl"))?,
                 mapping.keyframes.detection_time_tolerance,
             )),
+            DetectionSource::GroundTruthBoxes => {
+                let device = runner.backend.device()?;
+                Box::new(ClassifiedBoxes::new(
+                    Box::new(FileDetections::new(
+                        read_detections(&sequence.join("detections.jsonl"))?,
+                        mapping.keyframes.detection_time_tolerance,
+                    )),
+                    MaterialClassifier::open(&runner.out.join(CLASSIFIER), &device)?,
+                    camera,
+                    &device,
+                ))
+            }
             DetectionSource::Checkpoints => Box::new(CheckpointDetections::open(
                 &runner.out.join(DETECTOR),
                 &runner.out.join(CLASSIFIER),

@@ -9,6 +9,7 @@
 mod classifier;
 mod detector;
 pub mod fixture;
+mod reclassify;
 #[cfg(test)]
 mod tests;
 
@@ -23,6 +24,7 @@ use rayon::prelude::*;
 
 pub use classifier::{MaterialClassifier, MaterialDecision};
 pub use detector::{DetectorOptions, ObjectDetector};
+pub use reclassify::ClassifiedBoxes;
 
 use super::pipeline::{DetectionProvider, FrameResult};
 use super::profile::{KeyframeTimes, Profile};
