@@ -17,23 +17,57 @@ pub fn hamming(a: &Descriptor, b: &Descriptor) -> u32 {
         + (a[3] ^ b[3]).count_ones()
 }
 
+/// Nearest integer, half-way cases away from zero: `f32::round` for the small coordinates of the
+/// pattern, without its libm call. `x − trunc(x)` is exact for |x| < 2²³.
+#[inline]
+fn round_half_away(x: f32) -> i32 {
+    let i = x as i32;
+    let f = x - i as f32;
+    // Branch-free and without overflow checks, so the pattern loop vectorises.
+    i.wrapping_add(i32::from(f >= 0.5)).wrapping_sub(i32::from(f <= -0.5))
+}
+
+/// The test points of the pattern as floats, `[x1, y1, x2, y2]` per test, for the rotation.
+struct PatternF32 {
+    x: [f32; 512],
+    y: [f32; 512],
+}
+
+const PATTERN_F32: PatternF32 = {
+    let mut p = PatternF32 { x: [0.0; 512], y: [0.0; 512] };
+    let mut i = 0;
+    while i < 256 {
+        let t = BIT_PATTERN_31[i];
+        p.x[2 * i] = t[0] as f32;
+        p.y[2 * i] = t[1] as f32;
+        p.x[2 * i + 1] = t[2] as f32;
+        p.y[2 * i + 1] = t[3] as f32;
+        i += 1;
+    }
+    p
+};
+
 /// The steered BRIEF descriptor at (x, y) of the blurred level image, orientation `angle_deg`.
 /// Rotated test points are rounded to the nearest pixel; they lie within 19 pixels of (x, y),
 /// which the level's border covers.
 pub fn compute(blurred: &GrayImage, x: isize, y: isize, angle_deg: f32) -> Descriptor {
     let (s, c) = angle_deg.to_radians().sin_cos();
-    let centre = blurred.index(x, y) as isize;
-    let stride = blurred.stride as isize;
-    let at = |px: i8, py: i8| {
-        let (px, py) = (px as f32, py as f32);
-        let u = (px * c - py * s).round() as isize;
-        let v = (px * s + py * c).round() as isize;
-        blurred.data[(centre + v * stride + u) as usize]
-    };
+    let centre = blurred.index(x, y);
+    let stride = blurred.stride as i32;
+    // All 512 rotated offsets first (a loop the compiler vectorises), then the 256 tests.
+    let (px, py) = (&PATTERN_F32.x, &PATTERN_F32.y);
+    let mut offsets = [0i32; 512];
+    for k in 0..512 {
+        let u = round_half_away(px[k] * c - py[k] * s);
+        let v = round_half_away(px[k] * s + py[k] * c);
+        offsets[k] = v.wrapping_mul(stride).wrapping_add(u);
+    }
+    let at = |k: usize| blurred.data[centre.wrapping_add_signed(offsets[k] as isize)];
     let mut d = [0u64; 4];
-    for (i, t) in BIT_PATTERN_31.iter().enumerate() {
-        if at(t[0], t[1]) < at(t[2], t[3]) {
-            d[i / 64] |= 1u64 << (i % 64);
+    for (w, word) in d.iter_mut().enumerate() {
+        for b in 0..64 {
+            let i = w * 64 + b;
+            *word |= u64::from(at(2 * i) < at(2 * i + 1)) << b;
         }
     }
     d
@@ -42,6 +76,17 @@ pub fn compute(blurred: &GrayImage, x: isize, y: isize, angle_deg: f32) -> Descr
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rounding_matches_f32_round() {
+        let mut x = -20.0f32;
+        while x <= 20.0 {
+            for v in [x, x.next_up(), x.next_down(), x + 0.5, (x + 0.5).next_down(), (x + 0.5).next_up()] {
+                assert_eq!(round_half_away(v), v.round() as i32, "{v}");
+            }
+            x += 0.25;
+        }
+    }
 
     #[test]
     fn hamming_counts_bits() {

@@ -206,10 +206,13 @@ impl OrbExtractor {
                 let cx1 = (cx + cell).min(in_x1);
                 for th in [self.config.ini_th_fast, self.config.min_th_fast] {
                     let before = cands.len();
+                    // Scores of 0 are never corners, whatever the threshold.
+                    let th = th.max(1);
                     for y in cy..cy1 {
-                        for x in cx..cx1 {
-                            let s = scores[y * w + x];
-                            if s >= th && s > 0 && is_max(x, y) {
+                        let row = &scores[y * w + cx..y * w + cx1];
+                        for (dx, &s) in row.iter().enumerate() {
+                            let x = cx + dx;
+                            if s >= th && is_max(x, y) {
                                 cands.push(Candidate {
                                     x: (x + x0) as f32,
                                     y: (y + y0) as f32,

@@ -136,31 +136,37 @@ impl GrayImage {
                 .with_border(self.border);
         }
         // Horizontal pass over the interior rows plus r rows above and below (read from the border,
-        // which already is reflect-101), then the vertical pass.
+        // which already is reflect-101), then the vertical pass. Both run tap by tap over whole
+        // rows so the compiler vectorises them; every output still sums its taps in kernel
+        // order from 0.0, so the result is bit-identical to a per-pixel loop.
         let rows = h + 2 * r;
         let mut tmp = vec![0f32; w * rows];
+        let mut src = vec![0f32; w + 2 * r];
         for yy in 0..rows {
             let y = yy as isize - r as isize;
             let start = self.index(-(r as isize), y);
-            let src = &self.data[start..start + w + 2 * r];
+            for (d, &v) in src.iter_mut().zip(&self.data[start..start + w + 2 * r]) {
+                *d = v as f32;
+            }
             let dst = &mut tmp[yy * w..(yy + 1) * w];
-            for (x, d) in dst.iter_mut().enumerate() {
-                let mut acc = 0.0;
-                for (j, kv) in k.iter().enumerate() {
-                    acc += kv * src[x + j] as f32;
+            dst.fill(0.0);
+            for (j, &kv) in k.iter().enumerate() {
+                for (d, &v) in dst.iter_mut().zip(&src[j..j + w]) {
+                    *d += kv * v;
                 }
-                *d = acc;
             }
         }
         let mut px = vec![0u8; w * h];
+        let mut acc = vec![0f32; w];
         for y in 0..h {
-            let out = &mut px[y * w..(y + 1) * w];
-            for (x, o) in out.iter_mut().enumerate() {
-                let mut acc = 0.0;
-                for (j, kv) in k.iter().enumerate() {
-                    acc += kv * tmp[(y + j) * w + x];
+            acc.fill(0.0);
+            for (j, &kv) in k.iter().enumerate() {
+                for (a, &v) in acc.iter_mut().zip(&tmp[(y + j) * w..(y + j + 1) * w]) {
+                    *a += kv * v;
                 }
-                *o = (acc + 0.5).clamp(0.0, 255.0) as u8;
+            }
+            for (o, &a) in px[y * w..(y + 1) * w].iter_mut().zip(&acc) {
+                *o = (a + 0.5).clamp(0.0, 255.0) as u8;
             }
         }
         GrayImage::from_pixels(w, h, &px, self.border)

@@ -20,19 +20,26 @@ pub fn u_max() -> [isize; HALF_PATCH + 1] {
 /// Orientation θ in degrees, `[0, 360)`, of the patch centred at (x, y) (level coordinates).
 /// The image needs `HALF_PATCH` pixels of image or border around (x, y).
 pub fn ic_angle(img: &GrayImage, x: isize, y: isize, u_max: &[isize; HALF_PATCH + 1]) -> f32 {
+    // Rows v and −v together, as row slices: the sums are integers, so the order is free.
+    let centre = img.index(x, y);
+    let stride = img.stride;
+    let mut m10: i64 = {
+        let r = u_max[0];
+        let row = &img.data[centre - r as usize..=centre + r as usize];
+        (-r..=r).zip(row).map(|(u, &p)| u as i64 * p as i64).sum()
+    };
     let mut m01 = 0i64;
-    let mut m10 = 0i64;
-    for (v, &um) in u_max.iter().enumerate() {
-        let v = v as isize;
-        for u in -um..=um {
-            let up = img.at(x + u, y + v) as i64;
-            m10 += u as i64 * up;
-            if v != 0 {
-                let dn = img.at(x + u, y - v) as i64;
-                m10 += u as i64 * dn;
-                m01 += v as i64 * (up - dn);
-            }
+    for (v, &um) in u_max.iter().enumerate().skip(1) {
+        let um_u = um as usize;
+        let up = &img.data[centre + v * stride - um_u..=centre + v * stride + um_u];
+        let dn = &img.data[centre - v * stride - um_u..=centre - v * stride + um_u];
+        let (mut sum_u, mut diff) = (0i32, 0i32);
+        for ((u, &a), &b) in (-um..=um).zip(up).zip(dn) {
+            sum_u += u as i32 * (a as i32 + b as i32);
+            diff += a as i32 - b as i32;
         }
+        m10 += sum_u as i64;
+        m01 += v as i64 * diff as i64;
     }
     let a = (m01 as f32).atan2(m10 as f32).to_degrees();
     if a < 0.0 { a + 360.0 } else { a }
