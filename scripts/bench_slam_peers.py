@@ -115,12 +115,16 @@ def run_orb(seq, max_frames):
     images = [cv2.imread(p, cv2.IMREAD_COLOR) for _, p, _ in fr]
     n_kp = 0
     t0 = time.perf_counter()
+    c0 = time.process_time()
     for img in images:
         gray = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
         kps, _ = orb.detectAndCompute(gray, None)
         n_kp += len(kps)
     ms = (time.perf_counter() - t0) * 1e3 / max(1, len(images))
-    print(json.dumps({"frames": len(images), "ms_per_frame": ms, "mean_keypoints": n_kp / max(1, len(images)),
+    # CPU time of the process as well: on a shared box wall time measures the other jobs too.
+    cpu_ms = (time.process_time() - c0) * 1e3 / max(1, len(images))
+    print(json.dumps({"frames": len(images), "ms_per_frame": ms, "cpu_ms_per_frame": cpu_ms,
+                      "mean_keypoints": n_kp / max(1, len(images)),
                       "threads": 1, "opencv": cv2.__version__}))
 
 

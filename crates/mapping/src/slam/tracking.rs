@@ -111,6 +111,9 @@ pub struct Tracker {
     /// The last frame's pose relative to its reference keyframe, so the motion model starts from
     /// where bundle adjustment moved that keyframe (ORB-SLAM's `UpdateLastFrame`).
     last_relative: Option<(KeyFrameId, Isometry3<f64>)>,
+    /// Wall milliseconds spent so far in local mapping and loop closing (which run in this
+    /// thread), so benchmarks can split a frame's time into ORB, tracking and mapping.
+    pub mapping_ms: f64,
 }
 
 impl Tracker {
@@ -140,6 +143,7 @@ impl Tracker {
             local_kfs: Vec::new(),
             local_points: Vec::new(),
             last_relative: None,
+            mapping_ms: 0.0,
         }
     }
 
@@ -563,11 +567,13 @@ impl Tracker {
         if self.reference_kf.is_none() {
             self.reference_kf = Some(kf);
         }
+        let t0 = std::time::Instant::now();
         let report = self.mapper.process(&mut self.map, kf, &new_points, &self.mapping_cfg, close);
         self.reference_kf = Some(kf);
         self.last_kf_frame = frame.id;
         self.database.add(kf, &self.map.keyframes[kf].bow);
         let closure = self.loop_closer.process(&mut self.map, &self.database, kf, &self.loop_cfg);
+        self.mapping_ms += t0.elapsed().as_secs_f64() * 1e3;
         (kf, report, closure)
     }
 }
