@@ -174,26 +174,9 @@ impl OrbExtractor {
         }
         let (w, h) = (x1 - x0, y1 - y0);
         let scores = fast::score_map(img, x0, y0, x1, y1, self.config.min_th_fast);
-        let is_max = |x: usize, y: usize| {
-            let s = scores[y * w + x];
-            for dy in -1isize..=1 {
-                for dx in -1isize..=1 {
-                    if dx == 0 && dy == 0 {
-                        continue;
-                    }
-                    let (nx, ny) = (x as isize + dx, y as isize + dy);
-                    if nx >= 0
-                        && ny >= 0
-                        && (nx as usize) < w
-                        && (ny as usize) < h
-                        && scores[ny as usize * w + nx as usize] >= s
-                    {
-                        return false;
-                    }
-                }
-            }
-            true
-        };
+        // 3×3 non-maximum suppression once for the whole level: only strict local maxima keep
+        // their score.
+        let scores = fast::local_maxima(&scores, w, h);
         // FAST needs 3 pixels around the corner: keep corners inside the area shrunk by 3.
         let cell = self.config.cell_size.max(8);
         let mut cands = Vec::new();
@@ -212,7 +195,7 @@ impl OrbExtractor {
                         let row = &scores[y * w + cx..y * w + cx1];
                         for (dx, &s) in row.iter().enumerate() {
                             let x = cx + dx;
-                            if s >= th && is_max(x, y) {
+                            if s >= th {
                                 cands.push(Candidate {
                                     x: (x + x0) as f32,
                                     y: (y + y0) as f32,

@@ -235,6 +235,30 @@ fn score_lanes(data: &[u8], start: usize, offsets: &[isize; 16], min_threshold: 
     }
 }
 
+/// `scores` (a `w × h` map) with every pixel that is not a strict maximum of its 3×3
+/// neighbourhood set to 0; the one-pixel frame of the map, which lacks neighbours, is 0 too.
+pub fn local_maxima(scores: &[u8], w: usize, h: usize) -> Vec<u8> {
+    let mut out = vec![0u8; w * h];
+    if w < 3 || h < 3 {
+        return out;
+    }
+    for y in 1..h - 1 {
+        let (a, b, c) =
+            (&scores[(y - 1) * w..y * w], &scores[y * w..(y + 1) * w], &scores[(y + 1) * w..(y + 2) * w]);
+        let o = &mut out[y * w + 1..(y + 1) * w - 1];
+        // Shifted row slices instead of indices, so the loop has no bounds checks and vectorises.
+        let n = w - 2;
+        let (a0, a1, a2) = (&a[..n], &a[1..n + 1], &a[2..]);
+        let (b0, b1, b2) = (&b[..n], &b[1..n + 1], &b[2..]);
+        let (c0, c1, c2) = (&c[..n], &c[1..n + 1], &c[2..]);
+        for i in 0..n {
+            let m = a0[i].max(a1[i]).max(a2[i]).max(b0[i]).max(b2[i]).max(c0[i]).max(c1[i]).max(c2[i]);
+            o[i] = if b1[i] > m { b1[i] } else { 0 };
+        }
+    }
+    out
+}
+
 /// `pass[i] = 1` where pixel `row + i` passes the compass test at `t`, else 0.
 fn compass_pass(data: &[u8], row: usize, stride: usize, t: u8, pass: &mut [u8]) {
     let w = pass.len();
@@ -330,6 +354,20 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn local_maxima_keeps_strict_peaks_only() {
+        #[rustfmt::skip]
+        let s = [
+            0, 0, 0, 0, 0,
+            0, 5, 0, 7, 0,
+            0, 0, 0, 7, 0,
+            0, 3, 0, 0, 9,
+        ];
+        let m = local_maxima(&s, 5, 4);
+        // 5 is a strict peak; the two 7s tie, so neither is kept; the frame is always 0.
+        assert_eq!(m, vec![0, 0, 0, 0, 0, 0, 5, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]);
     }
 
     #[test]

@@ -148,9 +148,12 @@ impl GrayImage {
             for (d, &v) in src.iter_mut().zip(&self.data[start..start + w + 2 * r]) {
                 *d = v as f32;
             }
+            // The first tap initialises the sum: `0.0 + k₀v` is `k₀v` exactly (v ≥ 0).
             let dst = &mut tmp[yy * w..(yy + 1) * w];
-            dst.fill(0.0);
-            for (j, &kv) in k.iter().enumerate() {
+            for (d, &v) in dst.iter_mut().zip(&src[..w]) {
+                *d = k[0] * v;
+            }
+            for (j, &kv) in k.iter().enumerate().skip(1) {
                 for (d, &v) in dst.iter_mut().zip(&src[j..j + w]) {
                     *d += kv * v;
                 }
@@ -159,8 +162,10 @@ impl GrayImage {
         let mut px = vec![0u8; w * h];
         let mut acc = vec![0f32; w];
         for y in 0..h {
-            acc.fill(0.0);
-            for (j, &kv) in k.iter().enumerate() {
+            for (a, &v) in acc.iter_mut().zip(&tmp[y * w..(y + 1) * w]) {
+                *a = k[0] * v;
+            }
+            for (j, &kv) in k.iter().enumerate().skip(1) {
                 for (a, &v) in acc.iter_mut().zip(&tmp[(y + j) * w..(y + j + 1) * w]) {
                     *a += kv * v;
                 }
