@@ -6,7 +6,9 @@
 #   - Open3D RGB-D odometry (frame to frame, chained; scripts/bench_slam_peers.py), same metrics;
 #   - ORB extraction ms/frame: OpenCV ORB (1000 features, 8 levels, 1.2, one thread) against
 #     ours (the `ORB` figure of the `matmap slam` summary: grey conversion, pyramid, FAST,
-#     quadtree, orientation, descriptors, depth lookup).
+#     quadtree, orientation, descriptors, depth lookup); OpenCV's CPU ms/frame is given too, as on a
+#     shared box wall time also measures the other jobs (crates/mapping/examples/bench_slam.rs
+#     gives ours in CPU time on the synthetic room).
 # Prints one markdown table (docs/slam.md keeps the recorded one).
 #
 # Usage: scripts/bench-slam.sh SEQ_DIR [SEQ_DIR...]
@@ -81,7 +83,7 @@ import json, sys
 o, c = json.loads(sys.argv[1]), json.loads(sys.argv[2])
 name, ate, rpet, rper = sys.argv[3:]
 print(f"| {name} | Open3D {o['open3d']} RGB-D odometry | {o['frames'] - o['failed']}/{o['frames']} | – | {ate} | {rpet} | {rper} | {o['ms_per_frame']:.1f} | – |")
-print(f"| {name} | OpenCV {c['opencv']} ORB (1 thread) | – | – | – | – | – | – | {c['ms_per_frame']:.1f} |")
+print(f"| {name} | OpenCV {c['opencv']} ORB (1 thread; CPU {c['cpu_ms_per_frame']:.1f}) | – | – | – | – | – | – | {c['ms_per_frame']:.1f} |")
 PY
     fi
 done
