@@ -16,6 +16,7 @@ fn small_config() -> SlamConfig {
     c.orb.n_levels = 5;
     c.tracking.min_init_points = 150;
     c.tracking.min_new_points = 50;
+    c.local_mapping.threaded = false;
     c
 }
 

@@ -56,10 +56,16 @@ pub struct SequenceConfig {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrajectoryConfig {
-    /// `handheld` (orbit with hand jitter and roll) or `robot` (planar, fixed height, no roll).
+    /// `handheld` (orbit with hand jitter and roll), `robot` (planar, fixed height, no roll) or
+    /// `loop` (hand-held, turning `revolutions` times about the table over the sequence, so the
+    /// camera comes back to the views it started with: a place for loop closing to recognise).
     pub kind: String,
-    /// Mean camera speed along the path (fr2_desk: about 0.2 m/s).
+    /// Mean camera speed along the path (fr2_desk: about 0.2 m/s); `loop` takes its speed from
+    /// `revolutions` instead.
     pub speed_mps: f64,
+    /// Full turns about the table over the whole sequence (`loop` only; > 1 to revisit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub revolutions: Option<f64>,
     /// Camera height range above the floor (m).
     pub height_m: [f64; 2],
     /// Orbit radius range around the focus table (m).
@@ -305,8 +311,15 @@ impl SynthConfig {
                 s.duration_s, s.fps
             ));
         }
-        if !matches!(self.trajectory.kind.as_str(), "handheld" | "robot") {
-            return bad(format!("trajectory.kind `{}` is not handheld or robot", self.trajectory.kind));
+        let tr = &self.trajectory;
+        if !matches!(tr.kind.as_str(), "handheld" | "robot" | "loop") {
+            return bad(format!("trajectory.kind `{}` is not handheld, robot or loop", tr.kind));
+        }
+        match (tr.kind.as_str(), tr.revolutions) {
+            ("loop", Some(n)) if n.is_finite() && n > 0.0 => {}
+            ("loop", _) => return bad("trajectory.kind `loop` needs revolutions > 0".into()),
+            (_, Some(_)) => return bad("trajectory.revolutions is only for kind `loop`".into()),
+            _ => {}
         }
         let r = &self.room;
         for (name, v) in [("size_x", r.size_x), ("size_y", r.size_y), ("height", r.height)] {
@@ -392,4 +405,25 @@ pub(crate) fn small_for_tests() -> SynthConfig {
         &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/synth/small.toml"),
     )
     .expect("configs/synth/small.toml loads")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loop_configs_load_and_revolutions_belong_to_loops() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/synth");
+        for name in ["loop.toml", "loop-160x120.toml"] {
+            let c = SynthConfig::load(&root.join(name)).unwrap();
+            assert_eq!((c.trajectory.kind.as_str(), c.trajectory.revolutions), ("loop", Some(1.3)), "{name}");
+        }
+        let text = std::fs::read_to_string(root.join("default.toml")).unwrap();
+        let no_turns = text.replace("kind = \"handheld\"", "kind = \"loop\"");
+        let e = SynthConfig::from_toml_str(&no_turns, Path::new("x.toml")).unwrap_err().to_string();
+        assert!(e.contains("revolutions"), "{e}");
+        let stray = text.replace("kind = \"handheld\"", "kind = \"handheld\"\nrevolutions = 2.0");
+        let e = SynthConfig::from_toml_str(&stray, Path::new("x.toml")).unwrap_err().to_string();
+        assert!(e.contains("only for kind `loop`"), "{e}");
+    }
 }

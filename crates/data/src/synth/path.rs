@@ -59,7 +59,9 @@ pub fn interpolate(traj: &[StampedPose], times: &[f64]) -> Vec<StampedPose> {
 
 /// A generated path orbiting the focus point `focus` (the desk top centre) inside a room of
 /// extent `room` (x, y). Hand-held: radius and height breathe, jitter of a few sinusoids and a
-/// little roll; robot: planar at the lowest configured height, no roll.
+/// little roll; robot: planar at the lowest configured height, no roll; loop: hand-held, with the
+/// angular rate set so the orbit makes `revolutions` turns between the first and last frame
+/// (the random draws are the hand-held ones, so only the rate differs).
 pub fn generate(
     cfg: &TrajectoryConfig,
     times: &[f64],
@@ -78,7 +80,12 @@ pub fn generate(
     };
     let theta0 = rng.random::<f64>() * TAU;
     let dir = if rng.random::<bool>() { 1.0 } else { -1.0 };
-    let omega = dir * cfg.speed_mps / r0;
+    let t0 = times.first().copied().unwrap_or(0.0);
+    let span = times.last().map_or(0.0, |&t| t - t0);
+    let omega = match cfg.revolutions {
+        Some(n) if cfg.kind == "loop" && span > 0.0 => dir * n * TAU / span,
+        _ => dir * cfg.speed_mps / r0,
+    };
     let mut phase = || rng.random::<f64>() * TAU;
     let (p1, p2, p3, p4, p5) = (phase(), phase(), phase(), phase(), phase());
     let jit_scale = if robot { 0.2 } else { 1.0 };
@@ -92,7 +99,6 @@ pub fn generate(
             )
         })
         .collect();
-    let t0 = times.first().copied().unwrap_or(0.0);
     let up = V3::z();
     times
         .iter()
@@ -234,6 +240,56 @@ mod tests {
         assert!((z - (V3::new(2.0, 0.0, -0.75)).normalize()).norm() < 1e-12);
         let y = q * V3::y();
         assert!(y.z < 0.0, "image y must point down: {y}");
+    }
+
+    fn trajectory(kind: &str, revolutions: Option<f64>) -> TrajectoryConfig {
+        TrajectoryConfig {
+            kind: kind.into(),
+            speed_mps: 0.2,
+            revolutions,
+            height_m: [1.25, 1.6],
+            radius_m: [1.3, 1.9],
+            jitter_m: 0.012,
+            jitter_hz: [0.4, 2.0],
+            roll_deg: 2.0,
+            look_wander_m: 0.25,
+        }
+    }
+
+    /// Unwrapped angle swept about the focus by the camera centre.
+    fn swept(poses: &[StampedPose], focus: &V3) -> f64 {
+        let angle = |p: &StampedPose| {
+            let d = p.pose.translation.vector - focus;
+            d.y.atan2(d.x)
+        };
+        let mut total = 0.0;
+        for w in poses.windows(2) {
+            let mut d = angle(&w[1]) - angle(&w[0]);
+            d -= std::f64::consts::TAU * (d / std::f64::consts::TAU).round();
+            total += d;
+        }
+        total
+    }
+
+    #[test]
+    fn loop_path_turns_the_configured_revolutions_and_handheld_keeps_its_speed() {
+        use rand::SeedableRng;
+        let times = frame_times(0.0, 12.0, 30.0);
+        let focus = V3::new(3.0, 2.5, 0.75);
+        let path = |cfg: &TrajectoryConfig| {
+            generate(cfg, &times, [6.0, 5.0], focus, &mut ChaCha8Rng::seed_from_u64(7))
+        };
+        let lp = path(&trajectory("loop", Some(1.3)));
+        let turns = swept(&lp, &focus).abs() / std::f64::consts::TAU;
+        assert!((turns - 1.3).abs() < 0.02, "{turns} turns");
+        // Same draws as hand-held: only the angular rate differs, so the first pose agrees.
+        let hh = path(&trajectory("handheld", None));
+        assert!((lp[0].pose.translation.vector - hh[0].pose.translation.vector).norm() < 1e-12);
+        let length: f64 =
+            hh.windows(2).map(|w| (w[1].pose.translation.vector - w[0].pose.translation.vector).norm()).sum();
+        let speed = length / (times[times.len() - 1] - times[0]);
+        assert!(speed > 0.18 && speed < 0.3, "hand-held speed {speed} m/s");
+        assert!(swept(&hh, &focus).abs() < std::f64::consts::PI, "hand-held must not come round");
     }
 
     #[test]

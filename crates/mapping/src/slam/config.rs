@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::dense::DenseConfig;
 use super::local_mapping::MappingConfig;
 use super::loop_closing::LoopClosingConfig;
+use super::mapping_thread::LocalMappingThreadConfig;
 use super::orb::OrbConfig;
 use super::tracking::TrackingConfig;
 use crate::slam::error::SlamError;
@@ -19,6 +20,7 @@ pub struct SlamConfig {
     pub orb: OrbConfig,
     pub tracking: TrackingConfig,
     pub mapping: MappingConfig,
+    pub local_mapping: LocalMappingThreadConfig,
     pub loop_closing: LoopClosingConfig,
     pub dense: DenseConfig,
 }

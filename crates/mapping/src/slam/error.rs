@@ -10,6 +10,8 @@ pub enum SlamError {
     Vocabulary(PathBuf, String),
     #[error("frame at t={timestamp}: {message}")]
     Frame { timestamp: f64, message: String },
+    #[error("local mapping: {0}")]
+    MappingThread(String),
     #[error(transparent)]
     Data(#[from] matmap_data::DataError),
 }

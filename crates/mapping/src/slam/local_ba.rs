@@ -10,6 +10,9 @@
 //! stage, removal of χ² outliers, a plain stage, and the outlier observations are erased.
 
 use std::collections::{BTreeSet, HashMap};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use matmap_data::frame::Camera;
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Point3, SMatrix, Vector3, Vector6};
 use serde::{Deserialize, Serialize};
@@ -48,151 +51,219 @@ pub struct LocalBaReport {
     pub erased_observations: usize,
     pub initial_cost: f64,
     pub final_cost: f64,
+    /// Stopped early because a new keyframe arrived.
+    pub aborted: bool,
 }
 
 /// Runs local BA around keyframe `current` and writes the result back into `map`.
 pub fn local_bundle_adjustment(map: &mut Map, current: KeyFrameId, cfg: &LocalBaConfig) -> LocalBaReport {
-    // Local keyframes: current plus its covisible ones. Keyframe 0 anchors the gauge.
-    let mut local: BTreeSet<KeyFrameId> = map.keyframes[current].covisible.keys().copied().collect();
-    local.insert(current);
-    local.retain(|&k| !map.keyframes[k].bad);
-    let mut points: BTreeSet<MapPointId> = BTreeSet::new();
-    for &k in &local {
-        for &m in map.keyframes[k].map_points.iter().flatten() {
-            if !map.points[m].bad {
-                points.insert(m);
+    match LocalBa::build(map, current) {
+        Some(mut ba) => {
+            ba.solve(cfg, None);
+            ba.write_back(map)
+        }
+        None => LocalBaReport::default(),
+    }
+}
+
+/// One local BA problem, copied out of the map so that it can be solved without holding the map
+/// (the local-mapping thread builds it under a read lock, solves it unlocked while tracking goes
+/// on, and writes it back under a short write lock).
+pub struct LocalBa {
+    /// Free keyframes first (`n_free`), then the fixed ones.
+    kf_ids: Vec<KeyFrameId>,
+    n_free: usize,
+    pt_ids: Vec<MapPointId>,
+    poses: Vec<Isometry3<f64>>,
+    pos: Vec<Vector3<f64>>,
+    obs: Vec<Obs>,
+    cam: Camera,
+    bf: f64,
+    report: LocalBaReport,
+}
+
+impl LocalBa {
+    /// The problem around keyframe `current`; `None` when there is nothing to optimise.
+    pub fn build(map: &Map, current: KeyFrameId) -> Option<LocalBa> {
+        // Local keyframes: current plus its covisible ones. Keyframe 0 anchors the gauge.
+        let mut local: BTreeSet<KeyFrameId> = map.keyframes[current].covisible.keys().copied().collect();
+        local.insert(current);
+        local.retain(|&k| !map.keyframes[k].bad);
+        let mut points: BTreeSet<MapPointId> = BTreeSet::new();
+        for &k in &local {
+            for &m in map.keyframes[k].map_points.iter().flatten() {
+                if !map.points[m].bad {
+                    points.insert(m);
+                }
             }
         }
-    }
-    let mut fixed: BTreeSet<KeyFrameId> = BTreeSet::new();
-    for &m in &points {
-        for &k in map.points[m].observations.keys() {
-            if !local.contains(&k) && !map.keyframes[k].bad {
-                fixed.insert(k);
+        let mut fixed: BTreeSet<KeyFrameId> = BTreeSet::new();
+        for &m in &points {
+            for &k in map.points[m].observations.keys() {
+                if !local.contains(&k) && !map.keyframes[k].bad {
+                    fixed.insert(k);
+                }
             }
         }
-    }
-    if local.contains(&0) {
-        local.remove(&0);
-        fixed.insert(0);
-    }
-    if local.is_empty() || points.is_empty() {
-        return LocalBaReport::default();
-    }
-    // Index the variables: free poses 0..n_free, then fixed poses.
-    let kf_ids: Vec<KeyFrameId> = local.iter().chain(fixed.iter()).copied().collect();
-    let n_free = local.len();
-    let kf_index: HashMap<KeyFrameId, usize> = kf_ids.iter().enumerate().map(|(i, &k)| (k, i)).collect();
-    let pt_ids: Vec<MapPointId> = points.iter().copied().collect();
-    let mut poses: Vec<Isometry3<f64>> = kf_ids.iter().map(|&k| map.keyframes[k].pose).collect();
-    let mut pos: Vec<Vector3<f64>> = pt_ids.iter().map(|&m| map.points[m].position).collect();
-    let mut obs = Vec::new();
-    for (pi, &m) in pt_ids.iter().enumerate() {
-        for (&k, &idx) in &map.points[m].observations {
-            let Some(&ki) = kf_index.get(&k) else { continue };
-            let kf = &map.keyframes[k];
-            let kp = &kf.keypoints[idx];
-            let ur = (kf.u_right[idx] >= 0.0).then_some(kf.u_right[idx] as f64);
-            obs.push(Obs {
-                kf: ki,
-                pt: pi,
-                u: kp.x as f64,
-                v: kp.y as f64,
-                ur,
-                info: 1.0 / map.pyramid.sigma2[kp.level] as f64,
-                chi2_th: if ur.is_some() { CHI2_STEREO } else { CHI2_MONO },
-                active: true,
-            });
+        if local.contains(&0) {
+            local.remove(&0);
+            fixed.insert(0);
         }
+        if local.is_empty() || points.is_empty() {
+            return None;
+        }
+        // Index the variables: free poses 0..n_free, then fixed poses.
+        let kf_ids: Vec<KeyFrameId> = local.iter().chain(fixed.iter()).copied().collect();
+        let n_free = local.len();
+        let kf_index: HashMap<KeyFrameId, usize> = kf_ids.iter().enumerate().map(|(i, &k)| (k, i)).collect();
+        let pt_ids: Vec<MapPointId> = points.iter().copied().collect();
+        let poses: Vec<Isometry3<f64>> = kf_ids.iter().map(|&k| map.keyframes[k].pose).collect();
+        let pos: Vec<Vector3<f64>> = pt_ids.iter().map(|&m| map.points[m].position).collect();
+        let mut obs = Vec::new();
+        for (pi, &m) in pt_ids.iter().enumerate() {
+            for (&k, &idx) in &map.points[m].observations {
+                let Some(&ki) = kf_index.get(&k) else { continue };
+                let kf = &map.keyframes[k];
+                let kp = &kf.keypoints[idx];
+                let ur = (kf.u_right[idx] >= 0.0).then_some(kf.u_right[idx] as f64);
+                obs.push(Obs {
+                    kf: ki,
+                    pt: pi,
+                    u: kp.x as f64,
+                    v: kp.y as f64,
+                    ur,
+                    info: 1.0 / map.pyramid.sigma2[kp.level] as f64,
+                    chi2_th: if ur.is_some() { CHI2_STEREO } else { CHI2_MONO },
+                    active: true,
+                });
+            }
+        }
+        let report = LocalBaReport {
+            keyframes: n_free,
+            fixed_keyframes: fixed.len(),
+            points: pt_ids.len(),
+            observations: obs.len(),
+            ..Default::default()
+        };
+        let cam = map.keyframes[current].camera;
+        let bf = map.keyframes[current].bf;
+        Some(LocalBa { kf_ids, n_free, pt_ids, poses, pos, obs, cam, bf, report })
     }
-    let cam = map.keyframes[current].camera;
-    let bf = map.keyframes[current].bf;
-    let chi2 = |o: &Obs, poses: &[Isometry3<f64>], pos: &[Vector3<f64>]| -> Option<f64> {
+
+    fn chi2(&self, o: &Obs, poses: &[Isometry3<f64>], pos: &[Vector3<f64>]) -> Option<f64> {
         let pc = (poses[o.kf] * Point3::from(pos[o.pt])).coords;
         if pc.z <= 1e-6 {
             return None;
         }
-        let (r, _) = residual_and_jacobian(&cam, bf, &pc, o.u, o.v, o.ur);
+        let (r, _) = residual_and_jacobian(&self.cam, self.bf, &pc, o.u, o.v, o.ur);
         Some(r.norm_squared() * o.info)
-    };
-    let total_cost = |robust: bool, obs: &[Obs], poses: &[Isometry3<f64>], pos: &[Vector3<f64>]| -> f64 {
-        obs.iter()
+    }
+
+    fn total_cost(&self, robust: bool, poses: &[Isometry3<f64>], pos: &[Vector3<f64>]) -> f64 {
+        self.obs
+            .iter()
             .filter(|o| o.active)
-            .map(|o| match chi2(o, poses, pos) {
+            .map(|o| match self.chi2(o, poses, pos) {
                 Some(c) if robust => huber_cost(c, o.chi2_th.sqrt()),
                 Some(c) => c,
                 None => 1e6,
             })
             .sum()
-    };
-    let mut report = LocalBaReport {
-        keyframes: n_free,
-        fixed_keyframes: fixed.len(),
-        points: pt_ids.len(),
-        observations: obs.len(),
-        initial_cost: total_cost(true, &obs, &poses, &pos),
-        ..Default::default()
-    };
-
-    for (stage, iters) in [(true, cfg.iterations_robust), (false, cfg.iterations_refine)] {
-        if !stage {
-            for o in obs.iter_mut() {
-                o.active = matches!(chi2(o, &poses, &pos), Some(c) if c <= o.chi2_th);
-            }
-        }
-        let mut lambda = 1e-4;
-        let mut cost = total_cost(stage, &obs, &poses, &pos);
-        for _ in 0..iters {
-            let Some((dp, dl)) = solve_step(&obs, &poses, &pos, n_free, lambda, stage, &cam, bf) else {
-                lambda *= 10.0;
-                continue;
-            };
-            let new_poses: Vec<Isometry3<f64>> = poses
-                .iter()
-                .enumerate()
-                .map(|(i, p)| if i < n_free { left_update(p, &dp[i]) } else { *p })
-                .collect();
-            let new_pos: Vec<Vector3<f64>> = pos.iter().zip(&dl).map(|(p, d)| p + d).collect();
-            let c = total_cost(stage, &obs, &new_poses, &new_pos);
-            if c < cost {
-                let gain = (cost - c) / cost.max(1e-12);
-                poses = new_poses;
-                pos = new_pos;
-                cost = c;
-                lambda = (lambda * 0.2).max(1e-9);
-                if gain < 1e-6 {
-                    break;
-                }
-            } else {
-                lambda *= 10.0;
-                if lambda > 1e6 {
-                    break;
-                }
-            }
-        }
-        report.final_cost = cost;
     }
 
-    // Write back, then erase observations that are still outliers.
-    for (i, &k) in kf_ids.iter().enumerate().take(n_free) {
-        map.keyframes[k].pose = poses[i];
-    }
-    for (i, &m) in pt_ids.iter().enumerate() {
-        map.points[m].position = pos[i];
-    }
-    for o in &obs {
-        let bad = !matches!(chi2(o, &poses, &pos), Some(c) if c <= o.chi2_th);
-        if bad {
-            map.erase_observation(pt_ids[o.pt], kf_ids[o.kf]);
-            report.erased_observations += 1;
+    /// Levenberg–Marquardt, robust stage then plain stage. Every accepted step lowers the cost,
+    /// so stopping early (when `abort` is raised: a new keyframe is waiting, as ORB-SLAM's
+    /// `mbAbortBA`) still leaves a better estimate than the start. Returns false when aborted.
+    pub fn solve(&mut self, cfg: &LocalBaConfig, abort: Option<&AtomicBool>) -> bool {
+        let aborted = || abort.is_some_and(|a| a.load(Ordering::Relaxed));
+        self.report.initial_cost = self.total_cost(true, &self.poses, &self.pos);
+        for (stage, iters) in [(true, cfg.iterations_robust), (false, cfg.iterations_refine)] {
+            if !stage {
+                for k in 0..self.obs.len() {
+                    let o = &self.obs[k];
+                    let active = matches!(self.chi2(o, &self.poses, &self.pos), Some(c) if c <= o.chi2_th);
+                    self.obs[k].active = active;
+                }
+            }
+            let mut lambda = 1e-4;
+            let mut cost = self.total_cost(stage, &self.poses, &self.pos);
+            for _ in 0..iters {
+                if aborted() {
+                    self.report.final_cost = cost;
+                    self.report.aborted = true;
+                    return false;
+                }
+                let Some((dp, dl)) = solve_step(
+                    &self.obs,
+                    &self.poses,
+                    &self.pos,
+                    self.n_free,
+                    lambda,
+                    stage,
+                    &self.cam,
+                    self.bf,
+                ) else {
+                    lambda *= 10.0;
+                    continue;
+                };
+                let new_poses: Vec<Isometry3<f64>> = self
+                    .poses
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| if i < self.n_free { left_update(p, &dp[i]) } else { *p })
+                    .collect();
+                let new_pos: Vec<Vector3<f64>> = self.pos.iter().zip(&dl).map(|(p, d)| p + d).collect();
+                let c = self.total_cost(stage, &new_poses, &new_pos);
+                if c < cost {
+                    let gain = (cost - c) / cost.max(1e-12);
+                    self.poses = new_poses;
+                    self.pos = new_pos;
+                    cost = c;
+                    lambda = (lambda * 0.2).max(1e-9);
+                    if gain < 1e-6 {
+                        break;
+                    }
+                } else {
+                    lambda *= 10.0;
+                    if lambda > 1e6 {
+                        break;
+                    }
+                }
+            }
+            self.report.final_cost = cost;
         }
+        true
     }
-    for &m in &pt_ids {
-        if !map.points[m].bad {
-            map.update_normal_and_depth(m);
+
+    /// Writes poses and points back, then erases the observations that are still outliers.
+    /// Keyframes and points erased meanwhile are skipped (the map may have moved on while the
+    /// problem was solved off the lock).
+    pub fn write_back(self, map: &mut Map) -> LocalBaReport {
+        let mut report = self.report.clone();
+        for (i, &k) in self.kf_ids.iter().enumerate().take(self.n_free) {
+            if !map.keyframes[k].bad {
+                map.keyframes[k].pose = self.poses[i];
+            }
         }
+        for (i, &m) in self.pt_ids.iter().enumerate() {
+            if !map.points[m].bad {
+                map.points[m].position = self.pos[i];
+            }
+        }
+        for o in &self.obs {
+            let bad = !matches!(self.chi2(o, &self.poses, &self.pos), Some(c) if c <= o.chi2_th);
+            if bad && !map.points[self.pt_ids[o.pt]].bad {
+                map.erase_observation(self.pt_ids[o.pt], self.kf_ids[o.kf]);
+                report.erased_observations += 1;
+            }
+        }
+        for &m in &self.pt_ids {
+            if !map.points[m].bad {
+                map.update_normal_and_depth(m);
+            }
+        }
+        report
     }
-    report
 }
 
 type PoseBlock = SMatrix<f64, 6, 3>;
@@ -208,7 +279,7 @@ fn solve_step(
     n_free: usize,
     lambda: f64,
     robust: bool,
-    cam: &matmap_data::frame::Camera,
+    cam: &Camera,
     bf: f64,
 ) -> Option<Step> {
     let np = pos.len();

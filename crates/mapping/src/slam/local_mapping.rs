@@ -1,7 +1,8 @@
 //! Local mapping (Mur-Artal et al. 2015, §VI): for each new keyframe, insert it into the
 //! covisibility graph, cull recent map points that tracking does not find, fuse duplicate points
 //! with the neighbouring keyframes, run local bundle adjustment and erase redundant keyframes.
-//! Here it runs synchronously after each keyframe decision.
+//! It runs synchronously after each keyframe decision, or in its own thread (`mapping_thread.rs`)
+//! with the same steps split around the map lock.
 
 use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
@@ -59,8 +60,26 @@ impl LocalMapper {
         cfg: &MappingConfig,
         close_depth: f64,
     ) -> MappingReport {
-        let mut report = MappingReport::default();
-        // Observations of the points tracking matched, descriptors and normals.
+        let mut report =
+            MappingReport { culled_points: self.insert(map, kf, new_points, cfg), ..Default::default() };
+        if map.n_keyframes() > 1 {
+            report.fused_points = fuse(map, kf, cfg);
+            report.ba = local_bundle_adjustment(map, kf, &cfg.local_ba);
+            report.culled_keyframes = cull_keyframes(map, kf, cfg, close_depth);
+        }
+        report
+    }
+
+    /// Keyframe insertion (§VI-A) and recent point culling (§VI-B): the points tracking matched
+    /// get their observations, descriptors and normals, the covisibility graph its edges, and the
+    /// new points go on probation. Returns the culled points.
+    pub fn insert(
+        &mut self,
+        map: &mut Map,
+        kf: KeyFrameId,
+        new_points: &[MapPointId],
+        cfg: &MappingConfig,
+    ) -> usize {
         let matched: Vec<(usize, MapPointId)> =
             map.keyframes[kf].map_points.iter().enumerate().filter_map(|(i, m)| m.map(|m| (i, m))).collect();
         for (i, mp) in matched {
@@ -75,15 +94,9 @@ impl LocalMapper {
             }
         }
         map.update_connections(kf);
-        report.culled_points = self.cull_points(map, kf, cfg);
+        let culled = self.cull_points(map, kf, cfg);
         self.recent.extend_from_slice(new_points);
-        if map.n_keyframes() > 1 {
-            report.fused_points = fuse_with_neighbours(map, kf, cfg.fuse_neighbours);
-            map.update_connections(kf);
-            report.ba = local_bundle_adjustment(map, kf, &cfg.local_ba);
-            report.culled_keyframes = cull_keyframes(map, kf, cfg, close_depth);
-        }
-        report
+        culled
     }
 
     /// Recent map point culling (§VI-B).
@@ -108,6 +121,13 @@ impl LocalMapper {
         self.recent = keep;
         culled
     }
+}
+
+/// Fusion with the neighbours, then the covisibility edges it changed (§VI-C).
+pub fn fuse(map: &mut Map, kf: KeyFrameId, cfg: &MappingConfig) -> usize {
+    let fused = fuse_with_neighbours(map, kf, cfg.fuse_neighbours);
+    map.update_connections(kf);
+    fused
 }
 
 /// Projects the points of `kf` into its best covisible keyframes and theirs into `kf`; a

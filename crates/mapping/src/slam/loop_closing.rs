@@ -13,8 +13,10 @@
 //!    edges) is optimised with the loop keyframe fixed, and every map point follows its reference
 //!    keyframe. The dense cloud is rebuilt from keyframe poses whenever it is read, so it follows.
 //!
-//! Here it runs synchronously in the tracking thread, after local mapping of each keyframe; the
-//! global bundle adjustment ORB-SLAM2 runs after a loop in a further thread is not done.
+//! It runs after local mapping of each keyframe: in the tracking thread (synchronous mode) or in
+//! the local-mapping thread, where detection and verification only read the map and the
+//! correction holds the write lock. The global bundle adjustment ORB-SLAM2 runs after a loop in
+//! a further thread is not done.
 
 use std::collections::{BTreeSet, HashMap, HashSet};
 
@@ -79,6 +81,16 @@ pub struct LoopCloser {
     last_loop_kf: Option<KeyFrameId>,
 }
 
+/// A candidate that passed geometric verification, not yet corrected.
+#[derive(Debug, Clone)]
+pub struct VerifiedLoop {
+    pub keyframe: KeyFrameId,
+    pub loop_keyframe: KeyFrameId,
+    /// The keyframe's pose from the loop side's points.
+    pub pose: Isometry3<f64>,
+    pub matches: Vec<LoopMatch>,
+}
+
 impl LoopCloser {
     /// Runs detection, verification and correction for new keyframe `kf` (already in `db`).
     pub fn process(
@@ -88,6 +100,19 @@ impl LoopCloser {
         kf: KeyFrameId,
         cfg: &LoopClosingConfig,
     ) -> Option<LoopReport> {
+        let found = self.find(map, db, kf, cfg)?;
+        Some(self.close(map, &found, cfg))
+    }
+
+    /// Detection and verification only (reads the map): the first candidate of `kf` that is
+    /// consistent and geometrically verified.
+    pub fn find(
+        &mut self,
+        map: &Map,
+        db: &KeyFrameDatabase,
+        kf: KeyFrameId,
+        cfg: &LoopClosingConfig,
+    ) -> Option<VerifiedLoop> {
         if !cfg.enabled
             || map.n_keyframes() <= cfg.min_keyframes
             || self.last_loop_kf.is_some_and(|l| kf < l + cfg.min_keyframes)
@@ -95,14 +120,22 @@ impl LoopCloser {
             return None;
         }
         let candidates = self.detect(map, db, kf, cfg);
-        for c in candidates {
-            if let Some(report) = self.verify_and_correct(map, kf, c, cfg) {
-                self.last_loop_kf = Some(kf);
-                self.groups.clear();
-                return Some(report);
-            }
-        }
-        None
+        candidates.into_iter().find_map(|c| {
+            verify_loop(map, kf, c, cfg).map(|(pose, matches)| VerifiedLoop {
+                keyframe: kf,
+                loop_keyframe: c,
+                pose,
+                matches,
+            })
+        })
+    }
+
+    /// Corrects a verified loop (§VII-C/D) and restarts detection.
+    pub fn close(&mut self, map: &mut Map, found: &VerifiedLoop, cfg: &LoopClosingConfig) -> LoopReport {
+        let report = correct_loop(map, found.keyframe, found.loop_keyframe, found.pose, &found.matches, cfg);
+        self.last_loop_kf = Some(found.keyframe);
+        self.groups.clear();
+        report
     }
 
     fn detect(
@@ -138,17 +171,6 @@ impl LoopCloser {
         }
         self.groups = next;
         enough
-    }
-
-    fn verify_and_correct(
-        &self,
-        map: &mut Map,
-        kf: KeyFrameId,
-        cand: KeyFrameId,
-        cfg: &LoopClosingConfig,
-    ) -> Option<LoopReport> {
-        let (pose, matches) = verify_loop(map, kf, cand, cfg)?;
-        Some(correct_loop(map, kf, cand, pose, &matches, cfg))
     }
 }
 
@@ -297,7 +319,15 @@ pub fn correct_loop(
         .filter(|&k| !map.keyframes[k].bad && !loop_side.contains(&k))
         .collect();
     window.push(kf);
+    // Keyframes tracking made after `kf` that local mapping has not processed yet (threaded
+    // mode): no covisibility edges or parent yet, so they ride with `kf` here and are tied to it
+    // in the essential graph. None in synchronous mode, where `kf` is the newest.
+    let pending: Vec<KeyFrameId> =
+        (kf + 1..map.keyframes.len()).filter(|&k| !map.keyframes[k].bad && !loop_side.contains(&k)).collect();
+    let mapped_window = window.clone();
+    window.extend(&pending);
     window.sort_unstable();
+    window.dedup();
     let t_cw = old_poses[kf];
     let mut corrected_by: HashMap<MapPointId, KeyFrameId> = HashMap::new();
     for &w in &window {
@@ -313,7 +343,7 @@ pub fn correct_loop(
         map.keyframes[w].pose = new_pose;
     }
     let before_fusion: HashMap<KeyFrameId, HashSet<KeyFrameId>> =
-        window.iter().map(|&w| (w, map.keyframes[w].covisible.keys().copied().collect())).collect();
+        mapped_window.iter().map(|&w| (w, map.keyframes[w].covisible.keys().copied().collect())).collect();
     // Fusion: the verified matches, then the loop neighbourhood projected into the window.
     let mut fused = 0;
     for &(i, m) in matches {
@@ -323,7 +353,7 @@ pub fn correct_loop(
     for &s in &loop_side {
         loop_points.extend(map.keyframes[s].map_points.iter().flatten().filter(|&&m| !map.points[m].bad));
     }
-    for &w in &window {
+    for &w in &mapped_window {
         let pose = map.keyframes[w].pose;
         let live: BTreeSet<MapPointId> =
             loop_points.iter().copied().filter(|&m| !map.points[m].bad).collect();
@@ -333,7 +363,7 @@ pub fn correct_loop(
     }
     // New links created by the fusion are the loop edges (§VII-D).
     let mut loop_links: Vec<(KeyFrameId, KeyFrameId)> = Vec::new();
-    for &w in &window {
+    for &w in &mapped_window {
         map.update_connections(w);
         for &n in map.keyframes[w].covisible.keys() {
             if !before_fusion[&w].contains(&n) && !window.contains(&n) {
@@ -366,6 +396,9 @@ pub fn correct_loop(
     for &(a, b) in &map.loop_edges {
         let m = map.keyframes[a].pose * map.keyframes[b].pose.inverse();
         add(a, b, m, &mut edges);
+    }
+    for &p in &pending {
+        add(p, kf, old_poses[p] * old_poses[kf].inverse(), &mut edges);
     }
     for &k in &ids {
         if let Some(p) = map.keyframes[k].parent {

@@ -1,6 +1,11 @@
 //! The SLAM system: frames in, poses out. Wires ORB extraction, tracking and local mapping, keeps
 //! every frame's pose relative to its reference keyframe (so the saved trajectory reflects the
 //! final, optimised keyframe poses, as ORB-SLAM's `SaveTrajectoryTUM`), and counts what happened.
+//!
+//! With `[local_mapping] threaded`, local mapping and loop closing run in their own thread
+//! (`mapping_thread.rs`) and the map lives in the lock shared with it: for each frame tracking
+//! takes the map out of the lock (an O(1) swap of the arenas into `Tracker::map`, so tracking's
+//! code is the same in both modes), tracks, and puts it back before it queues new keyframes.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -16,7 +21,8 @@ use super::dense::{ColouredPoint, DenseConfig, DenseMap};
 use super::error::SlamError;
 use super::frame::Frame;
 use super::geometry::renormalised;
-use super::map::KeyFrameId;
+use super::map::{KeyFrameId, Map};
+use super::mapping_thread::{MappingThread, WorkerConfig};
 use super::orb::OrbExtractor;
 use super::tracking::{FrameOutcome, Tracker, TrackingState};
 
@@ -50,6 +56,8 @@ pub struct Slam {
     pub dense: DenseMap,
     dense_cfg: DenseConfig,
     records: Vec<FrameRecord>,
+    /// The local-mapping thread, when threaded; the map then lives in its shared state.
+    thread: Option<MappingThread>,
     summary: SlamSummary,
     total_ms: f64,
     orb_ms: f64,
@@ -62,15 +70,38 @@ impl Slam {
     }
 
     /// A SLAM system whose place recognition uses `vocabulary`.
+    ///
+    /// Falls back to synchronous local mapping when the thread cannot be started.
     pub fn with_vocabulary(config: &SlamConfig, camera: Camera, vocabulary: Arc<Vocabulary>) -> Slam {
         let extractor = config.orb.init();
-        let tracker = Tracker::new(
+        let mut tracker = Tracker::new(
             config.tracking.clone(),
             config.mapping.clone(),
             config.loop_closing.clone(),
             vocabulary,
             extractor.pyramid.clone(),
         );
+        let thread = config.local_mapping.threaded.then(|| {
+            let empty = Map::new(tracker.map.pyramid.clone(), tracker.map.covisibility_min_weight);
+            let shared =
+                Arc::new(super::mapping_thread::Shared::new(std::mem::replace(&mut tracker.map, empty)));
+            let cfg = WorkerConfig {
+                mapping: config.mapping.clone(),
+                loop_closing: config.loop_closing.clone(),
+                close_depth: config.tracking.close_depth(),
+            };
+            match MappingThread::spawn(Arc::clone(&shared), cfg, config.local_mapping.max_queued_keyframes) {
+                Ok(t) => Some(t),
+                Err(e) => {
+                    eprintln!("{e}; local mapping runs in the tracking thread");
+                    let mut st = shared.write().expect("just created");
+                    std::mem::swap(&mut tracker.map, &mut st.map);
+                    None
+                }
+            }
+        });
+        let thread = thread.flatten();
+        tracker.defer_mapping = thread.is_some();
         Slam {
             camera,
             extractor,
@@ -78,6 +109,7 @@ impl Slam {
             dense: DenseMap::default(),
             dense_cfg: config.dense.clone(),
             records: Vec::new(),
+            thread,
             summary: SlamSummary::default(),
             total_ms: 0.0,
             orb_ms: 0.0,
@@ -93,7 +125,7 @@ impl Slam {
         let frame = Frame::new(id, rgbd, &self.camera, bf, &self.extractor)?;
         self.orb_ms += t0.elapsed().as_secs_f64() * 1e3;
         let was_initialised = self.tracker.state != TrackingState::NotInitialized;
-        let out = self.tracker.track(frame);
+        let out = self.track(frame)?;
         if let Some(kf) = out.new_keyframe {
             self.dense.add_keyframe(kf, rgbd, &self.camera, &self.dense_cfg);
         }
@@ -111,13 +143,69 @@ impl Slam {
             }
         }
         s.relocalisations += usize::from(out.relocalised);
-        s.loops += usize::from(out.loop_closure.is_some());
+        if self.thread.is_none() {
+            s.loops += usize::from(out.loop_closure.is_some());
+        }
         s.keyframes_created += usize::from(out.new_keyframe.is_some());
         self.total_ms += t0.elapsed().as_secs_f64() * 1e3;
         Ok(out)
     }
 
+    /// Tracks `frame`: directly in synchronous mode; in threaded mode with the map taken out of
+    /// the shared lock for the frame, then the new keyframes queued and the keyframes the thread
+    /// finished since the last frame reported in the outcome (their local-mapping report, and a
+    /// loop they closed).
+    fn track(&mut self, frame: Frame) -> Result<FrameOutcome, SlamError> {
+        let Some(thread) = &self.thread else { return Ok(self.tracker.track(frame)) };
+        let mut out = {
+            let mut st = thread.shared.write()?;
+            std::mem::swap(&mut self.tracker.map, &mut st.map);
+            std::mem::swap(&mut self.tracker.database, &mut st.database);
+            let out = self.tracker.track(frame);
+            std::mem::swap(&mut self.tracker.map, &mut st.map);
+            std::mem::swap(&mut self.tracker.database, &mut st.database);
+            out
+        };
+        for (kf, points) in std::mem::take(&mut self.tracker.pending_keyframes) {
+            thread.queue(kf, points)?;
+        }
+        let done = thread.finished();
+        self.absorb(&mut out, done);
+        Ok(out)
+    }
+
+    /// Counts the loops of keyframes the thread finished and reports them in `out`.
+    fn absorb(&mut self, out: &mut FrameOutcome, done: Vec<super::mapping_thread::KeyFrameDone>) {
+        for d in done {
+            if let Some(l) = d.loop_closure {
+                self.summary.loops += 1;
+                out.loop_closure.get_or_insert(l);
+            }
+            out.mapping = Some(d.mapping);
+        }
+    }
+
+    /// Waits until the local-mapping thread has mapped every queued keyframe (a no-op in
+    /// synchronous mode), so the map, trajectory and summary include them.
+    pub fn flush(&mut self) -> Result<(), SlamError> {
+        let Some(thread) = &self.thread else { return Ok(()) };
+        thread.flush()?;
+        let done = thread.finished();
+        let mut scratch = FrameOutcome {
+            state: self.tracker.state,
+            pose: None,
+            inliers: 0,
+            new_keyframe: None,
+            relocalised: false,
+            mapping: None,
+            loop_closure: None,
+        };
+        self.absorb(&mut scratch, done);
+        Ok(())
+    }
+
     /// Runs over a whole source; `progress(frame index, outcome)` is called after each frame.
+    /// Returns once local mapping has caught up.
     pub fn run(
         &mut self,
         source: &mut dyn RgbdSource,
@@ -128,13 +216,22 @@ impl Slam {
             let out = self.process(&frame)?;
             progress(self.records.len() - 1, &out);
         }
+        self.flush()?;
         Ok(self.summary())
+    }
+
+    /// Runs `f` on the map (under the shared lock in threaded mode).
+    pub fn with_map<R>(&self, f: impl FnOnce(&Map) -> R) -> R {
+        match &self.thread {
+            // A poisoned lock means the thread panicked mid-update; the map is still readable.
+            Some(t) => f(&t.shared.state.read().unwrap_or_else(std::sync::PoisonError::into_inner).map),
+            None => f(&self.tracker.map),
+        }
     }
 
     pub fn summary(&self) -> SlamSummary {
         let mut s = self.summary.clone();
-        s.keyframes = self.tracker.map.n_keyframes();
-        s.map_points = self.tracker.map.n_points();
+        (s.keyframes, s.map_points) = self.with_map(|m| (m.n_keyframes(), m.n_points()));
         let n = s.frames.max(1) as f64;
         s.ms_per_frame = self.total_ms / n;
         s.ms_orb_per_frame = self.orb_ms / n;
@@ -143,16 +240,17 @@ impl Slam {
 
     /// The dense coloured cloud from the current (optimised) keyframe poses.
     pub fn dense_cloud(&self) -> Vec<ColouredPoint> {
-        self.dense.cloud(&self.tracker.map, &self.dense_cfg)
+        self.with_map(|map| self.dense.cloud(map, &self.dense_cfg))
     }
 
     /// Camera-to-world pose of processed frame `index` under the current keyframe poses (frames
     /// are stored relative to their reference keyframe, so this follows every BA).
     pub fn frame_pose(&self, index: usize) -> Option<Isometry3<f64>> {
-        let map = &self.tracker.map;
         let (kf, t_cr) = self.records.get(index)?.reference?;
-        let (t_rg, good) = map.resolve_reference(kf);
-        Some(renormalised(&(t_cr * t_rg * map.keyframes[good].pose)).inverse())
+        self.with_map(|map| {
+            let (t_rg, good) = map.resolve_reference(kf);
+            Some(renormalised(&(t_cr * t_rg * map.keyframes[good].pose)).inverse())
+        })
     }
 
     /// Number of frames processed so far.
@@ -160,17 +258,23 @@ impl Slam {
         self.records.len()
     }
 
+    /// Whether local mapping runs in its own thread.
+    pub fn threaded(&self) -> bool {
+        self.thread.is_some()
+    }
+
     /// Camera-to-world poses of every tracked frame, from the current keyframe poses.
     pub fn trajectory(&self) -> Vec<StampedPose> {
-        let map = &self.tracker.map;
-        self.records
-            .iter()
-            .filter_map(|r| {
-                let (kf, t_cr) = r.reference?;
-                let (t_rg, good) = map.resolve_reference(kf);
-                let t_cw = renormalised(&(t_cr * t_rg * map.keyframes[good].pose));
-                Some(StampedPose::new(r.timestamp, t_cw.inverse()))
-            })
-            .collect()
+        self.with_map(|map| {
+            self.records
+                .iter()
+                .filter_map(|r| {
+                    let (kf, t_cr) = r.reference?;
+                    let (t_rg, good) = map.resolve_reference(kf);
+                    let t_cw = renormalised(&(t_cr * t_rg * map.keyframes[good].pose));
+                    Some(StampedPose::new(r.timestamp, t_cw.inverse()))
+                })
+                .collect()
+        })
     }
 }

@@ -111,6 +111,11 @@ pub struct Tracker {
     /// The last frame's pose relative to its reference keyframe, so the motion model starts from
     /// where bundle adjustment moved that keyframe (ORB-SLAM's `UpdateLastFrame`).
     last_relative: Option<(KeyFrameId, Isometry3<f64>)>,
+    /// Leave local mapping, the BoW database and loop closing of new keyframes to the caller
+    /// (the local-mapping thread): they are queued in `pending_keyframes` instead, each with the
+    /// map points it created.
+    pub defer_mapping: bool,
+    pub pending_keyframes: Vec<(KeyFrameId, Vec<MapPointId>)>,
 }
 
 impl Tracker {
@@ -140,6 +145,8 @@ impl Tracker {
             local_kfs: Vec::new(),
             local_points: Vec::new(),
             last_relative: None,
+            defer_mapping: false,
+            pending_keyframes: Vec::new(),
         }
     }
 
@@ -166,7 +173,7 @@ impl Tracker {
                     inliers: frame.n_with_depth(),
                     new_keyframe: Some(kf),
                     relocalised: false,
-                    mapping: Some(mapping),
+                    mapping,
                     loop_closure: None,
                 };
                 self.last_relative = Some((kf, Isometry3::identity()));
@@ -218,7 +225,7 @@ impl Tracker {
                 // pose composed with the post-BA keyframe pose.
                 frame.pose = Some(self.map.keyframes[kf].pose);
                 out.new_keyframe = Some(kf);
-                out.mapping = Some(mapping);
+                out.mapping = mapping;
                 out.loop_closure = closure;
             }
             out.pose = frame.pose;
@@ -540,7 +547,7 @@ impl Tracker {
         &mut self,
         frame: &mut Frame,
         all_points: bool,
-    ) -> (KeyFrameId, MappingReport, Option<LoopReport>) {
+    ) -> (KeyFrameId, Option<MappingReport>, Option<LoopReport>) {
         let kf = self.map.add_keyframe(frame);
         let close = self.cfg.close_depth();
         let mut by_depth: Vec<usize> = (0..frame.len()).filter(|&i| frame.depth[i] > 0.0).collect();
@@ -560,14 +567,15 @@ impl Tracker {
                 break;
             }
         }
-        if self.reference_kf.is_none() {
-            self.reference_kf = Some(kf);
-        }
-        let report = self.mapper.process(&mut self.map, kf, &new_points, &self.mapping_cfg, close);
         self.reference_kf = Some(kf);
         self.last_kf_frame = frame.id;
+        if self.defer_mapping {
+            self.pending_keyframes.push((kf, new_points));
+            return (kf, None, None);
+        }
+        let report = self.mapper.process(&mut self.map, kf, &new_points, &self.mapping_cfg, close);
         self.database.add(kf, &self.map.keyframes[kf].bow);
         let closure = self.loop_closer.process(&mut self.map, &self.database, kf, &self.loop_cfg);
-        (kf, report, closure)
+        (kf, Some(report), closure)
     }
 }
