@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # SLAM benchmark with peers (not a test; issue 6). For each TUM-layout sequence folder given
 # (e.g. `matmap synth --parts sequence` output, or one replaying fr2_desk with --trajectory):
-#   - ours: `matmap slam` with loop closing on and off (configs/slam.toml, or
-#     configs/slam-160x120.toml for 160×120 frames), then `matmap eval ate/rpe --json`;
+#   - ours: `matmap slam` with loop closing on and off, local mapping in its thread and
+#     synchronous (configs/slam.toml, or configs/slam-160x120.toml for 160×120 frames), then
+#     `matmap eval ate/rpe --json`;
 #   - Open3D RGB-D odometry (frame to frame, chained; scripts/bench_slam_peers.py), same metrics;
 #   - ORB extraction ms/frame: OpenCV ORB (1000 features, 8 levels, 1.2, one thread) against
 #     ours (the `ORB` figure of the `matmap slam` summary: grey conversion, pyramid, FAST,
@@ -60,18 +61,19 @@ for seq in "$@"; do
     width="$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['width'])" "$seq/camera.json")"
     cfg=configs/slam.toml
     [ "$width" -le 320 ] && cfg=configs/slam-160x120.toml
-    for lc in true false; do
-        sed "/^\[loop_closing\]/,/^\[/ s/^enabled = .*/enabled = $lc/" "$cfg" > "$work/slam.toml"
+    for th in true false; do for lc in true false; do
+        sed -e "/^\[loop_closing\]/,/^\[/ s/^enabled = .*/enabled = $lc/" \
+            -e "/^\[local_mapping\]/,/^\[/ s/^threaded = .*/threaded = $th/" "$cfg" > "$work/slam.toml"
         sum="$("$bin" slam --sequence "$seq" --config "$work/slam.toml" --out "$work/est-$lc.txt" --json 2>/dev/null)"
         read -r ate rpet rper _ <<<"$(metrics "$gt" "$work/est-$lc.txt")"
-        python3 - "$sum" "$name" "$lc" "$ate" "$rpet" "$rper" <<'PY'
+        python3 - "$sum" "$name" "$lc" "$th" "$ate" "$rpet" "$rper" <<'PY'
 import json, sys
 s = json.loads(sys.argv[1])
-name, lc, ate, rpet, rper = sys.argv[2:]
-label = "matmap slam" + (" (loop closing)" if lc == "true" else " (no loop closing)")
+name, lc, th, ate, rpet, rper = sys.argv[2:]
+label = "matmap slam" + (" (thread" if th == "true" else " (sync") + (", loop closing)" if lc == "true" else ", no loop closing)")
 print(f"| {name} | {label} | {s['tracked_frames']}/{s['frames']} | {s['loops']} | {ate} | {rpet} | {rper} | {s['ms_per_frame']:.1f} | {s['ms_orb_per_frame']:.1f} |")
 PY
-    done
+    done; done
     if [ "$peers" = 1 ]; then
         o3d="$("$py" scripts/bench_slam_peers.py odometry "$seq" "$work/o3d.txt")"
         read -r ate rpet rper _ <<<"$(metrics "$gt" "$work/o3d.txt")"
