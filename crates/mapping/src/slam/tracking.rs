@@ -111,9 +111,14 @@ pub struct Tracker {
     /// The last frame's pose relative to its reference keyframe, so the motion model starts from
     /// where bundle adjustment moved that keyframe (ORB-SLAM's `UpdateLastFrame`).
     last_relative: Option<(KeyFrameId, Isometry3<f64>)>,
-    /// Wall milliseconds spent so far in local mapping and loop closing (which run in this
-    /// thread), so benchmarks can split a frame's time into ORB, tracking and mapping.
+    /// Wall milliseconds spent so far in local mapping and loop closing on this thread (zero
+    /// with `defer_mapping`), so benchmarks can split a frame's time into ORB, tracking and mapping.
     pub mapping_ms: f64,
+    /// Leave local mapping, the BoW database and loop closing of new keyframes to the caller
+    /// (the local-mapping thread): they are queued in `pending_keyframes` instead, each with the
+    /// map points it created.
+    pub defer_mapping: bool,
+    pub pending_keyframes: Vec<(KeyFrameId, Vec<MapPointId>)>,
 }
 
 impl Tracker {
@@ -144,6 +149,8 @@ impl Tracker {
             local_points: Vec::new(),
             last_relative: None,
             mapping_ms: 0.0,
+            defer_mapping: false,
+            pending_keyframes: Vec::new(),
         }
     }
 
@@ -170,7 +177,7 @@ impl Tracker {
                     inliers: frame.n_with_depth(),
                     new_keyframe: Some(kf),
                     relocalised: false,
-                    mapping: Some(mapping),
+                    mapping,
                     loop_closure: None,
                 };
                 self.last_relative = Some((kf, Isometry3::identity()));
@@ -222,7 +229,7 @@ impl Tracker {
                 // pose composed with the post-BA keyframe pose.
                 frame.pose = Some(self.map.keyframes[kf].pose);
                 out.new_keyframe = Some(kf);
-                out.mapping = Some(mapping);
+                out.mapping = mapping;
                 out.loop_closure = closure;
             }
             out.pose = frame.pose;
@@ -544,7 +551,7 @@ impl Tracker {
         &mut self,
         frame: &mut Frame,
         all_points: bool,
-    ) -> (KeyFrameId, MappingReport, Option<LoopReport>) {
+    ) -> (KeyFrameId, Option<MappingReport>, Option<LoopReport>) {
         let kf = self.map.add_keyframe(frame);
         let close = self.cfg.close_depth();
         let mut by_depth: Vec<usize> = (0..frame.len()).filter(|&i| frame.depth[i] > 0.0).collect();
@@ -564,16 +571,17 @@ impl Tracker {
                 break;
             }
         }
-        if self.reference_kf.is_none() {
-            self.reference_kf = Some(kf);
+        self.reference_kf = Some(kf);
+        self.last_kf_frame = frame.id;
+        if self.defer_mapping {
+            self.pending_keyframes.push((kf, new_points));
+            return (kf, None, None);
         }
         let t0 = std::time::Instant::now();
         let report = self.mapper.process(&mut self.map, kf, &new_points, &self.mapping_cfg, close);
-        self.reference_kf = Some(kf);
-        self.last_kf_frame = frame.id;
         self.database.add(kf, &self.map.keyframes[kf].bow);
         let closure = self.loop_closer.process(&mut self.map, &self.database, kf, &self.loop_cfg);
         self.mapping_ms += t0.elapsed().as_secs_f64() * 1e3;
-        (kf, report, closure)
+        (kf, Some(report), closure)
     }
 }
