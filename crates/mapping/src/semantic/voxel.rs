@@ -56,6 +56,32 @@ impl Hasher for KeyHasher {
 pub type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<KeyHasher>>;
 pub type FastSet<K> = HashSet<K, BuildHasherDefault<KeyHasher>>;
 
+/// A set of small indices (voxels) that empties in O(1): each index holds the epoch it was last
+/// added in, so deduplicating a dirty region costs the region, not a sort or a pass over the map.
+#[derive(Debug, Clone, Default)]
+pub struct Marks {
+    stamp: Vec<u32>,
+    epoch: u32,
+}
+
+impl Marks {
+    /// Empties the set and makes room for indices below `n`.
+    pub fn clear(&mut self, n: usize) {
+        self.stamp.resize(n, 0);
+        self.epoch = self.epoch.wrapping_add(1);
+        if self.epoch == 0 {
+            self.stamp.fill(0);
+            self.epoch = 1;
+        }
+    }
+    /// Adds `i`; true when it was not in the set.
+    pub fn insert(&mut self, i: usize) -> bool {
+        let fresh = self.stamp[i] != self.epoch;
+        self.stamp[i] = self.epoch;
+        fresh
+    }
+}
+
 pub fn key_of(p: [f32; 3], size: f32) -> VoxelKey {
     std::array::from_fn(|k| (p[k] / size).floor() as i32)
 }
@@ -184,5 +210,18 @@ mod tests {
         let (p, c) = g.points();
         assert!((p[0][0] - 0.02).abs() < 1e-6);
         assert_eq!(c[0], [20, 30, 40]);
+    }
+
+    #[test]
+    fn marks_deduplicate_and_empty_per_epoch() {
+        let mut m = Marks::default();
+        m.clear(4);
+        assert!(m.insert(2));
+        assert!(!m.insert(2));
+        assert!(m.insert(3));
+        m.clear(6);
+        assert!(m.insert(2), "a new epoch starts empty");
+        assert!(m.insert(5));
+        assert!(!m.insert(5));
     }
 }

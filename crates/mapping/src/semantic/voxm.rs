@@ -17,24 +17,37 @@
 //! its neighbours only, so an incremental update gives exactly what a rebuild from the same dense
 //! map gives (tested in `semantic::map`). Voxels are never removed from the slab: one whose cells
 //! all left (pose correction) is *dead* — no cells — and every consumer skips it.
+//!
+//! Each voxel keeps copies of its cells' means and colours, so re-summing a changed voxel reads no
+//! other memory; statistics, normals and labels of the dirty voxels, and the anchors of the
+//! touched boxes, are computed in parallel (rayon), each from read-only inputs, then applied.
 
 use std::collections::BTreeMap;
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use rayon::prelude::*;
 
 use super::aabb::Aabb;
 use super::config::VoxmConfig;
-use super::voxel::{FastMap, FastSet, PointGrid, VoxelKey, centre_of, key_of, neighbour_offsets};
+use super::voxel::{FastMap, FastSet, Marks, PointGrid, VoxelKey, centre_of, key_of, neighbour_offsets};
 
-/// Voxel regions bigger than this many voxel keys are scanned over the occupied voxels instead.
-const MAX_REGION_KEYS: i64 = 1 << 16;
+/// Voxels are indexed by chunks of 2^CHUNK_BITS voxels per side, so a region query visits the
+/// occupied chunks it overlaps instead of every voxel key of its extent (most of a box's volume is
+/// empty space).
+const CHUNK_BITS: u32 = 3;
+
+fn chunk_of(key: VoxelKey) -> VoxelKey {
+    key.map(|k| k >> CHUNK_BITS)
+}
 
 /// One voxel of V with the statistics MSCC needs.
 #[derive(Debug, Clone)]
 pub struct Voxel {
     pub key: VoxelKey,
-    /// Dense-map cells in this voxel, sorted (sums run in key order, so they are reproducible).
-    pub cells: Vec<VoxelKey>,
+    /// Dense-map cells in this voxel with their current mean and colour, sorted by key (sums run
+    /// in key order, so they are reproducible). The copies spare a lookup in the dense map, a
+    /// cache miss per cell once the map is large, for every unchanged cell of a changed voxel.
+    pub cells: Vec<CellSample>,
     pub centroid: [f32; 3],
     pub colour: [f32; 3],
     /// Unit surface normal from the PCA of the voxel's neighbourhood (sign-free).
@@ -54,6 +67,16 @@ impl Voxel {
     pub fn weight(&self) -> usize {
         self.cells.len()
     }
+}
+
+/// One dense-map cell as its voxel sees it: [`PointAccumulator::mean`] and `colour` of the cell.
+///
+/// [`PointAccumulator::mean`]: super::voxel::PointAccumulator::mean
+#[derive(Debug, Clone, Copy)]
+pub struct CellSample {
+    pub key: VoxelKey,
+    pub mean: [f32; 3],
+    pub colour: [u8; 3],
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -94,6 +117,12 @@ pub struct VoxelMap {
     pub index: FastMap<VoxelKey, usize>,
     /// The 26 neighbours of each voxel that exist: (voxel, L1 length of the offset: 1, 2 or 3).
     pub neighbours: Vec<Vec<(u32, u8)>>,
+    /// Voxels of each occupied chunk (see [`CHUNK_BITS`]).
+    chunks: FastMap<VoxelKey, Vec<u32>>,
+    /// Scratch set for deduplicating dirty voxels.
+    marks: Marks,
+    /// The 26 neighbour offsets, computed once rather than per new voxel.
+    offsets: Vec<[i32; 3]>,
     /// M: object index → voxel holding the majority of the object's points (paper §III-D).
     pub anchors: BTreeMap<usize, usize>,
 }
@@ -125,10 +154,14 @@ impl VoxelMap {
             moments: Moments::default(),
         });
         self.index.insert(key, i);
+        self.chunks.entry(chunk_of(key)).or_default().push(i as u32);
         // Neighbour lists stay sorted by key, so sums over them run in the same order whatever
         // order the voxels were created in.
         let mut mine = Vec::new();
-        for o in neighbour_offsets(26) {
+        if self.offsets.is_empty() {
+            self.offsets = neighbour_offsets(26);
+        }
+        for &o in &self.offsets {
             let k = [key[0] + o[0], key[1] + o[1], key[2] + o[2]];
             if let Some(&j) = self.index.get(&k) {
                 let l1 = (o[0].abs() + o[1].abs() + o[2].abs()) as u8;
@@ -154,85 +187,134 @@ impl VoxelMap {
         cfg: &VoxmConfig,
     ) -> VoxmChange {
         // Cells → voxels; a cell keeps the voxel of its centre.
-        let mut stats_dirty: FastSet<usize> = FastSet::default();
+        let mut stats_dirty: Vec<usize> = Vec::with_capacity(changed_cells.len() / 4);
         for &c in changed_cells {
             let vi = self.voxel_for(key_of(centre_of(c, grid.size), self.size));
             let cells = &mut self.voxels[vi].cells;
-            let present = cells.binary_search(&c);
-            match (present, grid.cells.contains_key(&c)) {
-                (Err(at), true) => cells.insert(at, c),
-                (Ok(at), false) => {
+            let present = cells.binary_search_by_key(&c, |s| s.key);
+            match (present, grid.cells.get(&c)) {
+                (Err(at), Some(acc)) => {
+                    cells.insert(at, CellSample { key: c, mean: acc.mean(), colour: acc.colour() })
+                }
+                (Ok(at), Some(acc)) => {
+                    cells[at].mean = acc.mean();
+                    cells[at].colour = acc.colour();
+                }
+                (Ok(at), None) => {
                     cells.remove(at);
                 }
-                _ => {}
+                (Err(_), None) => {}
             }
-            stats_dirty.insert(vi);
+            stats_dirty.push(vi);
         }
-        for &vi in &stats_dirty {
-            let v = &mut self.voxels[vi];
-            let (mut centroid, mut colour, mut m) = ([0f64; 3], [0f64; 3], Moments::default());
-            for c in &v.cells {
-                let cell = &grid.cells[c];
-                let (p, rgb) = (cell.mean(), cell.colour());
-                for k in 0..3 {
-                    centroid[k] += p[k] as f64;
-                    colour[k] += rgb[k] as f64;
+        let marks = &mut self.marks;
+        marks.clear(self.voxels.len());
+        stats_dirty.retain(|&vi| marks.insert(vi));
+        // Per-voxel statistics read only the voxel's own cells, normals only the moments and labels
+        // only the centroid: each runs in parallel over its voxels, summed in key order as before,
+        // so the results are the sequential ones.
+        let stats: Vec<([f32; 3], [f32; 3], Moments)> = stats_dirty
+            .par_iter()
+            .map(|&vi| {
+                let v = &self.voxels[vi];
+                let (mut centroid, mut colour, mut m) = ([0f64; 3], [0f64; 3], Moments::default());
+                for c in &v.cells {
+                    let (p, rgb) = (c.mean, c.colour);
+                    for k in 0..3 {
+                        centroid[k] += p[k] as f64;
+                        colour[k] += rgb[k] as f64;
+                    }
+                    m.add_point(p);
                 }
-                m.add_point(p);
-            }
-            let n = v.cells.len().max(1) as f64;
-            v.centroid = centroid.map(|x| (x / n) as f32);
-            v.colour = colour.map(|x| (x / n) as f32);
+                let n = v.cells.len().max(1) as f64;
+                (centroid.map(|x| (x / n) as f32), colour.map(|x| (x / n) as f32), m)
+            })
+            .collect();
+        for (&vi, (centroid, colour, m)) in stats_dirty.iter().zip(stats) {
+            let v = &mut self.voxels[vi];
+            v.centroid = centroid;
+            v.colour = colour;
             v.moments = m;
         }
         // What MSCC must see: new statistics, and below, normals and labels that really changed.
-        let mut changed: FastSet<usize> = stats_dirty.clone();
+        let mut changed: Vec<usize> = stats_dirty.clone();
         // Normals: the PCA neighbourhood of a voxel is itself and its 26 neighbours.
-        let mut normal_dirty: FastSet<usize> = stats_dirty.clone();
+        let mut normal_dirty: Vec<usize> = stats_dirty.clone();
         for &vi in &stats_dirty {
-            normal_dirty.extend(self.neighbours[vi].iter().map(|&(j, _)| j as usize));
-        }
-        for &vi in &normal_dirty {
-            let mut m = self.voxels[vi].moments;
             for &(j, _) in &self.neighbours[vi] {
-                m.add(&self.voxels[j as usize].moments);
+                if self.marks.insert(j as usize) {
+                    normal_dirty.push(j as usize);
+                }
             }
-            let normal = pca_normal(&m);
+        }
+        let normals: Vec<[f32; 3]> = normal_dirty
+            .par_iter()
+            .map(|&vi| {
+                let mut m = self.voxels[vi].moments;
+                for &(j, _) in &self.neighbours[vi] {
+                    m.add(&self.voxels[j as usize].moments);
+                }
+                pca_normal(&m)
+            })
+            .collect();
+        for (&vi, normal) in normal_dirty.iter().zip(normals) {
             if normal != self.voxels[vi].normal {
                 self.voxels[vi].normal = normal;
-                changed.insert(vi);
+                changed.push(vi);
             }
         }
         // Labels: voxels whose centroid moved and voxels near a box that changed.
-        let mut label_candidates: FastSet<usize> = stats_dirty.clone();
-        for r in changed_regions {
-            label_candidates.extend(self.voxels_near(r, cfg.max_box_distance));
+        let mut label_candidates: Vec<usize> = stats_dirty.clone();
+        self.marks.clear(self.voxels.len());
+        for &vi in &stats_dirty {
+            self.marks.insert(vi);
         }
-        for &vi in &label_candidates {
-            let v = &mut self.voxels[vi];
-            let label = if v.alive() { closest_box(v.centroid, boxes, cfg.max_box_distance) } else { None };
-            if label != v.label {
-                v.label = label;
-                changed.insert(vi);
+        for r in changed_regions {
+            for vi in self.voxels_near(r, cfg.max_box_distance) {
+                if self.marks.insert(vi) {
+                    label_candidates.push(vi);
+                }
             }
         }
-        // M : b → V for boxes that changed or hold a changed voxel.
+        let labels: Vec<Option<usize>> = label_candidates
+            .par_iter()
+            .map(|&vi| {
+                let v = &self.voxels[vi];
+                if v.alive() { closest_box(v.centroid, boxes, cfg.max_box_distance) } else { None }
+            })
+            .collect();
+        for (&vi, label) in label_candidates.iter().zip(labels) {
+            if label != self.voxels[vi].label {
+                self.voxels[vi].label = label;
+                changed.push(vi);
+            }
+        }
+        // M : b → V for boxes that changed or hold a changed voxel. A box holds a changed voxel
+        // only if it overlaps the changed voxels' bounds (plus the same reach), so that box test
+        // rules most boxes out before the per-voxel one.
         let live: FastSet<usize> = boxes.iter().map(|(id, _)| *id).collect();
         self.anchors.retain(|id, _| live.contains(id));
-        for (id, b) in boxes {
-            let touched = !self.anchors.contains_key(id)
-                || changed_regions.iter().any(|r| r.intersection(b) > 0.0 || r == b)
-                || stats_dirty.iter().any(|&vi| b.distance(self.voxels[vi].centroid) <= 2.0 * self.size);
-            if touched {
-                match self.anchor_voxel(grid, b) {
-                    Some(vi) => self.anchors.insert(*id, vi),
-                    None => self.anchors.remove(id),
-                };
-            }
+        let reach = 2.0 * self.size;
+        let dirty_bounds = bounds_of(stats_dirty.iter().map(|&vi| self.voxels[vi].centroid));
+        let anchors: Vec<(usize, Option<usize>)> = boxes
+            .par_iter()
+            .filter(|(id, b)| {
+                !self.anchors.contains_key(id)
+                    || changed_regions.iter().any(|r| r.intersection(b) > 0.0 || r == b)
+                    || (dirty_bounds.is_some_and(|d| box_distance(&d, b) <= reach)
+                        && stats_dirty.iter().any(|&vi| b.distance(self.voxels[vi].centroid) <= reach))
+            })
+            .map(|(id, b)| (*id, self.anchor_voxel(grid, b)))
+            .collect();
+        for (id, anchor) in anchors {
+            match anchor {
+                Some(vi) => self.anchors.insert(id, vi),
+                None => self.anchors.remove(&id),
+            };
         }
-        let mut voxels: Vec<usize> = changed.into_iter().collect();
-        voxels.sort_unstable();
-        VoxmChange { voxels }
+        changed.sort_unstable();
+        changed.dedup();
+        VoxmChange { voxels: changed }
     }
 
     /// Every voxel whose centroid or cells may lie within `margin` of `b` (a cell's mean can sit
@@ -240,18 +322,25 @@ impl VoxelMap {
     fn voxels_near(&self, b: &Aabb, margin: f32) -> Vec<usize> {
         let lo = key_of(b.min.map(|x| x - margin - self.size), self.size);
         let hi = key_of(b.max.map(|x| x + margin + self.size), self.size);
-        let span: i64 = (0..3).map(|k| (hi[k] - lo[k] + 1).max(0) as i64).product();
-        if span > MAX_REGION_KEYS {
-            return (0..self.voxels.len())
-                .filter(|&i| (0..3).all(|k| (lo[k]..=hi[k]).contains(&self.voxels[i].key[k])))
-                .collect();
-        }
+        let inside = |k: &VoxelKey| (0..3).all(|a| (lo[a]..=hi[a]).contains(&k[a]));
+        let (clo, chi) = (chunk_of(lo), chunk_of(hi));
+        let span: i64 = (0..3).map(|k| (chi[k] - clo[k] + 1).max(0) as i64).product();
         let mut out = Vec::new();
-        for x in lo[0]..=hi[0] {
-            for y in lo[1]..=hi[1] {
-                for z in lo[2]..=hi[2] {
-                    if let Some(&i) = self.index.get(&[x, y, z]) {
-                        out.push(i);
+        let mut take =
+            |vs: &[u32]| out.extend(vs.iter().map(|&i| i as usize).filter(|&i| inside(&self.voxels[i].key)));
+        if span > self.chunks.len() as i64 {
+            for (c, vs) in &self.chunks {
+                if (0..3).all(|a| (clo[a]..=chi[a]).contains(&c[a])) {
+                    take(vs);
+                }
+            }
+        } else {
+            for x in clo[0]..=chi[0] {
+                for y in clo[1]..=chi[1] {
+                    for z in clo[2]..=chi[2] {
+                        if let Some(vs) = self.chunks.get(&[x, y, z]) {
+                            take(vs);
+                        }
                     }
                 }
             }
@@ -273,7 +362,7 @@ impl VoxelMap {
                 let n = if inner.contains(lo) && inner.contains(hi) {
                     v.cells.len()
                 } else {
-                    v.cells.iter().filter(|c| b.contains(grid.cells[*c].mean())).count()
+                    v.cells.iter().filter(|c| b.contains(c.mean)).count()
                 };
                 (vi, n)
             })
@@ -281,6 +370,31 @@ impl VoxelMap {
             .max_by(|a, b| a.1.cmp(&b.1).then(self.voxels[b.0].key.cmp(&self.voxels[a.0].key)))
             .map(|(vi, _)| vi)
     }
+}
+
+/// The box spanning `points` (`None` when there are none).
+fn bounds_of(points: impl Iterator<Item = [f32; 3]>) -> Option<Aabb> {
+    points.fold(None, |acc: Option<Aabb>, p| {
+        Some(match acc {
+            None => Aabb::new(p, p),
+            Some(a) => Aabb::new(
+                std::array::from_fn(|k| a.min[k].min(p[k])),
+                std::array::from_fn(|k| a.max[k].max(p[k])),
+            ),
+        })
+    })
+}
+
+/// Euclidean gap between two boxes (0 when they touch): a lower bound of `b.distance(p)` for
+/// every point `p` of `a`.
+fn box_distance(a: &Aabb, b: &Aabb) -> f32 {
+    (0..3)
+        .map(|k| {
+            let d = (a.min[k] - b.max[k]).max(b.min[k] - a.max[k]).max(0.0);
+            d * d
+        })
+        .sum::<f32>()
+        .sqrt()
 }
 
 fn closest_box(c: [f32; 3], boxes: &[(usize, Aabb)], max_distance: f32) -> Option<usize> {
@@ -368,6 +482,37 @@ mod tests {
                 assert!(vm.neighbours[j as usize].contains(&(i as u32, l1)));
             }
         }
+    }
+
+    #[test]
+    fn region_queries_find_exactly_the_voxels_in_range() {
+        // Voxels scattered over chunks of both signs; small regions visit the chunks they
+        // overlap, a huge one scans the occupied chunks: both must equal a brute-force filter.
+        let pts: Vec<[f32; 3]> = (0..400)
+            .map(|i| {
+                let t = i as f32;
+                [(t * 0.37).sin() * 1.3, (t * 0.61).cos() * 0.9, (t * 0.13).sin() * 0.7]
+            })
+            .collect();
+        let cfg = VoxmConfig { voxel: 0.05, max_box_distance: 0.0 };
+        let (_, vm) = build(&pts, &[], &cfg);
+        let regions = [
+            (Aabb::new([-0.3, -0.2, -0.1], [0.4, 0.1, 0.3]), 0.0),
+            (Aabb::new([0.5, 0.5, 0.5], [0.52, 0.51, 0.5]), 0.03),
+            (Aabb::new([-1e4, -1e4, -1e4], [1e4, 1e4, 1e4]), 0.0),
+        ];
+        for (b, margin) in regions {
+            let lo = key_of(b.min.map(|x| x - margin - vm.size), vm.size);
+            let hi = key_of(b.max.map(|x| x + margin + vm.size), vm.size);
+            let mut want: Vec<usize> = (0..vm.voxels.len())
+                .filter(|&i| (0..3).all(|k| (lo[k]..=hi[k]).contains(&vm.voxels[i].key[k])))
+                .collect();
+            let mut got = vm.voxels_near(&b, margin);
+            got.sort_unstable();
+            want.sort_unstable();
+            assert_eq!(got, want, "{b:?}");
+        }
+        assert_eq!(vm.voxels_near(&regions[2].0, 0.0).len(), vm.voxels.len());
     }
 
     #[test]
