@@ -1,8 +1,9 @@
 //! Benchmark (not a test): VOXM + propagation ms per keyframe of the semantic mapper on a
 //! synthetic sequence with ground-truth poses and ground-truth detections, for the incremental
 //! (dirty-region) update that `matmap map` runs and for a full recompute at every keyframe, in
-//! wall time and in this thread's CPU time (`/proc/thread-self/schedstat`: the machine is often
-//! shared, and wall time then overstates the cost). It also checks, at every keyframe, that both
+//! wall time and in the CPU time of all the process's threads (`/proc/self/task/*/schedstat`: the
+//! work runs on rayon's threads too; the machine is often shared, and wall time then overstates
+//! the cost). It also checks, at every keyframe, that both
 //! give the same per-voxel labels. `scripts/bench-mapper.sh` runs it.
 //!
 //! `cargo run -p matmap-mapping --example bench_mapper -- SEQUENCE [CONFIG.toml]`
@@ -18,17 +19,24 @@ use matmap_mapping::semantic::pipeline::{
 };
 use matmap_mapping::semantic::{MappingConfig, SemanticMap};
 
-/// Nanoseconds this thread has run on a CPU (Linux).
-fn thread_cpu_ns() -> Option<u64> {
-    std::fs::read_to_string("/proc/thread-self/schedstat").ok()?.split_whitespace().next()?.parse().ok()
+/// Nanoseconds all threads of this process have run on a CPU (Linux), the rayon workers
+/// included: the sum of `/proc/self/task/*/schedstat`. The machine is often shared, and wall time
+/// then overstates the cost.
+fn process_cpu_ns() -> Option<u64> {
+    let mut total = 0;
+    for task in std::fs::read_dir("/proc/self/task").ok()? {
+        let stat = std::fs::read_to_string(task.ok()?.path().join("schedstat")).ok()?;
+        total += stat.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(total)
 }
 
 /// Wall and CPU milliseconds of `f`.
 fn timed(f: impl FnOnce()) -> (f64, f64) {
-    let (c0, t0) = (thread_cpu_ns(), Instant::now());
+    let (c0, t0) = (process_cpu_ns(), Instant::now());
     f();
     let wall = t0.elapsed().as_secs_f64() * 1e3;
-    let cpu = match (c0, thread_cpu_ns()) {
+    let cpu = match (c0, process_cpu_ns()) {
         (Some(a), Some(b)) => (b - a) as f64 / 1e6,
         _ => f64::NAN,
     };
