@@ -35,15 +35,8 @@
 //! components, `merge` and propagation are then recomputed over pieces and clusters, which is
 //! cheap. Every tie is broken by voxel key, never by storage order, so the incremental result is
 //! exactly a full recompute's (tested in `semantic::map`).
-//!
-//! **Parallel.** The scales are segmented on separate threads (rayon) until `merge`; within a
-//! scale, each dirty block is segmented and its cross-block piece pairs are tested on its own,
-//! and the results are applied in block order, so the threads change only the piece numbering,
-//! which no result depends on.
 
 use std::collections::BTreeMap;
-
-use rayon::prelude::*;
 
 use super::config::{MsccConfig, ObjectSimilarity};
 use super::voxel::{FastMap, VoxelKey, centre_of};
@@ -155,6 +148,8 @@ fn stats_of(vm: &VoxelMap, voxels: impl Iterator<Item = usize>) -> Stats {
 
 #[derive(Debug, Clone, Default)]
 struct Piece {
+    /// Voxels, sorted by key.
+    voxels: Vec<u32>,
     stats: Stats,
     /// Pieces of adjacent blocks this one merges with (step 3).
     edges: Vec<u32>,
@@ -170,6 +165,8 @@ struct ScaleState {
     piece_of: Vec<u32>,
     pieces: Vec<Piece>,
     free: Vec<u32>,
+    /// Scratch: position of a voxel in the block being re-segmented (NONE elsewhere).
+    local: Vec<u32>,
 }
 
 impl ScaleState {
@@ -181,6 +178,7 @@ impl ScaleState {
             piece_of: Vec::new(),
             pieces: Vec::new(),
             free: Vec::new(),
+            local: Vec::new(),
         }
     }
 
@@ -191,6 +189,7 @@ impl ScaleState {
             self.block_of.push(b);
             self.block_voxels.entry(b).or_default().push(vi as u32);
             self.piece_of.push(NONE);
+            self.local.push(NONE);
         }
     }
 
@@ -203,123 +202,93 @@ impl ScaleState {
         self.free.push(p);
     }
 
-    /// Steps 2 and 3 for the blocks `dirty` (sorted, distinct): their pieces from scratch, then
-    /// the edges of those pieces to their neighbours in other blocks. Each block is segmented and
-    /// each block's edges are found on its own (in parallel); pieces are then numbered and edges
-    /// added in block order, so the result does not depend on the threads.
-    fn rebuild(&mut self, vm: &VoxelMap, dirty: &[Block], cfg: &MsccConfig) {
-        let segmented: Vec<Vec<(Vec<u32>, Stats)>> =
-            dirty.par_iter().map(|b| self.segment_block(vm, b, cfg)).collect();
-        for (b, pieces) in dirty.iter().zip(segmented) {
-            let all = std::mem::take(self.block_voxels.get_mut(b).expect("dirty blocks hold voxels"));
-            for &v in &all {
-                let p = self.piece_of[v as usize];
-                if p != NONE && self.pieces[p as usize].alive {
-                    self.kill(p);
-                }
-                self.piece_of[v as usize] = NONE;
+    /// Step 2 for one block: its pieces from scratch.
+    fn rebuild_block(&mut self, vm: &VoxelMap, b: Block, cfg: &MsccConfig) {
+        let all = self.block_voxels.remove(&b).unwrap_or_default();
+        for &v in &all {
+            let p = self.piece_of[v as usize];
+            if p != NONE && self.pieces[p as usize].alive {
+                self.kill(p);
             }
-            self.block_voxels.insert(*b, all);
-            for (voxels, stats) in pieces {
-                // Pieces keep only their statistics: their voxels are the ones pointing at them.
-                let p = match self.free.pop() {
-                    Some(p) => p,
-                    None => {
-                        self.pieces.push(Piece::default());
-                        (self.pieces.len() - 1) as u32
-                    }
-                };
-                for &v in &voxels {
-                    self.piece_of[v as usize] = p;
-                }
-                self.pieces[p as usize] = Piece { stats, edges: Vec::new(), alive: true };
-            }
+            self.piece_of[v as usize] = NONE;
         }
-        let links: Vec<Vec<(u32, u32)>> = dirty.par_iter().map(|b| self.block_links(vm, b, cfg)).collect();
-        // A pair between two dirty blocks comes from both.
-        for (p, q) in links.into_iter().flatten() {
-            if !self.pieces[p as usize].edges.contains(&q) {
-                self.pieces[p as usize].edges.push(q);
-                self.pieces[q as usize].edges.push(p);
-            }
-        }
-    }
-
-    /// Step 2 for one block: its pieces (voxels sorted by key, smallest key first) and their
-    /// statistics.
-    fn segment_block(&self, vm: &VoxelMap, b: &Block, cfg: &MsccConfig) -> Vec<(Vec<u32>, Stats)> {
-        let Some(all) = self.block_voxels.get(b) else { return Vec::new() };
         let mut vs: Vec<u32> = all.iter().copied().filter(|&v| vm.voxels[v as usize].alive()).collect();
+        self.block_voxels.insert(b, all);
         vs.sort_unstable_by_key(|&v| vm.voxels[v as usize].key);
-        // Position in `vs` of a voxel of this block, by voxel index.
-        let mut local: Vec<(u32, u32)> = vs.iter().enumerate().map(|(i, &v)| (v, i as u32)).collect();
-        local.sort_unstable();
+        for (i, &v) in vs.iter().enumerate() {
+            self.local[v as usize] = i as u32;
+        }
         let l1max = max_l1(cfg.connectivity);
         let sim = Similarity::new(cfg);
         let mut dsu = Dsu::new(vs.len());
         for (li, &v) in vs.iter().enumerate() {
             for &(j, l1) in &vm.neighbours[v as usize] {
-                if l1 > l1max || self.block_of[j as usize] != *b {
-                    continue;
-                }
-                let Ok(at) = local.binary_search_by_key(&j, |e| e.0) else { continue };
-                let lj = local[at].1 as usize;
-                if lj > li && sim.joinable(vm, v as usize, j as usize) {
-                    dsu.union(li, lj);
+                let lj = self.local[j as usize];
+                if l1 <= l1max && lj != NONE && lj as usize > li && sim.joinable(vm, v as usize, j as usize) {
+                    dsu.union(li, lj as usize);
                 }
             }
         }
         // Roots are the smallest local index, i.e. the smallest key: pieces come out in key order.
         let mut piece_at = vec![NONE; vs.len()];
-        let mut pieces: Vec<Vec<u32>> = Vec::new();
+        let mut made = Vec::new();
         for (li, &v) in vs.iter().enumerate() {
             let root = dsu.find(li);
             if piece_at[root] == NONE {
-                piece_at[root] = pieces.len() as u32;
-                pieces.push(Vec::new());
+                let piece = Piece { alive: true, ..Default::default() };
+                piece_at[root] = match self.free.pop() {
+                    Some(p) => {
+                        self.pieces[p as usize] = piece;
+                        p
+                    }
+                    None => {
+                        self.pieces.push(piece);
+                        (self.pieces.len() - 1) as u32
+                    }
+                };
+                made.push(piece_at[root]);
             }
-            pieces[piece_at[root] as usize].push(v);
+            let p = piece_at[root];
+            self.pieces[p as usize].voxels.push(v);
+            self.piece_of[v as usize] = p;
         }
-        pieces
-            .into_iter()
-            .map(|voxels| {
-                let stats = stats_of(vm, voxels.iter().map(|&v| v as usize));
-                (voxels, stats)
-            })
-            .collect()
+        for &v in &vs {
+            self.local[v as usize] = NONE;
+        }
+        for p in made {
+            let stats = stats_of(vm, self.pieces[p as usize].voxels.iter().map(|&v| v as usize));
+            self.pieces[p as usize].stats = stats;
+        }
     }
 
-    /// Step 3 for the pairs touching one (re-segmented) block: the piece pairs (smaller first)
-    /// that merge, each once.
-    fn block_links(&self, vm: &VoxelMap, b: &Block, cfg: &MsccConfig) -> Vec<(u32, u32)> {
+    /// Step 3 for the pairs touching one (re-segmented) block.
+    fn link_block(&mut self, vm: &VoxelMap, b: Block, cfg: &MsccConfig) {
         let l1max = max_l1(cfg.connectivity);
         let sim = Similarity::new(cfg);
-        // Adjacent voxel pairs across the block's faces repeat the same piece pair many times:
-        // the pairs are deduplicated before the (costlier) similarity test.
-        let mut pairs = Vec::new();
-        for &v in &self.block_voxels[b] {
+        let vs = self.block_voxels.remove(&b).unwrap_or_default();
+        for &v in &vs {
             let p = self.piece_of[v as usize];
             if p == NONE {
                 continue;
             }
-            let label = vm.voxels[v as usize].label;
             for &(j, l1) in &vm.neighbours[v as usize] {
                 let q = self.piece_of[j as usize];
                 if l1 > l1max
                     || q == NONE
                     || q == p
-                    || self.block_of[j as usize] == *b
-                    || label != vm.voxels[j as usize].label
+                    || self.block_of[j as usize] == b
+                    || vm.voxels[v as usize].label != vm.voxels[j as usize].label
+                    || self.pieces[p as usize].edges.contains(&q)
                 {
                     continue;
                 }
-                pairs.push((p.min(q), p.max(q)));
+                if sim.similar(&self.pieces[p as usize].stats, &self.pieces[q as usize].stats) {
+                    self.pieces[p as usize].edges.push(q);
+                    self.pieces[q as usize].edges.push(p);
+                }
             }
         }
-        pairs.sort_unstable();
-        pairs.dedup();
-        pairs.retain(|&(p, q)| sim.similar(&self.pieces[p as usize].stats, &self.pieces[q as usize].stats));
-        pairs
+        self.block_voxels.insert(b, vs);
     }
 
     /// Segment of every voxel (NONE for dead voxels): components of the piece graph.
@@ -363,19 +332,20 @@ impl Mscc {
     /// Re-segments the blocks `change` touched and propagates object labels to clusters again.
     pub fn update(&mut self, vm: &VoxelMap, change: &VoxmChange, cfg: &MsccConfig) {
         let n = vm.voxels.len();
-        // Scales are independent until `merge`: each runs on its own thread.
-        let segs: Vec<Vec<u32>> = self
-            .scales
-            .par_iter_mut()
-            .map(|st| {
-                st.grow(vm);
-                let mut dirty: Vec<Block> = change.voxels.iter().map(|&v| st.block_of[v]).collect();
-                dirty.sort_unstable();
-                dirty.dedup();
-                st.rebuild(vm, &dirty, cfg);
-                st.segments(n)
-            })
-            .collect();
+        let mut segs = Vec::with_capacity(self.scales.len());
+        for st in &mut self.scales {
+            st.grow(vm);
+            let mut dirty: Vec<Block> = change.voxels.iter().map(|&v| st.block_of[v]).collect();
+            dirty.sort_unstable();
+            dirty.dedup();
+            for &b in &dirty {
+                st.rebuild_block(vm, b, cfg);
+            }
+            for &b in &dirty {
+                st.link_block(vm, b, cfg);
+            }
+            segs.push(st.segments(n));
+        }
         let cluster = merge_scales(vm, &segs);
         self.voxel_object = propagate(vm, &cluster, cfg);
     }
@@ -439,53 +409,27 @@ fn merge_scales(vm: &VoxelMap, segs: &[Vec<u32>]) -> Vec<u32> {
 fn propagate(vm: &VoxelMap, cluster: &[u32], cfg: &MsccConfig) -> Vec<Option<usize>> {
     let (cluster, key) = dense(vm, cluster);
     let k = key.len();
-    // Members of each cluster in one flat table (ascending voxel index within a cluster): one
-    // allocation instead of one per cluster, most clusters being a few voxels.
-    let mut start = vec![0usize; k + 1];
-    for &c in &cluster {
-        if c != NONE {
-            start[c as usize + 1] += 1;
-        }
-    }
-    for c in 0..k {
-        start[c + 1] += start[c];
-    }
-    let mut fill = start.clone();
-    let mut flat = vec![0usize; start[k]];
+    let mut size = vec![0usize; k];
+    let mut voxel_count = vec![0usize; k];
+    let mut label_votes: Vec<BTreeMap<usize, usize>> = vec![BTreeMap::new(); k];
     for (v, &c) in cluster.iter().enumerate() {
-        if c != NONE {
-            flat[fill[c as usize]] = v;
-            fill[c as usize] += 1;
+        if c == NONE {
+            continue;
+        }
+        let (c, vx) = (c as usize, &vm.voxels[v]);
+        size[c] += vx.weight();
+        voxel_count[c] += 1;
+        if let Some(l) = vx.label {
+            *label_votes[c].entry(l).or_insert(0) += vx.weight();
         }
     }
-    let members = |c: usize| &flat[start[c]..start[c + 1]];
-    let voxel_count = |c: usize| start[c + 1] - start[c];
-    let size: Vec<usize> = (0..k).map(|c| members(c).iter().map(|&v| vm.voxels[v].weight()).sum()).collect();
-    // Majority label: the object with the most points (ties: the smaller object index).
-    let mut votes: Vec<(usize, usize)> = Vec::new();
     let mut object: Vec<Option<usize>> = (0..k)
         .map(|c| {
-            votes.clear();
-            votes.extend(
-                members(c).iter().filter_map(|&v| vm.voxels[v].label.map(|l| (l, vm.voxels[v].weight()))),
-            );
-            if votes.is_empty() {
-                return None;
-            }
-            votes.sort_unstable();
-            let (mut best, mut best_w, mut i) = (0usize, 0usize, 0usize);
-            while i < votes.len() {
-                let l = votes[i].0;
-                let mut w = 0;
-                while i < votes.len() && votes[i].0 == l {
-                    w += votes[i].1;
-                    i += 1;
-                }
-                if w > best_w {
-                    (best, best_w) = (l, w);
-                }
-            }
-            (best_w as f32 >= cfg.min_label_fraction * size[c] as f32).then_some(best)
+            label_votes[c]
+                .iter()
+                .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
+                .filter(|(_, w)| **w as f32 >= cfg.min_label_fraction * size[c] as f32)
+                .map(|(l, _)| *l)
         })
         .collect();
     // One main cluster per object: the anchor's cluster, else the largest.
@@ -495,53 +439,54 @@ fn propagate(vm: &VoxelMap, cluster: &[u32], cfg: &MsccConfig) -> Vec<Option<usi
             by_object.entry(*o).or_default().push(c);
         }
     }
-    for (o, cs) in &by_object {
+    for (o, cs) in by_object {
         let anchor_cluster = vm
             .anchors
-            .get(o)
+            .get(&o)
             .map(|&v| cluster[v])
-            .filter(|&c| c != NONE && object[c as usize] == Some(*o))
+            .filter(|&c| c != NONE && cs.contains(&(c as usize)))
             .map(|c| c as usize);
         let main = anchor_cluster.unwrap_or_else(|| {
             *cs.iter().max_by(|&&a, &&b| size[a].cmp(&size[b]).then(key[b].cmp(&key[a]))).expect("non-empty")
         });
-        for &c in cs {
+        for c in cs {
             if c != main {
                 object[c] = None;
             }
         }
     }
-    // Clusters that hold an object's anchor voxel but no majority label take that object (every
-    // object of `by_object` kept its main cluster, and each object is visited once).
+    // Clusters that hold an object's anchor voxel but no majority label take that object.
     for (&o, &v) in &vm.anchors {
         let c = cluster[v];
-        if c != NONE && object[c as usize].is_none() && !by_object.contains_key(&o) {
+        if c != NONE && object[c as usize].is_none() && !object.contains(&Some(o)) {
             object[c as usize] = Some(o);
         }
     }
     // Absorb small unlabelled clusters adjacent and similar to an object cluster (the one with the
     // smallest key when several qualify).
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); k];
+    for (v, &c) in cluster.iter().enumerate() {
+        if c != NONE {
+            members[c as usize].push(v);
+        }
+    }
     // Statistics only of the clusters absorption compares (small unlabelled ones and object
     // clusters), summed in key order so that they do not depend on storage order.
-    let mut sorted: Vec<usize> = Vec::new();
-    let stats: Vec<Option<Stats>> = (0..k)
-        .map(|c| {
-            (object[c].is_some() || voxel_count(c) <= cfg.absorb_max_voxels).then(|| {
-                sorted.clear();
-                sorted.extend_from_slice(members(c));
-                sorted.sort_unstable_by_key(|&v| vm.voxels[v].key);
-                stats_of(vm, sorted.iter().copied())
-            })
-        })
-        .collect();
+    let mut stats: Vec<Option<Stats>> = vec![None; k];
+    for c in 0..k {
+        if object[c].is_some() || voxel_count[c] <= cfg.absorb_max_voxels {
+            members[c].sort_unstable_by_key(|&v| vm.voxels[v].key);
+            stats[c] = Some(stats_of(vm, members[c].iter().copied()));
+        }
+    }
     let l1max = max_l1(cfg.connectivity);
     let sim = Similarity::new(cfg);
     let mut absorbed: Vec<Option<usize>> = vec![None; k];
     for a in 0..k {
-        if object[a].is_some() || voxel_count(a) > cfg.absorb_max_voxels {
+        if object[a].is_some() || voxel_count[a] > cfg.absorb_max_voxels {
             continue;
         }
-        for &v in members(a) {
+        for &v in &members[a] {
             for &(j, l1) in &vm.neighbours[v] {
                 let b = cluster[j as usize];
                 if l1 > l1max || b == NONE || b as usize == a {
