@@ -23,6 +23,11 @@ impl SingleBranch {
         }
     }
 
+    /// The backbone with BatchNorm folded in, for inference (see [`crate::resnet::fuse`]).
+    pub fn fuse_for_inference(self) -> Self {
+        Self { backbone: self.backbone.fuse_for_inference(), ..self }
+    }
+
     pub fn forward(&self, x: Tensor<4>) -> Tensor<2> {
         let [.., f5] = self.backbone.features(x).levels;
         self.head.forward(f5)
@@ -45,6 +50,11 @@ impl LateFusion {
             depth: depth.init(device),
             head: ClassifierHead::new(c, classes, device),
         }
+    }
+
+    /// Both backbones with BatchNorm folded in, for inference (see [`crate::resnet::fuse`]).
+    pub fn fuse_for_inference(self) -> Self {
+        Self { rgb: self.rgb.fuse_for_inference(), depth: self.depth.fuse_for_inference(), ..self }
     }
 
     pub fn forward(&self, rgb: Tensor<4>, depth: Tensor<4>) -> Tensor<2> {

@@ -40,6 +40,12 @@ pub fn save(
     config: &MaterialModelConfig,
     training: serde_json::Value,
 ) -> Result<()> {
+    if model.is_fused() {
+        // Its parameters (conv biases, no BatchNorm) no longer match the config's layout.
+        return Err(ModelError::Config(
+            "a model folded by fuse_for_inference is inference-only and cannot be saved".into(),
+        ));
+    }
     std::fs::create_dir_all(dir).map_err(|e| ModelError::io(dir, e))?;
     if model.architecture() != config.arch {
         return Err(ModelError::Config(format!(

@@ -190,6 +190,27 @@ impl MaterialModel {
         }
     }
 
+    /// The model with every BatchNorm folded into the convolution before it: the eval-mode
+    /// output up to rounding, faster on flex. Inference only — it cannot be trained further,
+    /// and [`crate::checkpoint::save`] refuses it (see [`crate::resnet::fuse`]).
+    pub fn fuse_for_inference(self) -> Self {
+        match self {
+            MaterialModel::Cafn(m) => MaterialModel::Cafn(m.fuse_for_inference()),
+            MaterialModel::RgbOnly(m) => MaterialModel::RgbOnly(m.fuse_for_inference()),
+            MaterialModel::DepthOnly(m) => MaterialModel::DepthOnly(m.fuse_for_inference()),
+            MaterialModel::LateFusion(m) => MaterialModel::LateFusion(m.fuse_for_inference()),
+        }
+    }
+
+    /// Whether [`Self::fuse_for_inference`] has been applied.
+    pub fn is_fused(&self) -> bool {
+        match self {
+            MaterialModel::Cafn(m) => m.rgb.is_fused(),
+            MaterialModel::RgbOnly(m) | MaterialModel::DepthOnly(m) => m.backbone.is_fused(),
+            MaterialModel::LateFusion(m) => m.rgb.is_fused(),
+        }
+    }
+
     /// `rgb`: `[N, 3, S, S]`, `depth`: `[N, depth_channels, S, S]`, both normalised; a
     /// single-modality model ignores the other input.
     pub fn forward(&self, rgb: Tensor<4>, depth: Tensor<4>) -> MaterialOutput {

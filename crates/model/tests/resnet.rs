@@ -91,7 +91,17 @@ fn pth_import_maps_torchvision_keys_and_averages_a_one_channel_stem() {
     assert_eq!(stem_values(&model), expected_stem);
     let ds = &model.layer2[0];
     let matmap_model::resnet::Block::Basic(block) = ds else { panic!("basic block expected") };
-    let ds_bn = block.downsample.as_ref().unwrap().bn.running_var.value().into_data().convert::<f32>();
+    let ds_bn = block
+        .downsample
+        .as_ref()
+        .unwrap()
+        .bn
+        .as_ref()
+        .unwrap()
+        .running_var
+        .value()
+        .into_data()
+        .convert::<f32>();
     assert_eq!(ds_bn.try_into_vec::<f32>().unwrap(), parity::draw("layer2.0.downsample.1.running_var", &[8]));
     // Linear weights are transposed to Burn's [in, out].
     let fc =

@@ -15,6 +15,8 @@ use burn::tensor::ops::AvgPoolOptions;
 use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
+use crate::resnet::fuse::{conv_bn, fold};
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Cascade {
@@ -28,21 +30,28 @@ pub enum Cascade {
 #[derive(Module, Debug)]
 pub struct CrossModalResidual {
     pub proj: Conv2d,
-    pub bn: BatchNorm,
+    /// `None` once folded into `proj` by [`Self::fuse_for_inference`].
+    pub bn: Option<BatchNorm>,
 }
 
 impl CrossModalResidual {
     pub fn new(in_channels: usize, out_channels: usize, device: &Device) -> Self {
         Self {
             proj: Conv2dConfig::new([in_channels, out_channels], [1, 1]).with_bias(false).init(device),
-            bn: BatchNormConfig::new(out_channels).init(device),
+            bn: Some(BatchNormConfig::new(out_channels).init(device)),
         }
     }
 
     pub fn forward(&self, previous: Tensor<4>, size: [usize; 2]) -> Tensor<4> {
         let [_, _, h, w] = previous.dims();
         let resampled = if [h, w] == size { previous } else { pool_to(previous, size) };
-        self.bn.forward(self.proj.forward(resampled))
+        conv_bn(&self.proj, &self.bn, resampled)
+    }
+
+    /// Folds the BatchNorm into the projection (inference only, see [`crate::resnet::fuse`]).
+    pub fn fuse_for_inference(mut self) -> Self {
+        fold(&mut self.proj, &mut self.bn);
+        self
     }
 }
 

@@ -111,6 +111,17 @@ fn image_mask(image: &Tensor<4>, features: Tensor<4>) -> Tensor<4> {
 }
 
 impl Cafn {
+    /// Both backbones and the cascade projections with BatchNorm folded into their
+    /// convolutions, for inference (see [`crate::resnet::fuse`]); the gates have no BatchNorm.
+    pub fn fuse_for_inference(self) -> Self {
+        Cafn {
+            rgb: self.rgb.fuse_for_inference(),
+            depth: self.depth.fuse_for_inference(),
+            residuals: self.residuals.into_iter().map(CrossModalResidual::fuse_for_inference).collect(),
+            ..self
+        }
+    }
+
     /// `rgb`: `[N, 3, S, S]`, `depth`: `[N, C_depth, S, S]`.
     pub fn forward(&self, rgb: Tensor<4>, depth: Tensor<4>) -> CafnOutput {
         let f_rgb = self.rgb.features(rgb.clone()).levels;

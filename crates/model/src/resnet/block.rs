@@ -9,6 +9,8 @@ use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
 use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor};
 
+use super::fuse::{conv_bn, fold};
+
 /// 3×3 convolution without bias; `padding = dilation` keeps the size at stride 1, as torchvision.
 fn conv3x3(cin: usize, cout: usize, stride: usize, dilation: usize, device: &Device) -> Conv2d {
     Conv2dConfig::new([cin, cout], [3, 3])
@@ -23,20 +25,27 @@ fn conv1x1(cin: usize, cout: usize, stride: usize, device: &Device) -> Conv2d {
     Conv2dConfig::new([cin, cout], [1, 1]).with_stride([stride, stride]).with_bias(false).init(device)
 }
 
-fn bn(channels: usize, device: &Device) -> BatchNorm {
-    BatchNormConfig::new(channels).init(device)
+/// `None` only in a model folded by `fuse_for_inference` (see [`super::fuse`]); an `Option`
+/// adds no path segment, so weight keys stay `bn1.gamma`, … for the unfused model.
+fn bn(channels: usize, device: &Device) -> Option<BatchNorm> {
+    Some(BatchNormConfig::new(channels).init(device))
 }
 
 /// The projection shortcut of the first block of a stage (torchvision `downsample.0/1`).
 #[derive(Module, Debug)]
 pub struct Downsample {
     pub conv: Conv2d,
-    pub bn: BatchNorm,
+    pub bn: Option<BatchNorm>,
 }
 
 impl Downsample {
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        self.bn.forward(self.conv.forward(x))
+        conv_bn(&self.conv, &self.bn, x)
+    }
+
+    pub fn fuse_for_inference(mut self) -> Self {
+        fold(&mut self.conv, &mut self.bn);
+        self
     }
 }
 
@@ -99,9 +108,9 @@ impl BlockConfig {
 #[derive(Module, Debug)]
 pub struct BasicBlock {
     pub conv1: Conv2d,
-    pub bn1: BatchNorm,
+    pub bn1: Option<BatchNorm>,
     pub conv2: Conv2d,
-    pub bn2: BatchNorm,
+    pub bn2: Option<BatchNorm>,
     pub downsample: Option<Downsample>,
 }
 
@@ -111,9 +120,16 @@ impl BasicBlock {
             Some(d) => d.forward(x.clone()),
             None => x.clone(),
         };
-        let out = relu(self.bn1.forward(self.conv1.forward(x)));
-        let out = self.bn2.forward(self.conv2.forward(out));
+        let out = relu(conv_bn(&self.conv1, &self.bn1, x));
+        let out = conv_bn(&self.conv2, &self.bn2, out);
         relu(out + identity)
+    }
+
+    pub fn fuse_for_inference(mut self) -> Self {
+        fold(&mut self.conv1, &mut self.bn1);
+        fold(&mut self.conv2, &mut self.bn2);
+        self.downsample = self.downsample.map(Downsample::fuse_for_inference);
+        self
     }
 }
 
@@ -121,11 +137,11 @@ impl BasicBlock {
 #[derive(Module, Debug)]
 pub struct Bottleneck {
     pub conv1: Conv2d,
-    pub bn1: BatchNorm,
+    pub bn1: Option<BatchNorm>,
     pub conv2: Conv2d,
-    pub bn2: BatchNorm,
+    pub bn2: Option<BatchNorm>,
     pub conv3: Conv2d,
-    pub bn3: BatchNorm,
+    pub bn3: Option<BatchNorm>,
     pub downsample: Option<Downsample>,
 }
 
@@ -135,10 +151,18 @@ impl Bottleneck {
             Some(d) => d.forward(x.clone()),
             None => x.clone(),
         };
-        let out = relu(self.bn1.forward(self.conv1.forward(x)));
-        let out = relu(self.bn2.forward(self.conv2.forward(out)));
-        let out = self.bn3.forward(self.conv3.forward(out));
+        let out = relu(conv_bn(&self.conv1, &self.bn1, x));
+        let out = relu(conv_bn(&self.conv2, &self.bn2, out));
+        let out = conv_bn(&self.conv3, &self.bn3, out);
         relu(out + identity)
+    }
+
+    pub fn fuse_for_inference(mut self) -> Self {
+        fold(&mut self.conv1, &mut self.bn1);
+        fold(&mut self.conv2, &mut self.bn2);
+        fold(&mut self.conv3, &mut self.bn3);
+        self.downsample = self.downsample.map(Downsample::fuse_for_inference);
+        self
     }
 }
 
@@ -155,6 +179,14 @@ impl Block {
         match self {
             Block::Basic(b) => b.forward(x),
             Block::Bottleneck(b) => b.forward(x),
+        }
+    }
+
+    /// Folds every BatchNorm into its convolution (inference only, see [`super::fuse`]).
+    pub fn fuse_for_inference(self) -> Self {
+        match self {
+            Block::Basic(b) => Block::Basic(b.fuse_for_inference()),
+            Block::Bottleneck(b) => Block::Bottleneck(b.fuse_for_inference()),
         }
     }
 }

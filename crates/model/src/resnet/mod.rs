@@ -2,6 +2,7 @@
 //! torchvision weight import.
 
 mod block;
+pub mod fuse;
 mod import;
 mod net;
 

@@ -14,6 +14,7 @@ use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
 use super::block::{Block, BlockConfig};
+use super::fuse::{conv_bn, fold};
 use crate::error::{ModelError, Result};
 
 /// The torchvision depths the paper's backbone can take.
@@ -139,7 +140,7 @@ impl ResNetConfig {
         let mut next = || stages.next().unwrap_or_default();
         ResNet {
             conv1,
-            bn1: BatchNormConfig::new(w).init(device),
+            bn1: Some(BatchNormConfig::new(w).init(device)),
             maxpool,
             layer1: next(),
             layer2: next(),
@@ -154,7 +155,8 @@ impl ResNetConfig {
 #[derive(Module, Debug)]
 pub struct ResNet {
     pub conv1: Conv2d,
-    pub bn1: BatchNorm,
+    /// `None` once folded into `conv1` by [`ResNet::fuse_for_inference`].
+    pub bn1: Option<BatchNorm>,
     pub maxpool: MaxPool2d,
     pub layer1: Vec<Block>,
     pub layer2: Vec<Block>,
@@ -177,7 +179,7 @@ fn run_stage(stage: &[Block], x: Tensor<4>) -> Tensor<4> {
 impl ResNet {
     /// F¹…F⁵ for an input `[N, C_in, H, W]`.
     pub fn features(&self, x: Tensor<4>) -> ResNetFeatures {
-        let f1 = relu(self.bn1.forward(self.conv1.forward(x)));
+        let f1 = relu(conv_bn(&self.conv1, &self.bn1, x));
         let f2 = run_stage(&self.layer1, self.maxpool.forward(f1.clone()));
         let f3 = run_stage(&self.layer2, f2.clone());
         let f4 = run_stage(&self.layer3, f3.clone());
@@ -190,6 +192,24 @@ impl ResNet {
         let fc = self.fc.as_ref()?;
         let [.., f5] = self.features(x).levels;
         Some(fc.forward(adaptive_avg_pool2d(f5, [1, 1]).flatten(1, 3)))
+    }
+
+    /// The same network with every BatchNorm folded into the convolution before it, for
+    /// inference: the eval-mode output up to rounding, without the BatchNorm passes (see
+    /// [`super::fuse`]). The result cannot be trained further or saved as a checkpoint.
+    pub fn fuse_for_inference(mut self) -> Self {
+        fold(&mut self.conv1, &mut self.bn1);
+        let fuse = |stage: Vec<Block>| stage.into_iter().map(Block::fuse_for_inference).collect();
+        self.layer1 = fuse(self.layer1);
+        self.layer2 = fuse(self.layer2);
+        self.layer3 = fuse(self.layer3);
+        self.layer4 = fuse(self.layer4);
+        self
+    }
+
+    /// Whether [`Self::fuse_for_inference`] has been applied.
+    pub fn is_fused(&self) -> bool {
+        self.bn1.is_none()
     }
 
     /// Learnable parameters as torchvision counts them (BatchNorm running statistics excluded).
