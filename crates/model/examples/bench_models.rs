@@ -2,9 +2,13 @@
 //! the chosen backend; run by `scripts/bench-models.sh` in release mode. Timings never go into
 //! tests.
 //!
-//!     cargo run --release -p matmap-model --example bench_models -- [--size 224] [--batch 2] [--iters 3] [MODEL...]
+//!     cargo build --release --workspace --example bench_models [--features matmap-model/x86-v4]
+//!     bench_models [--size 224] [--batch 2] [--iters 3] [--mode both|fwd|train] [--fused] [MODEL...]
 //!
 //! MODEL: resnet18 resnet50 resnet101 cafn101 cafn-tiny (default: all). One JSON line each.
+//! `--fused` also times inference of the BatchNorm-folded model (`fuse_for_inference`) in the
+//! same process, right after the unfused one, and reports the largest relative difference of the
+//! two outputs. `--mode fwd|train` times only one of the two passes (for `perf record`).
 
 use std::time::Instant;
 
@@ -25,6 +29,24 @@ fn sync(t: Tensor<2>) {
     let _ = t.into_data();
 }
 
+fn values(t: Tensor<2>) -> Vec<f32> {
+    t.into_data().convert::<f32>().try_into_vec::<f32>().unwrap_or_default()
+}
+
+/// max |a − b| / max |b|: how far the folded model's output is from the unfused one.
+fn relative_difference(a: Tensor<2>, b: Tensor<2>) -> f64 {
+    let (a, b) = (values(a), values(b));
+    let scale = b.iter().fold(0f64, |m, v| m.max(v.abs() as f64)).max(f64::MIN_POSITIVE);
+    a.iter().zip(&b).fold(0f64, |m, (x, y)| m.max((x - y).abs() as f64)) / scale
+}
+
+/// Seconds per step of what was asked for; `None` when the mode skips it.
+struct Timing {
+    fwd: Option<f64>,
+    fused: Option<(f64, f64)>,
+    train: Option<f64>,
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let get = |name: &str, default: usize| {
@@ -35,9 +57,21 @@ fn main() {
             .unwrap_or(default)
     };
     let (size, batch, iters) = (get("--size", 224), get("--batch", 2), get("--iters", 3));
+    let mode =
+        args.iter().position(|a| a == "--mode").and_then(|i| args.get(i + 1)).map_or("both", |s| s.as_str());
+    if !matches!(mode, "both" | "fwd" | "train") {
+        eprintln!("--mode must be both, fwd or train, got {mode}");
+        std::process::exit(2);
+    }
+    let (do_fwd, do_train) = (mode != "train", mode != "fwd");
+    let fused = do_fwd && args.iter().any(|a| a == "--fused");
     let mut models: Vec<&str> = args
         .iter()
-        .filter(|a| !a.starts_with("--") && a.parse::<usize>().is_err())
+        .filter(|a| {
+            !a.starts_with("--")
+                && a.parse::<usize>().is_err()
+                && !matches!(a.as_str(), "both" | "fwd" | "train")
+        })
         .map(|s| s.as_str())
         .collect();
     if models.is_empty() {
@@ -46,8 +80,8 @@ fn main() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/model");
     for name in models {
         let device = Device::flex();
-        let train = device.clone().autodiff();
-        let (fwd, fwd_bwd, size) = match name {
+        let ad_device = device.clone().autodiff();
+        let (timing, size) = match name {
             "resnet18" | "resnet50" | "resnet101" => {
                 let depth = match name {
                     "resnet18" => ResNetDepth::ResNet18,
@@ -57,13 +91,20 @@ fn main() {
                 let config = ResNetConfig::new(depth).with_dilated(false).with_fc(1000);
                 let m = config.init(&device);
                 let x = Tensor::<4>::random([batch, 3, size, size], Distribution::Default, &device);
-                let fwd = time(iters, || sync(m.logits(x.clone()).unwrap()));
-                let mt = config.init(&train);
-                let xt = Tensor::<4>::random([batch, 3, size, size], Distribution::Default, &train);
-                let fb = time(iters, || {
-                    let _ = mt.logits(xt.clone()).unwrap().powi_scalar(2).mean().backward();
+                let fwd = do_fwd.then(|| time(iters, || sync(m.logits(x.clone()).unwrap())));
+                let fused = fused.then(|| {
+                    let mf = m.clone().fuse_for_inference();
+                    let t = time(iters, || sync(mf.logits(x.clone()).unwrap()));
+                    (t, relative_difference(mf.logits(x.clone()).unwrap(), m.logits(x.clone()).unwrap()))
                 });
-                (fwd, fb, size)
+                let train = do_train.then(|| {
+                    let mt = config.init(&ad_device);
+                    let xt = Tensor::<4>::random([batch, 3, size, size], Distribution::Default, &ad_device);
+                    time(iters, || {
+                        let _ = mt.logits(xt.clone()).unwrap().powi_scalar(2).mean().backward();
+                    })
+                });
+                (Timing { fwd, fused, train }, size)
             }
             "cafn101" | "cafn-tiny" => {
                 let file = if name == "cafn101" { "cafn-resnet101-224.toml" } else { "cafn-tiny-64.toml" };
@@ -78,31 +119,49 @@ fn main() {
                     Tensor::<4>::random([batch, 3, s, s], Distribution::Default, &device),
                     Tensor::<4>::random([batch, dc, s, s], Distribution::Default, &device),
                 );
-                let fwd = time(iters, || sync(m.forward(r.clone(), d.clone()).logits));
-                let mt = c.init(&train).unwrap();
-                let (rt, dt) = (
-                    Tensor::<4>::random([batch, 3, s, s], Distribution::Default, &train),
-                    Tensor::<4>::random([batch, dc, s, s], Distribution::Default, &train),
-                );
-                let fb = time(iters, || {
-                    let out = mt.forward(rt.clone(), dt.clone());
-                    let mut loss = out.logits.powi_scalar(2).mean();
-                    for a in out.aux_logits {
-                        loss = loss + a.powi_scalar(2).mean();
-                    }
-                    let _ = loss.backward();
+                let fwd = do_fwd.then(|| time(iters, || sync(m.forward(r.clone(), d.clone()).logits)));
+                let fused = fused.then(|| {
+                    let mf = m.clone().fuse_for_inference();
+                    let t = time(iters, || sync(mf.forward(r.clone(), d.clone()).logits));
+                    let diff = relative_difference(
+                        mf.forward(r.clone(), d.clone()).logits,
+                        m.forward(r.clone(), d.clone()).logits,
+                    );
+                    (t, diff)
                 });
-                (fwd, fb, s)
+                let train = do_train.then(|| {
+                    let mt = c.init(&ad_device).unwrap();
+                    let (rt, dt) = (
+                        Tensor::<4>::random([batch, 3, s, s], Distribution::Default, &ad_device),
+                        Tensor::<4>::random([batch, dc, s, s], Distribution::Default, &ad_device),
+                    );
+                    time(iters, || {
+                        let out = mt.forward(rt.clone(), dt.clone());
+                        let mut loss = out.logits.powi_scalar(2).mean();
+                        for a in out.aux_logits {
+                            loss = loss + a.powi_scalar(2).mean();
+                        }
+                        let _ = loss.backward();
+                    })
+                });
+                (Timing { fwd, fused, train }, s)
             }
             other => {
                 eprintln!("unknown model {other}");
                 std::process::exit(2);
             }
         };
+        let rate = |t: Option<f64>| t.map_or("null".to_string(), |t| format!("{:.3}", batch as f64 / t));
+        let (fused_rate, fused_diff) = match timing.fused {
+            Some((t, d)) => (rate(Some(t)), format!("{d:.2e}")),
+            None => ("null".into(), "null".into()),
+        };
+        let threads = std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "all".into());
         println!(
-            "{{\"impl\":\"burn-flex\",\"model\":\"{name}\",\"size\":{size},\"batch\":{batch},\"forward_img_s\":{:.3},\"train_img_s\":{:.3}}}",
-            batch as f64 / fwd,
-            batch as f64 / fwd_bwd
+            "{{\"impl\":\"burn-flex\",\"model\":\"{name}\",\"size\":{size},\"batch\":{batch},\"threads\":\"{threads}\",\"x86_v4\":{},\"forward_img_s\":{},\"forward_fused_img_s\":{fused_rate},\"fused_rel_diff\":{fused_diff},\"train_img_s\":{}}}",
+            cfg!(feature = "x86-v4"),
+            rate(timing.fwd),
+            rate(timing.train)
         );
     }
 }
