@@ -108,8 +108,14 @@ impl CaFusionGate {
         let fused = match self.output {
             FusionOutput::Attention => alpha.clone() * f_fuse,
             FusionOutput::Complementary => {
-                let specific = (alpha_rgb.clone() * f_rgb + alpha_depth.clone() * f_depth) * 0.5;
-                alpha.clone() * f_fuse + (alpha.clone().neg() + 1.0) * specific
+                // α·f_fuse + (1 − α)·½(α_RGB·f_RGB + α_Depth·f_Depth), with the per-pixel
+                // weights (1 − α)/2·α_RGB and (1 − α)/2·α_Depth formed on the one-channel maps
+                // first: three broadcast products and two sums over the C-channel features
+                // instead of five products and two sums.
+                let rest = (alpha.clone().neg() + 1.0) * 0.5;
+                let w_rgb = rest.clone() * alpha_rgb.clone();
+                let w_depth = rest * alpha_depth.clone();
+                alpha.clone() * f_fuse + w_rgb * f_rgb + w_depth * f_depth
             }
         };
         GateOutput { alpha_rgb, alpha_depth, alpha_fuse, alpha, fused }
