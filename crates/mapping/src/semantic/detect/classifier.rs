@@ -20,7 +20,8 @@ use rayon::prelude::*;
 
 use crate::error::{MappingError, Result};
 
-/// A material classifier checkpoint ready for inference.
+/// A material classifier checkpoint ready for inference (BatchNorm folded into the
+/// convolutions, `MaterialModel::fuse_for_inference`).
 pub struct MaterialClassifier {
     model: MaterialModel,
     meta: CheckpointMeta,
@@ -74,8 +75,11 @@ impl MaterialClassifier {
             ));
         }
         let taxonomy = taxonomy_indices(&meta, &meta_path)?;
+        // Inference only: BatchNorm folded into the convolutions gives the eval-mode output
+        // (tests/fuse.rs in matmap-model: relative error < 1e-4) without flex's four
+        // BatchNorm passes per layer.
         Ok(MaterialClassifier {
-            model,
+            model: model.fuse_for_inference(),
             meta,
             preprocessor: CropPreprocessor::new(crops),
             taxonomy,
