@@ -4,21 +4,25 @@
 #   scripts/bench-models.sh [size=224] [batch=2] [iters=3]
 # Env: RAYON_NUM_THREADS (threads of both: flex's rayon pool and torch.set_num_threads; default
 #      all CPUs), MODELS (default "resnet18 resnet50 resnet101 cafn101"; cafn-tiny runs too unless
-#      MODELS is set), FLEX_FEATURES="burn/x86-v4" (AVX-512 gemm kernels),
-#      PYTHON (a python with torch + torchvision; default .venv/bin/python).
+#      MODELS is set), FLEX_FEATURES="matmap-model/x86-v4" (AVX-512 gemm kernels; the older
+#      spelling burn/x86-v4 is mapped to it), FUSED=1 (also time inference of the
+#      BatchNorm-folded model, same process), PYTHON (a python with torch + torchvision; default
+#      .venv/bin/python).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 size="${1:-224}"; batch="${2:-2}"; iters="${3:-3}"
 features=()
-[[ -n "${FLEX_FEATURES:-}" ]] && features=(--features "$FLEX_FEATURES")
+[[ -n "${FLEX_FEATURES:-}" ]] && features=(--features "${FLEX_FEATURES//burn\/x86-v4/matmap-model/x86-v4}")
+fused=()
+[[ "${FUSED:-0}" == 1 ]] && fused=(--fused)
 models="${MODELS:-resnet18 resnet50 resnet101 cafn101}"
 export RAYON_NUM_THREADS="${RAYON_NUM_THREADS:-$(nproc)}"
-cargo build --release -p matmap-model --example bench_models "${features[@]}"
+cargo build --release --workspace --example bench_models "${features[@]}"
 bin="${CARGO_TARGET_DIR:-target}/release/examples/bench_models"
 echo "# burn flex, $RAYON_NUM_THREADS threads, features: ${FLEX_FEATURES:-default}"
 # shellcheck disable=SC2086 # word splitting of the model list is intended
-"$bin" --size "$size" --batch "$batch" --iters "$iters" $models
-[[ -z "${MODELS:-}" ]] && "$bin" --batch "$batch" --iters "$iters" cafn-tiny
+"$bin" --size "$size" --batch "$batch" --iters "$iters" "${fused[@]}" $models
+[[ -z "${MODELS:-}" ]] && "$bin" --batch "$batch" --iters "$iters" "${fused[@]}" cafn-tiny
 python="${PYTHON:-.venv/bin/python}"
 if "$python" -c "import torch, torchvision" 2>/dev/null; then
   echo "# pytorch cpu, $RAYON_NUM_THREADS threads"

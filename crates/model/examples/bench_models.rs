@@ -16,13 +16,41 @@ use burn::tensor::{Device, Distribution, Tensor};
 use matmap_model::material::MaterialModelConfig;
 use matmap_model::resnet::{ResNetConfig, ResNetDepth};
 
-fn time<F: FnMut()>(iters: usize, mut f: F) -> f64 {
-    f(); // warm-up: allocator, caches
-    let start = Instant::now();
-    for _ in 0..iters {
+/// (mean, fastest) seconds per step after one warm-up step (allocator, caches). On a shared
+/// box the fastest step is the one least disturbed by other processes.
+type Secs = (f64, f64);
+
+fn summary(times: &[f64]) -> Secs {
+    let mean = times.iter().sum::<f64>() / times.len().max(1) as f64;
+    (mean, times.iter().copied().fold(f64::INFINITY, f64::min))
+}
+
+fn time<F: FnMut()>(iters: usize, mut f: F) -> Secs {
+    f();
+    let times: Vec<f64> = (0..iters.max(1))
+        .map(|_| {
+            let start = Instant::now();
+            f();
+            start.elapsed().as_secs_f64()
+        })
+        .collect();
+    summary(&times)
+}
+
+/// Two variants alternating step by step, so that both see the same background load.
+fn time_pair<F: FnMut(), G: FnMut()>(iters: usize, mut f: F, mut g: G) -> (Secs, Secs) {
+    f();
+    g();
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for _ in 0..iters.max(1) {
+        let start = Instant::now();
         f();
+        a.push(start.elapsed().as_secs_f64());
+        let start = Instant::now();
+        g();
+        b.push(start.elapsed().as_secs_f64());
     }
-    start.elapsed().as_secs_f64() / iters as f64
+    (summary(&a), summary(&b))
 }
 
 fn sync(t: Tensor<2>) {
@@ -42,9 +70,10 @@ fn relative_difference(a: Tensor<2>, b: Tensor<2>) -> f64 {
 
 /// Seconds per step of what was asked for; `None` when the mode skips it.
 struct Timing {
-    fwd: Option<f64>,
-    fused: Option<(f64, f64)>,
-    train: Option<f64>,
+    fwd: Option<Secs>,
+    /// Folded inference and its relative difference to the unfused output.
+    fused: Option<(Secs, f64)>,
+    train: Option<Secs>,
 }
 
 fn main() {
@@ -91,12 +120,19 @@ fn main() {
                 let config = ResNetConfig::new(depth).with_dilated(false).with_fc(1000);
                 let m = config.init(&device);
                 let x = Tensor::<4>::random([batch, 3, size, size], Distribution::Default, &device);
-                let fwd = do_fwd.then(|| time(iters, || sync(m.logits(x.clone()).unwrap())));
-                let fused = fused.then(|| {
+                let (fwd, fused) = if fused {
                     let mf = m.clone().fuse_for_inference();
-                    let t = time(iters, || sync(mf.logits(x.clone()).unwrap()));
-                    (t, relative_difference(mf.logits(x.clone()).unwrap(), m.logits(x.clone()).unwrap()))
-                });
+                    let (a, b) = time_pair(
+                        iters,
+                        || sync(m.logits(x.clone()).unwrap()),
+                        || sync(mf.logits(x.clone()).unwrap()),
+                    );
+                    let diff =
+                        relative_difference(mf.logits(x.clone()).unwrap(), m.logits(x.clone()).unwrap());
+                    (Some(a), Some((b, diff)))
+                } else {
+                    (do_fwd.then(|| time(iters, || sync(m.logits(x.clone()).unwrap()))), None)
+                };
                 let train = do_train.then(|| {
                     let mt = config.init(&ad_device);
                     let xt = Tensor::<4>::random([batch, 3, size, size], Distribution::Default, &ad_device);
@@ -119,16 +155,21 @@ fn main() {
                     Tensor::<4>::random([batch, 3, s, s], Distribution::Default, &device),
                     Tensor::<4>::random([batch, dc, s, s], Distribution::Default, &device),
                 );
-                let fwd = do_fwd.then(|| time(iters, || sync(m.forward(r.clone(), d.clone()).logits)));
-                let fused = fused.then(|| {
+                let (fwd, fused) = if fused {
                     let mf = m.clone().fuse_for_inference();
-                    let t = time(iters, || sync(mf.forward(r.clone(), d.clone()).logits));
+                    let (a, b) = time_pair(
+                        iters,
+                        || sync(m.forward(r.clone(), d.clone()).logits),
+                        || sync(mf.forward(r.clone(), d.clone()).logits),
+                    );
                     let diff = relative_difference(
                         mf.forward(r.clone(), d.clone()).logits,
                         m.forward(r.clone(), d.clone()).logits,
                     );
-                    (t, diff)
-                });
+                    (Some(a), Some((b, diff)))
+                } else {
+                    (do_fwd.then(|| time(iters, || sync(m.forward(r.clone(), d.clone()).logits))), None)
+                };
                 let train = do_train.then(|| {
                     let mt = c.init(&ad_device).unwrap();
                     let (rt, dt) = (
@@ -151,17 +192,21 @@ fn main() {
                 std::process::exit(2);
             }
         };
-        let rate = |t: Option<f64>| t.map_or("null".to_string(), |t| format!("{:.3}", batch as f64 / t));
-        let (fused_rate, fused_diff) = match timing.fused {
-            Some((t, d)) => (rate(Some(t)), format!("{d:.2e}")),
+        // images/s from the mean step and from the fastest step; null where not timed
+        let rate = |t: Option<Secs>| match t {
+            Some((mean, best)) => {
+                (format!("{:.3}", batch as f64 / mean), format!("{:.3}", batch as f64 / best))
+            }
             None => ("null".into(), "null".into()),
         };
+        let (fwd, fwd_best) = rate(timing.fwd);
+        let (fused_rate, fused_best) = rate(timing.fused.map(|f| f.0));
+        let fused_diff = timing.fused.map_or("null".into(), |f| format!("{:.2e}", f.1));
+        let (train, train_best) = rate(timing.train);
         let threads = std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "all".into());
         println!(
-            "{{\"impl\":\"burn-flex\",\"model\":\"{name}\",\"size\":{size},\"batch\":{batch},\"threads\":\"{threads}\",\"x86_v4\":{},\"forward_img_s\":{},\"forward_fused_img_s\":{fused_rate},\"fused_rel_diff\":{fused_diff},\"train_img_s\":{}}}",
+            "{{\"impl\":\"burn-flex\",\"model\":\"{name}\",\"size\":{size},\"batch\":{batch},\"threads\":\"{threads}\",\"x86_v4\":{},\"forward_img_s\":{fwd},\"forward_best_img_s\":{fwd_best},\"forward_fused_img_s\":{fused_rate},\"forward_fused_best_img_s\":{fused_best},\"fused_rel_diff\":{fused_diff},\"train_img_s\":{train},\"train_best_img_s\":{train_best}}}",
             cfg!(feature = "x86-v4"),
-            rate(timing.fwd),
-            rate(timing.train)
         );
     }
 }
