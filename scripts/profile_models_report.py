@@ -30,13 +30,15 @@ OP_RULES = [
     ("reductions (sum/mean dim)", ("reduce::", "sum_dim", "mean_dim")),
     ("elementwise binary (add/sub/mul/div)", ("ops::binary", "binary_op", "zip::")),
     ("unary / activation (relu, sqrt, ...)", ("ops::unary", "ops::activation", "relu")),
-    ("layout copies (swap_dims / to_contiguous / strided)", ("to_contiguous", "strided_index", "layout", "copy_strided")),
+    ("layout copies (swap_dims / to_contiguous / strided)", ("to_contiguous", "strided_index", "layout", "copy_strided", "copy_2d_tiled")),
     ("matmul (linear)", ("ops::matmul",)),
     ("autodiff graph bookkeeping", ("burn_autodiff",)),
 ]
 
 KERNEL_RULES = [
-    ("gemm micro-kernel", ("gemm_f32", "gemm_common", "gemm::", "nano_gemm", "pulp")),
+    ("gemm micro-kernel", ("microkernel",)),
+    ("gemm packing / dispatch", ("gemm_f32", "gemm_common", "gemm::", "nano_gemm", "pulp")),
+    ("strided copy (swap_dims → contiguous)", ("copy_2d_tiled", "copy_strided", "to_contiguous")),
     ("im2col packing", ("im2col",)),
     ("kernel: page faults, zeroing, scheduling", ("[kernel]",)),
     ("memset / memcpy", ("memset", "memcpy", "memmove")),
@@ -74,7 +76,7 @@ def main():
         if op == INIT:
             init[0] += w
             return
-        if op is None and kernel == "gemm micro-kernel":
+        if op is None and kernel in ("gemm micro-kernel", "gemm packing / dispatch"):
             # gemm's own rayon workers run the tiles; their stacks end in rayon, not in the op
             op = "gemm on a rayon worker (caller not on the stack: conv or matmul)"
         total += w
