@@ -27,6 +27,8 @@ fn resnet18_matches_torchvision_logits_and_stage_features() {
     let results = parity::compare_outputs(&model, &outputs, 64, &device);
     assert_eq!(results.len(), 6);
     for (name, err) in results {
+        // Printed so `cargo test -- --nocapture` reports the parity figures, not only the bound.
+        eprintln!("resnet18 parity {name}: relative error {err:.3e}");
         assert!(err < 1e-4, "{name}: relative error {err:e} against torchvision");
     }
 }
