@@ -7,4 +7,6 @@
 # Usage: scripts/bench-mapper.sh SEQUENCE [CONFIG.toml]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-exec cargo run -q --example bench_mapper -p matmap-mapping -- "$@"
+# Built with --workspace like every other build, so feature unification (and the Burn build) is shared.
+cargo build -q --workspace --examples
+exec "${CARGO_TARGET_DIR:-target}/debug/examples/bench_mapper" "$@"

@@ -29,7 +29,8 @@ pub struct CropStats {
     pub views: usize,
     pub categories: usize,
     pub instances: usize,
-    /// Views planned but dropped (too few visible object pixels).
+    /// Views planned but dropped (too few visible object pixels); always 0 with `room` framing,
+    /// whose views are the objects a frame shows.
     pub dropped_views: usize,
     /// MINC patches per material.
     pub minc: BTreeMap<String, usize>,

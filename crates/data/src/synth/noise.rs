@@ -5,13 +5,14 @@
 //! colour sensor with shot and read noise and vignetting.
 
 use image::RgbImage;
+use nalgebra::Isometry3;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::frame::Camera;
-use crate::synth::config::SensorConfig;
-use crate::synth::render::Rendered;
+use crate::synth::config::{SensorConfig, SynthConfig};
+use crate::synth::render::{Rendered, render_with_projector};
 use crate::synth::scene::Scene;
 use crate::synth::textures::linear_to_srgb;
 
@@ -47,6 +48,27 @@ pub struct Measured {
     pub rgb: RgbImage,
     /// Metres, 0.0 = no return.
     pub depth: Vec<f32>,
+}
+
+/// A full frame at the sequence camera (`cfg.camera`): rendered, then through the sensor with
+/// `seed`. The sequence and the crop rooms' full-frame views are taken this way.
+pub fn capture_frame(
+    cfg: &SynthConfig,
+    scene: &Scene,
+    pose: &Isometry3<f64>,
+    seed: u64,
+) -> (Rendered, Measured) {
+    let cam = cfg.camera;
+    let rendered = render_with_projector(
+        scene,
+        &cfg.render,
+        &cam,
+        pose,
+        [0, 0, cam.width, cam.height],
+        cfg.sensor.projector_baseline_m,
+    );
+    let measured = measure(&rendered, scene, &cfg.sensor, &cam, cfg.render.exposure, seed);
+    (rendered, measured)
 }
 
 /// Applies the sensor to a rendered window. Every row draws from its own generator seeded by

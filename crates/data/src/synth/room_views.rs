@@ -9,8 +9,8 @@ use rand::RngExt;
 
 use crate::synth::config::SynthConfig;
 use crate::synth::geometry::V3;
-use crate::synth::noise::{Measured, measure};
-use crate::synth::render::{Rendered, render_with_projector};
+use crate::synth::noise::{Measured, capture_frame};
+use crate::synth::render::Rendered;
 use crate::synth::scene::Scene;
 use crate::synth::sequence::instance_boxes;
 use crate::synth::views::ObjectView;
@@ -55,31 +55,15 @@ pub fn plan_room_views(cfg: &SynthConfig, rooms: &[Scene], seed: u64) -> Vec<Roo
     views
 }
 
-/// Renders a room view at the sequence camera and applies the sensor.
+/// Renders a room view at the sequence camera and applies the sensor; the noise seed depends on
+/// (room, index) only, so the YOLO set and room-framed crops get the same frames.
 pub fn render_room_view(
     cfg: &SynthConfig,
     scene: &Scene,
     view: &RoomView,
     seed: u64,
 ) -> (Rendered, Measured) {
-    let cam = cfg.camera;
-    let rendered = render_with_projector(
-        scene,
-        &cfg.render,
-        &cam,
-        &view.pose,
-        [0, 0, cam.width, cam.height],
-        cfg.sensor.projector_baseline_m,
-    );
-    let measured = measure(
-        &rendered,
-        scene,
-        &cfg.sensor,
-        &cam,
-        cfg.render.exposure,
-        seed ^ ((view.room as u64) << 32 | view.index as u64),
-    );
-    (rendered, measured)
+    capture_frame(cfg, scene, &view.pose, seed ^ ((view.room as u64) << 32 | view.index as u64))
 }
 
 /// The objects of a rendered room view as crop views: per object with at least

@@ -17,8 +17,8 @@ use crate::frame::Camera;
 use crate::fsutil::write_atomic;
 use crate::image_io::write_png_nosync as write_png;
 use crate::synth::config::SynthConfig;
-use crate::synth::noise::measure;
-use crate::synth::render::{Rendered, render_with_projector};
+use crate::synth::noise::capture_frame;
+use crate::synth::render::Rendered;
 use crate::synth::scene::Scene;
 use crate::synth::world::{SEQUENCE_NOISE, SequenceWorld, stream};
 use crate::taxonomy::Material;
@@ -118,20 +118,10 @@ pub fn write_sequence(
         .par_iter()
         .enumerate()
         .map(|(k, sp)| {
-            let r = render_with_projector(
+            let (r, m) = capture_frame(
+                cfg,
                 scene,
-                &cfg.render,
-                &cam,
                 &sp.pose,
-                [0, 0, cam.width, cam.height],
-                cfg.sensor.projector_baseline_m,
-            );
-            let m = measure(
-                &r,
-                scene,
-                &cfg.sensor,
-                &cam,
-                cfg.render.exposure,
                 noise_seed ^ (k as u64).wrapping_mul(0xD6E8_FEB8_6659_FD93),
             );
             let ts = stamp(sp.timestamp);

@@ -191,15 +191,7 @@ impl Slam {
         let Some(thread) = &self.thread else { return Ok(()) };
         thread.flush()?;
         let done = thread.finished();
-        let mut scratch = FrameOutcome {
-            state: self.tracker.state,
-            pose: None,
-            inliers: 0,
-            new_keyframe: None,
-            relocalised: false,
-            mapping: None,
-            loop_closure: None,
-        };
+        let mut scratch = FrameOutcome::empty(self.tracker.state);
         self.absorb(&mut scratch, done);
         Ok(())
     }

@@ -89,6 +89,21 @@ pub struct FrameOutcome {
     pub loop_closure: Option<LoopReport>,
 }
 
+impl FrameOutcome {
+    /// Nothing happened yet: the frame is untracked in `state`.
+    pub fn empty(state: TrackingState) -> Self {
+        FrameOutcome {
+            state,
+            pose: None,
+            inliers: 0,
+            new_keyframe: None,
+            relocalised: false,
+            mapping: None,
+            loop_closure: None,
+        }
+    }
+}
+
 /// The tracker with the map and the local mapper it feeds.
 #[derive(Debug, Clone)]
 pub struct Tracker {
@@ -157,15 +172,7 @@ impl Tracker {
     /// Tracks one frame and updates the map.
     pub fn track(&mut self, mut frame: Frame) -> FrameOutcome {
         frame.compute_bow(&self.vocabulary, self.loop_cfg.direct_level);
-        let mut out = FrameOutcome {
-            state: self.state,
-            pose: None,
-            inliers: 0,
-            new_keyframe: None,
-            relocalised: false,
-            mapping: None,
-            loop_closure: None,
-        };
+        let mut out = FrameOutcome::empty(self.state);
         if self.state == TrackingState::NotInitialized {
             if frame.n_with_depth() >= self.cfg.min_init_points {
                 frame.pose = Some(Isometry3::identity());
