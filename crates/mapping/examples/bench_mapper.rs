@@ -52,9 +52,14 @@ fn summary(v: &[f64]) -> String {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mut args = std::env::args().skip(1);
-    let seq_path = PathBuf::from(args.next().ok_or("usage: bench_mapper SEQUENCE [CONFIG.toml]")?);
-    let config = match args.next() {
+    let (flags, mut args): (Vec<String>, Vec<String>) =
+        std::env::args().skip(1).partition(|a| a.starts_with("--"));
+    // `--incremental-only`: skip the full recompute (for profiling the incremental update alone).
+    let incremental_only = flags.iter().any(|f| f == "--incremental-only");
+    args.reverse();
+    let usage = "usage: bench_mapper SEQUENCE [CONFIG.toml] [--incremental-only]";
+    let seq_path = PathBuf::from(args.pop().ok_or(usage)?);
+    let config = match args.pop() {
         Some(p) => MappingConfig::load(&PathBuf::from(p))?,
         None => MappingConfig::default(),
     };
@@ -69,6 +74,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut incremental = SemanticMap::new(config.clone(), seq.camera());
     let mut full = SemanticMap::new(config, seq.camera());
     let (mut inc_wall, mut inc_cpu, mut full_wall, mut full_cpu) = (vec![], vec![], vec![], vec![]);
+    let (mut voxm, mut propagation) = (vec![], vec![]);
     let mut identical = true;
     for i in 0..seq.len() {
         let frame = seq.read_frame(i)?;
@@ -78,12 +84,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         let det = detector.detect(&frame)?;
         incremental.add_keyframe(&frame, est.pose, &det.detections);
-        full.add_keyframe(&frame, est.pose, &det.detections);
+        if !incremental_only {
+            full.add_keyframe(&frame, est.pose, &det.detections);
+        }
+        let mut stages = Default::default();
         let (w, c) = timed(|| {
-            incremental.update();
+            stages = incremental.update();
         });
         inc_wall.push(w);
         inc_cpu.push(c);
+        voxm.push(stages.voxm_ms);
+        propagation.push(stages.propagation_ms);
+        if incremental_only {
+            continue;
+        }
         let (w, c) = timed(|| {
             full.reset_labels();
             full.update();
@@ -99,7 +113,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         incremental.num_points()
     );
     println!("incremental  wall {}  cpu {}", summary(&inc_wall), summary(&inc_cpu));
-    println!("full         wall {}  cpu {}", summary(&full_wall), summary(&full_cpu));
-    println!("identical per-voxel labels at every keyframe: {identical}");
+    println!("  of which    voxm {}  mscc + propagation {}", summary(&voxm), summary(&propagation));
+    if !incremental_only {
+        println!("full         wall {}  cpu {}", summary(&full_wall), summary(&full_cpu));
+        println!("identical per-voxel labels at every keyframe: {identical}");
+    }
     Ok(())
 }

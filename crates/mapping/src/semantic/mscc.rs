@@ -38,6 +38,8 @@
 
 use std::collections::BTreeMap;
 
+use rayon::prelude::*;
+
 use super::config::{MsccConfig, ObjectSimilarity};
 use super::voxel::{FastMap, VoxelKey, centre_of};
 use super::voxm::{VoxelMap, VoxmChange};
@@ -48,8 +50,10 @@ type Block = [i32; 3];
 struct Dsu(Vec<usize>);
 
 impl Dsu {
-    fn new(n: usize) -> Self {
-        Dsu((0..n).collect())
+    /// `n` singletons, reusing the allocation.
+    fn reset(&mut self, n: usize) {
+        self.0.clear();
+        self.0.extend(0..n);
     }
     fn find(&mut self, mut x: usize) -> usize {
         while self.0[x] != x {
@@ -107,14 +111,14 @@ impl Similarity {
     /// wood grain and printed boxes, and curved ones such as mugs, would otherwise fall apart),
     /// in both under `"both"`; unlabelled voxels always need both.
     fn joinable(&self, vm: &VoxelMap, i: usize, j: usize) -> bool {
-        let (a, b) = (&vm.voxels[i], &vm.voxels[j]);
-        if a.label != b.label {
+        let (a, b) = (&vm.attrs[i], &vm.attrs[j]);
+        if a.label_code() != b.label_code() {
             return false;
         }
         let sa = Stats { colour: a.colour, normal: a.normal };
         let sb = Stats { colour: b.colour, normal: b.normal };
         let (colour, normal) = self.similarity(&sa, &sb);
-        if a.label.is_some() && self.either { colour || normal } else { colour && normal }
+        if a.label().is_some() && self.either { colour || normal } else { colour && normal }
     }
 }
 
@@ -132,7 +136,7 @@ fn max_l1(connectivity: u8) -> u8 {
 fn stats_of(vm: &VoxelMap, voxels: impl Iterator<Item = usize>) -> Stats {
     let (mut c, mut nrm, mut w, mut reference) = ([0f32; 3], [0f32; 3], 0f32, None::<[f32; 3]>);
     for vi in voxels {
-        let v = &vm.voxels[vi];
+        let v = &vm.attrs[vi];
         let wv = v.weight() as f32;
         let r = *reference.get_or_insert(v.normal);
         let sign = if (0..3).map(|k| r[k] * v.normal[k]).sum::<f32>() < 0.0 { -1.0 } else { 1.0 };
@@ -161,12 +165,20 @@ struct Piece {
 struct ScaleState {
     scale: f32,
     block_of: Vec<Block>,
+    /// Whether every voxel position adjacent to the voxel lies in its block (step 3 skips it).
+    interior: Vec<bool>,
     block_voxels: FastMap<Block, Vec<u32>>,
     piece_of: Vec<u32>,
     pieces: Vec<Piece>,
     free: Vec<u32>,
     /// Scratch: position of a voxel in the block being re-segmented (NONE elsewhere).
     local: Vec<u32>,
+    /// Scratch buffers of `rebuild_block`, kept so that re-segmenting thousands of small blocks
+    /// per keyframe allocates nothing.
+    scratch_voxels: Vec<u32>,
+    scratch_dsu: Vec<usize>,
+    scratch_piece_at: Vec<u32>,
+    scratch_made: Vec<u32>,
 }
 
 impl ScaleState {
@@ -174,78 +186,110 @@ impl ScaleState {
         ScaleState {
             scale,
             block_of: Vec::new(),
+            interior: Vec::new(),
             block_voxels: FastMap::default(),
             piece_of: Vec::new(),
             pieces: Vec::new(),
             free: Vec::new(),
             local: Vec::new(),
+            scratch_voxels: Vec::new(),
+            scratch_dsu: Vec::new(),
+            scratch_piece_at: Vec::new(),
+            scratch_made: Vec::new(),
         }
     }
 
     fn grow(&mut self, vm: &VoxelMap) {
         for vi in self.block_of.len()..vm.voxels.len() {
-            let c = centre_of(vm.voxels[vi].key, vm.size);
-            let b = c.map(|x| (x / self.scale).floor() as i32);
+            let key = vm.voxels[vi].key;
+            let block = |k: VoxelKey| centre_of(k, vm.size).map(|x| (x / self.scale).floor() as i32);
+            let b = block(key);
+            let corners = [-1, 1].into_iter().flat_map(|dx| {
+                [-1, 1].into_iter().flat_map(move |dy| [-1, 1].into_iter().map(move |dz| [dx, dy, dz]))
+            });
+            // Blocks are boxes: the 8 corner neighbours share the block only if all 26 do.
+            self.interior
+                .push(corners.into_iter().all(|o| block([key[0] + o[0], key[1] + o[1], key[2] + o[2]]) == b));
             self.block_of.push(b);
-            self.block_voxels.entry(b).or_default().push(vi as u32);
+            // Kept sorted by key, so a block's voxels come out in key order without a sort.
+            let list = self.block_voxels.entry(b).or_default();
+            let at = list.partition_point(|&v| vm.voxels[v as usize].key < key);
+            list.insert(at, vi as u32);
             self.piece_of.push(NONE);
             self.local.push(NONE);
         }
     }
 
+    /// Frees piece `p`, keeping its vectors' allocations for the next piece made.
     fn kill(&mut self, p: u32) {
-        let edges = std::mem::take(&mut self.pieces[p as usize].edges);
-        for e in edges {
+        let mut edges = std::mem::take(&mut self.pieces[p as usize].edges);
+        for &e in &edges {
             self.pieces[e as usize].edges.retain(|&x| x != p);
         }
-        self.pieces[p as usize] = Piece::default();
+        edges.clear();
+        let piece = &mut self.pieces[p as usize];
+        piece.edges = edges;
+        piece.voxels.clear();
+        piece.alive = false;
         self.free.push(p);
+    }
+
+    fn new_piece(&mut self) -> u32 {
+        match self.free.pop() {
+            Some(p) => {
+                self.pieces[p as usize].alive = true;
+                p
+            }
+            None => {
+                self.pieces.push(Piece { alive: true, ..Default::default() });
+                (self.pieces.len() - 1) as u32
+            }
+        }
     }
 
     /// Step 2 for one block: its pieces from scratch.
     fn rebuild_block(&mut self, vm: &VoxelMap, b: Block, cfg: &MsccConfig) {
-        let all = self.block_voxels.remove(&b).unwrap_or_default();
-        for &v in &all {
+        let mut vs = std::mem::take(&mut self.scratch_voxels);
+        vs.clear();
+        for &v in self.block_voxels.get(&b).map_or(&[][..], |x| &x[..]) {
+            vs.push(v);
+        }
+        for &v in &vs {
             let p = self.piece_of[v as usize];
             if p != NONE && self.pieces[p as usize].alive {
                 self.kill(p);
             }
             self.piece_of[v as usize] = NONE;
         }
-        let mut vs: Vec<u32> = all.iter().copied().filter(|&v| vm.voxels[v as usize].alive()).collect();
-        self.block_voxels.insert(b, all);
-        vs.sort_unstable_by_key(|&v| vm.voxels[v as usize].key);
+        // Block lists are sorted by key (see `grow`): local indices follow key order.
+        vs.retain(|&v| vm.attrs[v as usize].alive());
         for (i, &v) in vs.iter().enumerate() {
             self.local[v as usize] = i as u32;
         }
         let l1max = max_l1(cfg.connectivity);
         let sim = Similarity::new(cfg);
-        let mut dsu = Dsu::new(vs.len());
+        let mut dsu = Dsu(std::mem::take(&mut self.scratch_dsu));
+        dsu.reset(vs.len());
         for (li, &v) in vs.iter().enumerate() {
-            for &(j, l1) in &vm.neighbours[v as usize] {
+            // Only the neighbours after v in key order: each pair once.
+            let v = v as usize;
+            for &(j, l1) in &vm.neighbours[v][vm.lower[v] as usize..] {
                 let lj = self.local[j as usize];
-                if l1 <= l1max && lj != NONE && lj as usize > li && sim.joinable(vm, v as usize, j as usize) {
+                if l1 <= l1max && lj != NONE && sim.joinable(vm, v, j as usize) {
                     dsu.union(li, lj as usize);
                 }
             }
         }
         // Roots are the smallest local index, i.e. the smallest key: pieces come out in key order.
-        let mut piece_at = vec![NONE; vs.len()];
-        let mut made = Vec::new();
+        let mut piece_at = std::mem::take(&mut self.scratch_piece_at);
+        piece_at.clear();
+        piece_at.resize(vs.len(), NONE);
+        let mut made = std::mem::take(&mut self.scratch_made);
+        made.clear();
         for (li, &v) in vs.iter().enumerate() {
             let root = dsu.find(li);
             if piece_at[root] == NONE {
-                let piece = Piece { alive: true, ..Default::default() };
-                piece_at[root] = match self.free.pop() {
-                    Some(p) => {
-                        self.pieces[p as usize] = piece;
-                        p
-                    }
-                    None => {
-                        self.pieces.push(piece);
-                        (self.pieces.len() - 1) as u32
-                    }
-                };
+                piece_at[root] = self.new_piece();
                 made.push(piece_at[root]);
             }
             let p = piece_at[root];
@@ -255,40 +299,45 @@ impl ScaleState {
         for &v in &vs {
             self.local[v as usize] = NONE;
         }
-        for p in made {
+        for &p in &made {
             let stats = stats_of(vm, self.pieces[p as usize].voxels.iter().map(|&v| v as usize));
             self.pieces[p as usize].stats = stats;
         }
+        self.scratch_voxels = vs;
+        self.scratch_dsu = dsu.0;
+        self.scratch_piece_at = piece_at;
+        self.scratch_made = made;
     }
 
     /// Step 3 for the pairs touching one (re-segmented) block.
     fn link_block(&mut self, vm: &VoxelMap, b: Block, cfg: &MsccConfig) {
         let l1max = max_l1(cfg.connectivity);
         let sim = Similarity::new(cfg);
-        let vs = self.block_voxels.remove(&b).unwrap_or_default();
-        for &v in &vs {
-            let p = self.piece_of[v as usize];
-            if p == NONE {
+        let ScaleState { block_voxels, piece_of, pieces, interior, block_of, .. } = self;
+        let Some(vs) = block_voxels.get(&b) else { return };
+        for &v in vs {
+            let p = piece_of[v as usize];
+            if p == NONE || interior[v as usize] {
                 continue;
             }
+            let label = vm.attrs[v as usize].label_code();
             for &(j, l1) in &vm.neighbours[v as usize] {
-                let q = self.piece_of[j as usize];
+                let q = piece_of[j as usize];
                 if l1 > l1max
                     || q == NONE
                     || q == p
-                    || self.block_of[j as usize] == b
-                    || vm.voxels[v as usize].label != vm.voxels[j as usize].label
-                    || self.pieces[p as usize].edges.contains(&q)
+                    || block_of[j as usize] == b
+                    || vm.attrs[j as usize].label_code() != label
+                    || pieces[p as usize].edges.contains(&q)
                 {
                     continue;
                 }
-                if sim.similar(&self.pieces[p as usize].stats, &self.pieces[q as usize].stats) {
-                    self.pieces[p as usize].edges.push(q);
-                    self.pieces[q as usize].edges.push(p);
+                if sim.similar(&pieces[p as usize].stats, &pieces[q as usize].stats) {
+                    pieces[p as usize].edges.push(q);
+                    pieces[q as usize].edges.push(p);
                 }
             }
         }
-        self.block_voxels.insert(b, vs);
     }
 
     /// Segment of every voxel (NONE for dead voxels): components of the piece graph.
@@ -332,20 +381,24 @@ impl Mscc {
     /// Re-segments the blocks `change` touched and propagates object labels to clusters again.
     pub fn update(&mut self, vm: &VoxelMap, change: &VoxmChange, cfg: &MsccConfig) {
         let n = vm.voxels.len();
-        let mut segs = Vec::with_capacity(self.scales.len());
-        for st in &mut self.scales {
-            st.grow(vm);
-            let mut dirty: Vec<Block> = change.voxels.iter().map(|&v| st.block_of[v]).collect();
-            dirty.sort_unstable();
-            dirty.dedup();
-            for &b in &dirty {
-                st.rebuild_block(vm, b, cfg);
-            }
-            for &b in &dirty {
-                st.link_block(vm, b, cfg);
-            }
-            segs.push(st.segments(n));
-        }
+        // The scales are independent until `merge`: one task each (rayon).
+        let segs: Vec<Vec<u32>> = self
+            .scales
+            .par_iter_mut()
+            .map(|st| {
+                st.grow(vm);
+                let mut dirty: Vec<Block> = change.voxels.iter().map(|&v| st.block_of[v]).collect();
+                dirty.sort_unstable();
+                dirty.dedup();
+                for &b in &dirty {
+                    st.rebuild_block(vm, b, cfg);
+                }
+                for &b in &dirty {
+                    st.link_block(vm, b, cfg);
+                }
+                st.segments(n)
+            })
+            .collect();
         let cluster = merge_scales(vm, &segs);
         self.voxel_object = propagate(vm, &cluster, cfg);
     }
@@ -388,7 +441,7 @@ fn merge_scales(vm: &VoxelMap, segs: &[Vec<u32>]) -> Vec<u32> {
         let mut votes: FastMap<u64, usize> = FastMap::default();
         for (v, (&f, &c)) in fine.iter().zip(&r).enumerate() {
             if f != NONE {
-                *votes.entry(((f as u64) << 32) | c as u64).or_insert(0) += vm.voxels[v].weight();
+                *votes.entry(((f as u64) << 32) | c as u64).or_insert(0) += vm.attrs[v].weight();
             }
         }
         let nf = fine.iter().filter(|&&f| f != NONE).max().map_or(0, |&m| m as usize + 1);
@@ -416,10 +469,10 @@ fn propagate(vm: &VoxelMap, cluster: &[u32], cfg: &MsccConfig) -> Vec<Option<usi
         if c == NONE {
             continue;
         }
-        let (c, vx) = (c as usize, &vm.voxels[v]);
+        let (c, vx) = (c as usize, &vm.attrs[v]);
         size[c] += vx.weight();
         voxel_count[c] += 1;
-        if let Some(l) = vx.label {
+        if let Some(l) = vx.label() {
             *label_votes[c].entry(l).or_insert(0) += vx.weight();
         }
     }

@@ -24,7 +24,6 @@
 
 use std::collections::BTreeMap;
 
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use rayon::prelude::*;
 
 use super::aabb::Aabb;
@@ -40,7 +39,7 @@ fn chunk_of(key: VoxelKey) -> VoxelKey {
     key.map(|k| k >> CHUNK_BITS)
 }
 
-/// One voxel of V with the statistics MSCC needs.
+/// One voxel of V: its cells and centroid (what VOXM reads); what MSCC reads is in [`VoxelAttrs`].
 #[derive(Debug, Clone)]
 pub struct Voxel {
     pub key: VoxelKey,
@@ -49,13 +48,6 @@ pub struct Voxel {
     /// cache miss per cell once the map is large, for every unchanged cell of a changed voxel.
     pub cells: Vec<CellSample>,
     pub centroid: [f32; 3],
-    pub colour: [f32; 3],
-    /// Unit surface normal from the PCA of the voxel's neighbourhood (sign-free).
-    pub normal: [f32; 3],
-    /// Matched object (index into the map's tracks), if any.
-    pub label: Option<usize>,
-    /// Point count, sum and sum of outer products of the cell means (PCA of neighbourhoods).
-    moments: Moments,
 }
 
 impl Voxel {
@@ -63,9 +55,38 @@ impl Voxel {
     pub fn alive(&self) -> bool {
         !self.cells.is_empty()
     }
-    /// Weight of the voxel in cluster statistics: its number of map points.
+}
+
+/// The statistics of a voxel that MSCC compares, 32 bytes apart from the rest of the voxel so
+/// that MSCC's pair loops read one cache line per voxel, not the whole [`Voxel`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VoxelAttrs {
+    pub colour: [f32; 3],
+    /// Unit surface normal from the PCA of the voxel's neighbourhood (sign-free).
+    pub normal: [f32; 3],
+    /// Matched object (index into the map's tracks), [`NO_LABEL`] if none.
+    label: u32,
+    /// Weight of the voxel in cluster statistics: its number of map points (0: dead voxel).
+    weight: u32,
+}
+
+/// [`VoxelAttrs::label`] of a voxel no box matched.
+const NO_LABEL: u32 = u32::MAX;
+
+impl VoxelAttrs {
+    /// Matched object (index into the map's tracks), if any.
+    pub fn label(&self) -> Option<usize> {
+        (self.label != NO_LABEL).then_some(self.label as usize)
+    }
+    /// The raw label, equal for two voxels exactly when [`VoxelAttrs::label`] is.
+    pub fn label_code(&self) -> u32 {
+        self.label
+    }
     pub fn weight(&self) -> usize {
-        self.cells.len()
+        self.weight as usize
+    }
+    pub fn alive(&self) -> bool {
+        self.weight > 0
     }
 }
 
@@ -114,9 +135,18 @@ impl Moments {
 pub struct VoxelMap {
     pub size: f32,
     pub voxels: Vec<Voxel>,
+    /// What MSCC reads of each voxel (same index as `voxels`).
+    pub attrs: Vec<VoxelAttrs>,
     pub index: FastMap<VoxelKey, usize>,
     /// The 26 neighbours of each voxel that exist: (voxel, L1 length of the offset: 1, 2 or 3).
     pub neighbours: Vec<Vec<(u32, u8)>>,
+    /// How many of each voxel's neighbours have a smaller key: `neighbours[v][lower[v]..]` are
+    /// the ones after it (pair loops visit each pair once).
+    pub lower: Vec<u8>,
+    /// Point count, sum and sum of outer products of each voxel's cell means (PCA of
+    /// neighbourhoods), apart from the voxels so that the normal pass reads 27 of them from one
+    /// dense array.
+    moments: Vec<Moments>,
     /// Voxels of each occupied chunk (see [`CHUNK_BITS`]).
     chunks: FastMap<VoxelKey, Vec<u32>>,
     /// Scratch set for deduplicating dirty voxels.
@@ -144,23 +174,19 @@ impl VoxelMap {
             return i;
         }
         let i = self.voxels.len();
-        self.voxels.push(Voxel {
-            key,
-            cells: Vec::new(),
-            centroid: [0.0; 3],
-            colour: [0.0; 3],
-            normal: [0.0, 0.0, 1.0],
-            label: None,
-            moments: Moments::default(),
-        });
+        self.voxels.push(Voxel { key, cells: Vec::new(), centroid: [0.0; 3] });
+        self.attrs.push(VoxelAttrs { colour: [0.0; 3], normal: [0.0, 0.0, 1.0], label: NO_LABEL, weight: 0 });
+        self.moments.push(Moments::default());
         self.index.insert(key, i);
         self.chunks.entry(chunk_of(key)).or_default().push(i as u32);
         // Neighbour lists stay sorted by key, so sums over them run in the same order whatever
-        // order the voxels were created in.
+        // order the voxels were created in (the offsets are in lexicographic order, so `mine` is).
         let mut mine = Vec::new();
         if self.offsets.is_empty() {
             self.offsets = neighbour_offsets(26);
+            self.offsets.sort_unstable();
         }
+        let mut lower = 0u8;
         for &o in &self.offsets {
             let k = [key[0] + o[0], key[1] + o[1], key[2] + o[2]];
             if let Some(&j) = self.index.get(&k) {
@@ -169,8 +195,14 @@ impl VoxelMap {
                 let theirs = &self.neighbours[j];
                 let at = theirs.partition_point(|&(n, _)| self.voxels[n as usize].key < key);
                 self.neighbours[j].insert(at, (i as u32, l1));
+                if k < key {
+                    lower += 1;
+                } else {
+                    self.lower[j] += 1;
+                }
             }
         }
+        self.lower.push(lower);
         self.neighbours.push(mine);
         i
     }
@@ -186,33 +218,48 @@ impl VoxelMap {
         changed_regions: &[Aabb],
         cfg: &VoxmConfig,
     ) -> VoxmChange {
-        // Cells → voxels; a cell keeps the voxel of its centre.
-        let mut stats_dirty: Vec<usize> = Vec::with_capacity(changed_cells.len() / 4);
-        for &c in changed_cells {
-            let vi = self.voxel_for(key_of(centre_of(c, grid.size), self.size));
+        // Cells → voxels; a cell keeps the voxel of its centre. The dense-map lookups (a cache
+        // miss each once the map is large) run in parallel; the changes are then grouped by voxel
+        // so that each voxel is found once.
+        let samples: Vec<(VoxelKey, Option<CellSample>)> = changed_cells
+            .par_iter()
+            .map(|&c| {
+                let sample = grid.cells.get(&c).map(|acc| CellSample {
+                    key: c,
+                    mean: acc.mean(),
+                    colour: acc.colour(),
+                });
+                (key_of(centre_of(c, grid.size), self.size), sample)
+            })
+            .collect();
+        let mut order: Vec<(VoxelKey, u32)> =
+            samples.iter().enumerate().map(|(i, s)| (s.0, i as u32)).collect();
+        order.sort_unstable();
+        self.marks.clear(self.voxels.len());
+        let mut stats_dirty: Vec<usize> = Vec::with_capacity(changed_cells.len() / 2);
+        for group in order.chunk_by(|a, b| a.0 == b.0) {
+            let vi = self.voxel_for(group[0].0);
             let cells = &mut self.voxels[vi].cells;
-            let present = cells.binary_search_by_key(&c, |s| s.key);
-            match (present, grid.cells.get(&c)) {
-                (Err(at), Some(acc)) => {
-                    cells.insert(at, CellSample { key: c, mean: acc.mean(), colour: acc.colour() })
+            for &(_, i) in group {
+                let c = changed_cells[i as usize];
+                match (cells.binary_search_by_key(&c, |s| s.key), samples[i as usize].1) {
+                    (Err(at), Some(s)) => cells.insert(at, s),
+                    (Ok(at), Some(s)) => cells[at] = s,
+                    (Ok(at), None) => {
+                        cells.remove(at);
+                    }
+                    (Err(_), None) => {}
                 }
-                (Ok(at), Some(acc)) => {
-                    cells[at].mean = acc.mean();
-                    cells[at].colour = acc.colour();
-                }
-                (Ok(at), None) => {
-                    cells.remove(at);
-                }
-                (Err(_), None) => {}
             }
             stats_dirty.push(vi);
         }
-        let marks = &mut self.marks;
-        marks.clear(self.voxels.len());
-        stats_dirty.retain(|&vi| marks.insert(vi));
+        self.marks.clear(self.voxels.len());
+        for &vi in &stats_dirty {
+            self.marks.insert(vi);
+        }
         // Per-voxel statistics read only the voxel's own cells, normals only the moments and labels
-        // only the centroid: each runs in parallel over its voxels, summed in key order as before,
-        // so the results are the sequential ones.
+        // only the centroid: each runs in parallel over its voxels, summed in key order, so the
+        // results are the sequential ones.
         let stats: Vec<([f32; 3], [f32; 3], Moments)> = stats_dirty
             .par_iter()
             .map(|&vi| {
@@ -233,8 +280,9 @@ impl VoxelMap {
         for (&vi, (centroid, colour, m)) in stats_dirty.iter().zip(stats) {
             let v = &mut self.voxels[vi];
             v.centroid = centroid;
-            v.colour = colour;
-            v.moments = m;
+            self.attrs[vi].colour = colour;
+            self.attrs[vi].weight = v.cells.len() as u32;
+            self.moments[vi] = m;
         }
         // What MSCC must see: new statistics, and below, normals and labels that really changed.
         let mut changed: Vec<usize> = stats_dirty.clone();
@@ -250,16 +298,16 @@ impl VoxelMap {
         let normals: Vec<[f32; 3]> = normal_dirty
             .par_iter()
             .map(|&vi| {
-                let mut m = self.voxels[vi].moments;
+                let mut m = self.moments[vi];
                 for &(j, _) in &self.neighbours[vi] {
-                    m.add(&self.voxels[j as usize].moments);
+                    m.add(&self.moments[j as usize]);
                 }
                 pca_normal(&m)
             })
             .collect();
         for (&vi, normal) in normal_dirty.iter().zip(normals) {
-            if normal != self.voxels[vi].normal {
-                self.voxels[vi].normal = normal;
+            if normal != self.attrs[vi].normal {
+                self.attrs[vi].normal = normal;
                 changed.push(vi);
             }
         }
@@ -284,8 +332,9 @@ impl VoxelMap {
             })
             .collect();
         for (&vi, label) in label_candidates.iter().zip(labels) {
-            if label != self.voxels[vi].label {
-                self.voxels[vi].label = label;
+            let code = label.map_or(NO_LABEL, |l| l as u32);
+            if code != self.attrs[vi].label {
+                self.attrs[vi].label = code;
                 changed.push(vi);
             }
         }
@@ -413,29 +462,85 @@ fn closest_box(c: [f32; 3], boxes: &[(usize, Aabb)], max_distance: f32) -> Optio
         .map(|(id, _)| id)
 }
 
-/// Normal of the best-fit plane through the points summarised by `m` (eigenvector of the smallest
-/// covariance eigenvalue).
+/// Normal of the best-fit plane through the points summarised by `m`: the eigenvector of the
+/// covariance's smallest eigenvalue, in closed form (the normal pass is ~10 000 voxels per
+/// keyframe and an iterative eigen-solver was most of its time).
 fn pca_normal(m: &Moments) -> [f32; 3] {
     if m.n < 3.0 {
         return [0.0, 0.0, 1.0];
     }
-    let mean = Vector3::new(m.s[0], m.s[1], m.s[2]) / m.n;
+    let mean = m.s.map(|x| x / m.n);
     let e = |v: f64| v / m.n;
     let (xx, xy, xz, yy, yz, zz) = (e(m.ss[0]), e(m.ss[1]), e(m.ss[2]), e(m.ss[3]), e(m.ss[4]), e(m.ss[5]));
-    let cov = Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz) - mean * mean.transpose();
-    let eig = SymmetricEigen::new(cov);
-    let (imin, _) = eig
-        .eigenvalues
-        .iter()
-        .enumerate()
-        .fold((0, f64::INFINITY), |a, (i, &e)| if e < a.1 { (i, e) } else { a });
-    let v = eig.eigenvectors.column(imin);
-    let norm = v.norm();
-    if norm > 0.0 && norm.is_finite() {
-        [(v[0] / norm) as f32, (v[1] / norm) as f32, (v[2] / norm) as f32]
-    } else {
-        [0.0, 0.0, 1.0]
+    let cov = [
+        [xx - mean[0] * mean[0], xy - mean[0] * mean[1], xz - mean[0] * mean[2]],
+        [xy - mean[0] * mean[1], yy - mean[1] * mean[1], yz - mean[1] * mean[2]],
+        [xz - mean[0] * mean[2], yz - mean[1] * mean[2], zz - mean[2] * mean[2]],
+    ];
+    match smallest_eigenvector(&cov) {
+        Some(v) => v.map(|x| x as f32),
+        None => [0.0, 0.0, 1.0],
     }
+}
+
+/// Unit eigenvector of the smallest eigenvalue of the symmetric 3×3 matrix `a`; `None` when `a`
+/// is not finite or has no direction of least spread (isotropic).
+///
+/// Eigenvalues by the trigonometric solution of the characteristic cubic (Smith, "Eigenvalues of
+/// a symmetric 3×3 matrix", CACM 1961); the eigenvector is the longest cross product of two rows
+/// of `a − λI`, which spans its null space. When the smallest eigenvalue is (nearly) double, every
+/// direction of that eigenspace is a valid answer: the one orthogonal to the largest eigenvalue's
+/// eigenvector and to a fixed axis is returned.
+fn smallest_eigenvector(a: &[[f64; 3]; 3]) -> Option<[f64; 3]> {
+    if a.iter().flatten().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let off = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
+    let q = (a[0][0] + a[1][1] + a[2][2]) / 3.0;
+    let p2 = (a[0][0] - q).powi(2) + (a[1][1] - q).powi(2) + (a[2][2] - q).powi(2) + 2.0 * off;
+    let p = (p2 / 6.0).sqrt();
+    if p <= f64::EPSILON * q.abs().max(f64::MIN_POSITIVE) {
+        return None;
+    }
+    let b = |i: usize, j: usize| (a[i][j] - if i == j { q } else { 0.0 }) / p;
+    let det = b(0, 0) * (b(1, 1) * b(2, 2) - b(1, 2) * b(2, 1))
+        - b(0, 1) * (b(1, 0) * b(2, 2) - b(1, 2) * b(2, 0))
+        + b(0, 2) * (b(1, 0) * b(2, 1) - b(1, 1) * b(2, 0));
+    let phi = (det / 2.0).clamp(-1.0, 1.0).acos() / 3.0;
+    let largest = q + 2.0 * p * phi.cos();
+    let smallest = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
+    let null_vector = |lambda: f64| {
+        let r: [[f64; 3]; 3] =
+            std::array::from_fn(|i| std::array::from_fn(|j| a[i][j] - if i == j { lambda } else { 0.0 }));
+        [cross(r[0], r[1]), cross(r[0], r[2]), cross(r[1], r[2])]
+            .into_iter()
+            .map(|c| (dot(c, c), c))
+            .fold((0.0, [0.0; 3]), |best, c| if c.0 > best.0 { c } else { best })
+    };
+    // Rows of a − λI have length ~p; their cross product has length ~p² × (gap between λ and the
+    // other eigenvalues)/p, so a tiny one means the other two eigenvalues are close to λ too.
+    let (n2, v) = null_vector(smallest);
+    let scale = p * p;
+    if n2 > (1e-12 * scale).powi(2) {
+        return Some(v.map(|x| x / n2.sqrt()));
+    }
+    let (l2, u) = null_vector(largest);
+    if l2 <= (1e-12 * scale).powi(2) {
+        return None;
+    }
+    let u = u.map(|x| x / l2.sqrt());
+    let axis = if u[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+    let w = cross(u, axis);
+    let n = dot(w, w).sqrt();
+    Some(w.map(|x| x / n))
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 #[cfg(test)]
@@ -468,19 +573,24 @@ mod tests {
         let boxes = vec![(7usize, Aabb::new([0.29, 0.29, 0.1], [0.47, 0.47, 0.2]))];
         let cfg = VoxmConfig { voxel: 0.05, max_box_distance: 0.0 };
         let (_, vm) = build(&pts, &boxes, &cfg);
-        let labelled: Vec<&Voxel> = vm.voxels.iter().filter(|v| v.label == Some(7)).collect();
+        let labelled: Vec<&Voxel> =
+            vm.voxels.iter().zip(&vm.attrs).filter(|(_, a)| a.label() == Some(7)).map(|(v, _)| v).collect();
         assert!(!labelled.is_empty());
         assert!(labelled.iter().all(|v| v.centroid[2] > 0.1), "floor voxels must stay unlabelled");
         let anchor = &vm.voxels[vm.anchors[&7]];
         assert!(anchor.centroid[2] > 0.1);
         // Floor normals are vertical.
-        let floor = vm.voxels.iter().find(|v| v.centroid[2] < 0.01 && v.centroid[0] > 0.6).unwrap();
-        assert!(floor.normal[2].abs() > 0.99, "{:?}", floor.normal);
-        // Neighbour lists are symmetric.
+        let floor = vm.voxels.iter().position(|v| v.centroid[2] < 0.01 && v.centroid[0] > 0.6).unwrap();
+        let floor = vm.attrs[floor].normal;
+        assert!(floor[2].abs() > 0.99, "{floor:?}");
+        // Neighbour lists are symmetric and sorted by key, `lower` splits them at the voxel's key.
         for (i, ns) in vm.neighbours.iter().enumerate() {
             for &(j, l1) in ns {
                 assert!(vm.neighbours[j as usize].contains(&(i as u32, l1)));
             }
+            assert!(ns.windows(2).all(|w| vm.voxels[w[0].0 as usize].key < vm.voxels[w[1].0 as usize].key));
+            let lower = ns.iter().filter(|(j, _)| vm.voxels[*j as usize].key < vm.voxels[i].key).count();
+            assert_eq!(vm.lower[i] as usize, lower);
         }
     }
 
@@ -516,6 +626,80 @@ mod tests {
     }
 
     #[test]
+    fn closed_form_normals_match_an_iterative_eigen_solver() {
+        use nalgebra::{Matrix3, SymmetricEigen};
+        // Covariances of noisy planar patches in every orientation, of lines and of blobs,
+        // against nalgebra's iterative solver: same eigenvector up to sign wherever the smallest
+        // eigenvalue is well separated.
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut checked = 0;
+        for case in 0..2000 {
+            let spread = match case % 3 {
+                0 => [0.1, 0.08, 0.001],
+                1 => [0.2, 0.01, 0.002],
+                _ => [0.05, 0.04, 0.03],
+            };
+            let (ax, ay, az) = (rnd() * 6.0, rnd() * 6.0, rnd() * 6.0);
+            let rot = nalgebra::Rotation3::from_euler_angles(ax, ay, az);
+            let offset = nalgebra::Vector3::new(rnd() * 8.0, rnd() * 8.0, rnd() * 3.0);
+            let mut m = Moments::default();
+            for _ in 0..60 {
+                let p = rot * nalgebra::Vector3::new(rnd() * spread[0], rnd() * spread[1], rnd() * spread[2])
+                    + offset;
+                m.add_point([p[0] as f32, p[1] as f32, p[2] as f32]);
+            }
+            let mean = nalgebra::Vector3::new(m.s[0], m.s[1], m.s[2]) / m.n;
+            let e = |k: usize| m.ss[k] / m.n;
+            let cov =
+                Matrix3::new(e(0), e(1), e(2), e(1), e(3), e(4), e(2), e(4), e(5)) - mean * mean.transpose();
+            let eig = SymmetricEigen::new(cov);
+            let mut order: Vec<usize> = (0..3).collect();
+            order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+            let (l0, l1) = (eig.eigenvalues[order[0]], eig.eigenvalues[order[1]]);
+            let want = eig.eigenvectors.column(order[0]);
+            let got = pca_normal(&m);
+            let n = (got.iter().map(|x| x * x).sum::<f32>()).sqrt();
+            assert!((n - 1.0).abs() < 1e-5, "not unit: {got:?}");
+            if l1 - l0 > 0.05 * l1 {
+                let c = (0..3).map(|k| got[k] as f64 * want[k]).sum::<f64>().abs();
+                assert!(
+                    c > 1.0 - 1e-6,
+                    "case {case}: {got:?} vs {want:?} (eigenvalues {:?})",
+                    eig.eigenvalues
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 1000, "{checked}");
+        // Degenerate inputs: isotropic, a single repeated point, an exact line.
+        let mut m = Moments::default();
+        for p in [
+            [1.0, 0.0, 0.0],
+            [-1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, -1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [0.0, 0.0, -1.0],
+        ] {
+            m.add_point(p);
+        }
+        assert_eq!(pca_normal(&m), [0.0, 0.0, 1.0]);
+        let mut m = Moments::default();
+        (0..5).for_each(|_| m.add_point([0.3, 0.2, 0.1]));
+        assert_eq!(pca_normal(&m), [0.0, 0.0, 1.0]);
+        let mut m = Moments::default();
+        (0..5).for_each(|i| m.add_point([i as f32 * 0.01, 0.0, 0.0]));
+        let n = pca_normal(&m);
+        assert!(n[0].abs() < 1e-6 && ((n[1] * n[1] + n[2] * n[2]).sqrt() - 1.0).abs() < 1e-5, "{n:?}");
+    }
+
+    #[test]
     fn a_moved_box_relabels_only_around_it() {
         let pts: Vec<[f32; 3]> =
             (0..50).flat_map(|i| (0..50).map(move |j| [i as f32 * 0.02, j as f32 * 0.02, 0.0])).collect();
@@ -525,8 +709,8 @@ mod tests {
         let moved = Aabb::new([0.6, 0.6, -0.1], [0.8, 0.8, 0.1]);
         let change = vm.update(&grid, &[], &[(0, moved)], &[first, moved], &cfg);
         assert!(change.voxels.len() < vm.voxels.len() / 4, "{} of {}", change.voxels.len(), vm.voxels.len());
-        for v in &vm.voxels {
-            assert_eq!(v.label == Some(0), moved.contains(v.centroid), "{:?}", v.centroid);
+        for (v, a) in vm.voxels.iter().zip(&vm.attrs) {
+            assert_eq!(a.label() == Some(0), moved.contains(v.centroid), "{:?}", v.centroid);
         }
         assert!(moved.contains(vm.voxels[vm.anchors[&0]].centroid));
     }
