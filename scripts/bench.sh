@@ -111,9 +111,9 @@ import json, re, sys
 p = json.load(open(sys.argv[1]))
 tv = open(sys.argv[2]).read()
 label, seq, mapper, memory = sys.argv[3], sys.argv[4], sys.argv[5] == "1", sys.argv[6] == "1"
-paper = {"obj": 56.0, "mcn": 3.27, "vslam": 6.34, "voxm": 92.0, "propagation": 8.26, "total": 165.87}
-names = {"obj": "OBJ (detector)", "mcn": "MCN (classifier)", "vslam": "VSLAM", "voxm": "VOXM",
-         "propagation": "propagation (MSCC)", "total": "total"}
+paper = {"obj": 56.0, "mcn": 3.27, "vslam": 6.34, "cloud": None, "voxm": 92.0, "propagation": 8.26, "total": 165.87}
+names = {"obj": "OBJ (detector)", "mcn": "MCN (classifier)", "vslam": "VSLAM", "cloud": "map points (in the paper's VSLAM)", "voxm": "VOXM (lifting + voxel matching)",
+         "propagation": "propagation (association + MSCC)", "total": "total"}
 if mapper:
     print(f"### Mapper per-keyframe profile (`matmap map --poses slam`, {p['keyframes']} keyframes of {p['frames']} frames)\n")
     print(f"Sequence `{seq}`; detections: {label}. Paper: §IV, laptop.\n")
@@ -121,7 +121,8 @@ if mapper:
     print("|---|---:|---:|---:|---:|")
     for k, v in paper.items():
         s = p[k]
-        print(f"| {names[k]} | {v} | {s['mean']:.2f} | {s['p95']:.2f} | {s['mean'] / v:.2f} |")
+        ratio = f"{s['mean'] / v:.2f}" if v else "–"
+        print(f"| {names[k]} | {v if v else '–'} | {s['mean']:.2f} | {s['p95']:.2f} | {ratio} |")
     print()
 if memory:
     rss = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", tv).group(1))

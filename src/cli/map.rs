@@ -148,12 +148,13 @@ pub fn run(a: MapArgs, backend: BackendKind) -> anyhow::Result<()> {
         super::print_json(&summary)
     } else {
         eprintln!(
-            "mapped {} frames ({} keyframes, {} without pose): {} points, {} objects; VOXM {:.1} ms + propagation {:.1} ms per keyframe (mean) -> {}",
+            "mapped {} frames ({} keyframes, {} without pose): {} points, {} objects; per keyframe (mean) cloud {:.1} ms, VOXM {:.1} ms, propagation {:.1} ms -> {}",
             run.frames,
             run.map.keyframes.len(),
             run.frames_without_pose,
             run.cloud.points.len(),
             run.cloud.objects.len(),
+            run.profile.cloud.mean,
             run.profile.voxm.mean,
             run.profile.propagation.mean,
             a.out.display()

@@ -6,7 +6,12 @@
 //! the cost). It also checks, at every keyframe, that both
 //! give the same per-voxel labels. `scripts/bench-mapper.sh` runs it.
 //!
-//! `cargo run -p matmap-mapping --example bench_mapper -- SEQUENCE [CONFIG.toml]`
+//! The `incremental` and `full` lines time `SemanticMap::update` alone (voxel matching, MSCC,
+//! propagation); the `profile.json stages` line gives the stages as `matmap map` writes them, where
+//! `voxm` also holds lifting the keyframe's boxes to 3D and `propagation` their association with the
+//! map's objects (both done when the keyframe is added), and `cloud` adding its points.
+//!
+//! `cargo run -p matmap-mapping --example bench_mapper -- SEQUENCE [CONFIG.toml] [--incremental-only]`
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -74,7 +79,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut incremental = SemanticMap::new(config.clone(), seq.camera());
     let mut full = SemanticMap::new(config, seq.camera());
     let (mut inc_wall, mut inc_cpu, mut full_wall, mut full_cpu) = (vec![], vec![], vec![], vec![]);
-    let (mut voxm, mut propagation) = (vec![], vec![]);
+    let (mut voxm, mut propagation, mut cloud) = (vec![], vec![], vec![]);
     let mut identical = true;
     for i in 0..seq.len() {
         let frame = seq.read_frame(i)?;
@@ -93,6 +98,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         });
         inc_wall.push(w);
         inc_cpu.push(c);
+        cloud.push(stages.cloud_ms);
         voxm.push(stages.voxm_ms);
         propagation.push(stages.propagation_ms);
         if incremental_only {
@@ -113,7 +119,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         incremental.num_points()
     );
     println!("incremental  wall {}  cpu {}", summary(&inc_wall), summary(&inc_cpu));
-    println!("  of which    voxm {}  mscc + propagation {}", summary(&voxm), summary(&propagation));
+    println!(
+        "profile.json stages (wall): voxm (lifting + VOXM) {}  propagation (association + MSCC) {}  cloud {}",
+        summary(&voxm),
+        summary(&propagation),
+        summary(&cloud)
+    );
     if !incremental_only {
         println!("full         wall {}  cpu {}", summary(&full_wall), summary(&full_cpu));
         println!("identical per-voxel labels at every keyframe: {identical}");

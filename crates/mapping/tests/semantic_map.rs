@@ -401,8 +401,7 @@ fn per_box_propagation_labels_the_points_inside_each_box() {
         material_probs: None,
     };
     map.add_keyframe(&frame, pose, &[det]);
-    let (cloud, times) = map.label();
-    assert_eq!(times.voxm_ms, 0.0);
+    let (cloud, _) = map.label();
     let b = map.tracks[0].world_box;
     let inside = cloud.points.iter().filter(|p| b.contains(**p)).count();
     assert!(inside > 20, "{inside}");

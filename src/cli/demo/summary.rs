@@ -10,9 +10,17 @@ use serde_json::{Value, json};
 use super::STAGES;
 use super::config::DemoConfig;
 
-/// The paper's per-keyframe profile (§IV, GTX 1050 Ti laptop), in milliseconds.
-const PAPER_PROFILE_MS: [(&str, f64); 6] =
-    [("obj", 56.0), ("mcn", 3.27), ("vslam", 6.34), ("voxm", 92.0), ("propagation", 8.26), ("total", 165.87)];
+/// The paper's per-keyframe profile (§IV, GTX 1050 Ti laptop), in milliseconds; `cloud` (adding the
+/// keyframe's points to the map) is not a stage of the paper's table (its VSLAM builds the cloud).
+const PAPER_PROFILE_MS: [(&str, Option<f64>); 7] = [
+    ("obj", Some(56.0)),
+    ("mcn", Some(3.27)),
+    ("vslam", Some(6.34)),
+    ("cloud", None),
+    ("voxm", Some(92.0)),
+    ("propagation", Some(8.26)),
+    ("total", Some(165.87)),
+];
 
 fn num(v: &Value, path: &str) -> Option<f64> {
     path.split('.').try_fold(v, |v, k| v.get(k)).and_then(Value::as_f64)
@@ -222,6 +230,7 @@ pub fn write(
         writeln!(w, "\n## Per-keyframe profile, map `{name}` (ms)\n")?;
         writeln!(w, "| stage | mean | p95 | paper |\n|---|---|---|---|")?;
         for (stage, paper) in PAPER_PROFILE_MS {
+            let paper = paper.map_or("–".into(), |p| p.to_string());
             writeln!(
                 w,
                 "| {stage} | {} | {} | {paper} |",

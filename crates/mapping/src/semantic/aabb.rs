@@ -61,13 +61,15 @@ impl Aabb {
         let mut min = [0f32; 3];
         let mut max = [0f32; 3];
         let mut axis: Vec<f32> = Vec::with_capacity(points.len());
+        let rank = |q: f32| ((points.len() - 1) as f32 * q).round() as usize;
+        let (lo, hi) = (rank(low).min(rank(high)), rank(low).max(rank(high)));
         for k in 0..3 {
             axis.clear();
             axis.extend(points.iter().map(|p| p[k]));
-            axis.sort_by(f32::total_cmp);
-            let at = |q: f32| axis[((axis.len() - 1) as f32 * q).round() as usize];
-            min[k] = at(low);
-            max[k] = at(high);
+            // Order statistics by selection (linear time): the values a full sort would give.
+            let (_, &mut a, upper) = axis.select_nth_unstable_by(lo, f32::total_cmp);
+            let b = if hi == lo { a } else { *upper.select_nth_unstable_by(hi - lo - 1, f32::total_cmp).1 };
+            (min[k], max[k]) = if rank(low) <= rank(high) { (a, b) } else { (b, a) };
         }
         Some(Aabb { min, max })
     }
@@ -88,5 +90,18 @@ mod tests {
         pts.push([50.0, 0.0, 0.0]);
         let r = Aabb::from_percentiles(&pts, 0.02, 0.98).unwrap();
         assert!(r.max[0] < 1.01 && r.min[0] > 0.0, "{r:?}");
+        // Selection gives exactly the order statistics of a full sort.
+        let scattered: Vec<[f32; 3]> = (0..997)
+            .map(|i| [((i * 37) % 101) as f32, ((i * 53) % 89) as f32 * -0.5, (i % 7) as f32])
+            .collect();
+        for (lo, hi) in [(0.03, 0.97), (0.0, 1.0), (0.5, 0.5), (0.9, 0.1)] {
+            let got = Aabb::from_percentiles(&scattered, lo, hi).unwrap();
+            for k in 0..3 {
+                let mut axis: Vec<f32> = scattered.iter().map(|p| p[k]).collect();
+                axis.sort_by(f32::total_cmp);
+                let at = |q: f32| axis[((axis.len() - 1) as f32 * q).round() as usize];
+                assert_eq!((got.min[k], got.max[k]), (at(lo), at(hi)), "axis {k}, {lo}..{hi}");
+            }
+        }
     }
 }

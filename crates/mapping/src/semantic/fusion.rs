@@ -20,7 +20,7 @@ use nalgebra::Isometry3;
 
 use super::aabb::Aabb;
 use super::config::{FusionConfig, FusionMode, LiftConfig};
-use super::lift::{LiftedDetection, transform_points};
+use super::lift::{LiftedDetection, transform_point};
 
 #[derive(Debug, Clone)]
 pub struct Observation {
@@ -51,9 +51,17 @@ pub struct FusedMaterial {
 
 impl ObjectTrack {
     pub fn recompute_box(&mut self, poses: &[Isometry3<f64>], cfg: &LiftConfig) {
-        let mut pts = Vec::new();
+        let total: usize = self.observations.iter().map(|o| o.lifted.points_cam.len()).sum();
+        let step = total.div_ceil(cfg.max_track_points.max(1)).max(1);
+        let mut pts = Vec::with_capacity(total / step + 1);
+        let mut index = 0;
         for o in &self.observations {
-            pts.extend(transform_points(&o.lifted.points_cam, &poses[o.keyframe]));
+            let pose = &poses[o.keyframe];
+            // Every `step`-th point counted over all observations, in observation order.
+            let first = (step - index % step) % step;
+            let cam = &o.lifted.points_cam;
+            pts.extend((first..cam.len()).step_by(step).map(|i| transform_point(&cam[i], pose)));
+            index += cam.len();
         }
         if let Some(b) = Aabb::from_percentiles(&pts, cfg.percentile_low, cfg.percentile_high) {
             self.world_box = b;
@@ -140,6 +148,7 @@ pub fn associate(tracks: &[ObjectTrack], class: &str, b: &Aabb, cfg: &FusionConf
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::semantic::lift::transform_points;
 
     fn obs(m: Material, probs: Option<Vec<f32>>) -> Observation {
         Observation {
@@ -207,5 +216,56 @@ mod tests {
         assert_eq!(associate(&tracks, "chair", &Aabb::new([0.6; 3], [0.9; 3]), &c), None);
         assert_eq!(associate(&tracks, "mug", &Aabb::new([0.2, 0.0, 0.0], [0.3, 0.1, 0.1]), &c), Some(0));
         assert_eq!(associate(&tracks, "bottle", &Aabb::new([0.0; 3], [0.1; 3]), &c), None);
+    }
+
+    #[test]
+    fn object_box_uses_every_kth_point_past_the_cap() {
+        let lift = LiftConfig {
+            depth_bin: 0.05,
+            mode_keep: 0.3,
+            percentile_low: 0.03,
+            percentile_high: 0.97,
+            stride: 2,
+            max_points: 600,
+            shrink: 0.05,
+            min_points: 20,
+            max_track_points: 500,
+        };
+        // Observations from two keyframes; the second camera is moved 1 m along x.
+        let poses = [Isometry3::identity(), Isometry3::translation(1.0, 0.0, 0.0)];
+        let pts = |n: usize, off: f32| -> Vec<[f32; 3]> {
+            (0..n)
+                .map(|i| [off + (i % 97) as f32 * 0.01, (i % 13) as f32 * 0.02, 1.0 + (i % 7) as f32 * 0.03])
+                .collect()
+        };
+        let mk = |k: usize, p: Vec<[f32; 3]>| Observation {
+            keyframe: k,
+            lifted: LiftedDetection { points_cam: p },
+            ..obs(Material::Wood, None)
+        };
+        let mut t = ObjectTrack {
+            id: 1,
+            class: "desk".into(),
+            observations: vec![],
+            world_box: Aabb::new([0.0; 3], [1.0; 3]),
+        };
+        // Under the cap: the exact percentiles of all points, in the map frame.
+        t.observations = vec![mk(0, pts(200, 0.0)), mk(1, pts(250, 0.5))];
+        t.recompute_box(&poses, &lift);
+        let mut all: Vec<[f32; 3]> = transform_points(&t.observations[0].lifted.points_cam, &poses[0]);
+        all.extend(transform_points(&t.observations[1].lifted.points_cam, &poses[1]));
+        assert_eq!(t.world_box, Aabb::from_percentiles(&all, 0.03, 0.97).unwrap());
+        // Past the cap: every k-th point over both observations (k = ceil(1700 / 500) = 4).
+        t.observations = vec![mk(0, pts(701, 0.0)), mk(1, pts(999, 0.5))];
+        t.recompute_box(&poses, &lift);
+        let mut all: Vec<[f32; 3]> = transform_points(&t.observations[0].lifted.points_cam, &poses[0]);
+        all.extend(transform_points(&t.observations[1].lifted.points_cam, &poses[1]));
+        let every4: Vec<[f32; 3]> = all.iter().step_by(4).copied().collect();
+        assert_eq!(every4.len(), 425);
+        assert_eq!(t.world_box, Aabb::from_percentiles(&every4, 0.03, 0.97).unwrap());
+        // ... which is close to the box of all points.
+        let full = Aabb::from_percentiles(&all, 0.03, 0.97).unwrap();
+        assert!((0..3).all(|k| (t.world_box.min[k] - full.min[k]).abs() < 0.03
+            && (t.world_box.max[k] - full.max[k]).abs() < 0.03));
     }
 }

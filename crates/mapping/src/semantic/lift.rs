@@ -27,13 +27,12 @@ impl LiftedDetection {
 }
 
 pub fn transform_points(points: &[[f32; 3]], pose: &Isometry3<f64>) -> Vec<[f32; 3]> {
-    points
-        .iter()
-        .map(|p| {
-            let w = pose * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
-            [w.x as f32, w.y as f32, w.z as f32]
-        })
-        .collect()
+    points.iter().map(|p| transform_point(p, pose)).collect()
+}
+
+pub fn transform_point(p: &[f32; 3], pose: &Isometry3<f64>) -> [f32; 3] {
+    let w = pose * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+    [w.x as f32, w.y as f32, w.z as f32]
 }
 
 /// Lifts `bbox` (`[x_min, y_min, x_max, y_max]`, pixels) of `frame`; `None` when the box has too

@@ -13,7 +13,7 @@
 //! labels to the labelled point cloud when the map is written.
 
 use std::collections::{BTreeMap, HashMap, HashSet};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use matmap_data::detections::Detection;
 use matmap_data::{Camera, Material, RgbdFrame};
@@ -23,7 +23,7 @@ use serde::Serialize;
 use super::aabb::Aabb;
 use super::config::{MappingConfig, PropagationMode};
 use super::fusion::{FusedMaterial, ObjectTrack, Observation, associate};
-use super::lift::{lift_detection, transform_points};
+use super::lift::{lift_detection, transform_point, transform_points};
 use super::mscc::Mscc;
 use super::voxel::{PointGrid, VoxelKey, centre_of, key_of};
 use super::voxm::VoxelMap;
@@ -69,9 +69,12 @@ pub struct LabelledCloud {
     pub objects: Vec<MapObject>,
 }
 
-/// Milliseconds spent in the paper's two mapping stages for one update.
+/// Milliseconds spent per stage (see `semantic::profile`) since the previous update: `cloud` adding
+/// keyframe points to the dense map, `voxm` lifting boxes + VOXM, `propagation` associating boxes
+/// with objects + MSCC + propagation.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StageTimes {
+    pub cloud_ms: f64,
     pub voxm_ms: f64,
     pub propagation_ms: f64,
 }
@@ -88,8 +91,11 @@ pub struct SemanticMap {
     mscc: Mscc,
     /// `per-box` propagation: the object of each dense-map cell inside a box.
     per_box: HashMap<VoxelKey, usize>,
-    /// Dense-map cells changed since the last [`SemanticMap::update`].
-    changed_cells: HashSet<VoxelKey>,
+    /// Dense-map cells changed since the last [`SemanticMap::update`] (with repeats: one per
+    /// point added or removed; sorted and deduplicated by the update).
+    changed_cells: Vec<VoxelKey>,
+    /// Time spent by `add_keyframe` since the last update, reported with it.
+    pending: StageTimes,
     /// Each track's box as the last update used it (`None`: not live then).
     used_boxes: Vec<Option<Aabb>>,
 }
@@ -106,7 +112,8 @@ impl SemanticMap {
             tracks: Vec::new(),
             classes: vec!["none".into()],
             per_box: HashMap::new(),
-            changed_cells: HashSet::new(),
+            changed_cells: Vec::new(),
+            pending: StageTimes::default(),
             used_boxes: Vec::new(),
         }
     }
@@ -155,8 +162,11 @@ impl SemanticMap {
     }
 
     /// Adds a keyframe with its pose (camera → map) and its frame's detections (Algorithm 1's
-    /// loop body up to "Generate a sparse 3D point cloud").
+    /// loop body up to "Generate a sparse 3D point cloud"). Its time is reported by the next
+    /// [`SemanticMap::update`]: the points as `cloud`, the lifting of the boxes as `voxm`, their
+    /// association with the map's objects as `propagation`.
     pub fn add_keyframe(&mut self, frame: &RgbdFrame, pose: Isometry3<f64>, detections: &[Detection]) {
+        let t0 = Instant::now();
         let c = &self.config.cloud;
         let (mut pts, mut cols) = (Vec::new(), Vec::new());
         for v in (0..frame.height()).step_by(c.pixel_stride as usize) {
@@ -168,17 +178,22 @@ impl SemanticMap {
                 }
             }
         }
-        for (p, col) in transform_points(&pts, &pose).into_iter().zip(&cols) {
-            self.changed_cells.insert(self.grid.insert(p, *col));
+        self.changed_cells.reserve(pts.len());
+        for (p, col) in pts.iter().zip(&cols) {
+            self.changed_cells.push(self.grid.insert(transform_point(p, &pose), *col));
         }
         let kf = self.keyframes.len();
         self.keyframes.push(Keyframe { timestamp: frame.timestamp, pose, points_cam: pts, colours: cols });
+        self.pending.cloud_ms += ms(t0.elapsed());
         let poses: Vec<Isometry3<f64>> = self.keyframes.iter().map(|k| k.pose).collect();
+        let (mut lift_time, mut associate_time) = (Duration::ZERO, Duration::ZERO);
         for d in detections {
-            let Some(lifted) = lift_detection(frame, &self.camera, d.bbox, &self.config.lift) else {
-                continue;
-            };
-            let Some(b) = lifted.world_box(&pose, &self.config.lift) else { continue };
+            let t1 = Instant::now();
+            let lifted = lift_detection(frame, &self.camera, d.bbox, &self.config.lift);
+            let world_box = lifted.as_ref().and_then(|l| l.world_box(&pose, &self.config.lift));
+            let t2 = Instant::now();
+            lift_time += t2 - t1;
+            let (Some(lifted), Some(b)) = (lifted, world_box) else { continue };
             if !self.classes.contains(&d.class) {
                 self.classes.push(d.class.clone());
             }
@@ -204,7 +219,10 @@ impl SemanticMap {
                     });
                 }
             }
+            associate_time += t2.elapsed();
         }
+        self.pending.voxm_ms += ms(lift_time);
+        self.pending.propagation_ms += ms(associate_time);
     }
 
     /// Replaces keyframe poses after SLAM optimised them: the points of every keyframe whose pose
@@ -221,11 +239,11 @@ impl SemanticMap {
                 continue;
             }
             for (q, c) in transform_points(&k.points_cam, &k.pose).into_iter().zip(&k.colours) {
-                self.changed_cells.insert(self.grid.remove(q, *c));
+                self.changed_cells.push(self.grid.remove(q, *c));
             }
             k.pose = *p;
             for (q, c) in transform_points(&k.points_cam, &k.pose).into_iter().zip(&k.colours) {
-                self.changed_cells.insert(self.grid.insert(q, *c));
+                self.changed_cells.push(self.grid.insert(q, *c));
             }
             moved.insert(i);
         }
@@ -274,15 +292,21 @@ impl SemanticMap {
                 *used = now;
             }
         }
-        let mut cells: Vec<VoxelKey> = self.changed_cells.drain().collect();
+        let pending = std::mem::take(&mut self.pending);
+        let mut cells: Vec<VoxelKey> = std::mem::take(&mut self.changed_cells);
         cells.sort_unstable();
+        cells.dedup();
         match self.config.propagation.mode {
             PropagationMode::Mscc => {
                 let change = self.voxels.update(&self.grid, &cells, &boxes, &regions, &self.config.voxm);
                 let t1 = Instant::now();
                 self.mscc.update(&self.voxels, &change, &self.config.mscc);
                 let t2 = Instant::now();
-                StageTimes { voxm_ms: ms(t1 - t0), propagation_ms: ms(t2 - t1) }
+                StageTimes {
+                    cloud_ms: pending.cloud_ms,
+                    voxm_ms: pending.voxm_ms + ms(t1 - t0),
+                    propagation_ms: pending.propagation_ms + ms(t2 - t1),
+                }
             }
             PropagationMode::PerBox => {
                 // No voxels and no clusters: every point inside a box takes the smallest such box.
@@ -299,7 +323,11 @@ impl SemanticMap {
                             .map(|(i, _)| (*k, *i))
                     })
                     .collect();
-                StageTimes { voxm_ms: 0.0, propagation_ms: ms(t0.elapsed()) }
+                StageTimes {
+                    cloud_ms: pending.cloud_ms,
+                    voxm_ms: pending.voxm_ms,
+                    propagation_ms: pending.propagation_ms + ms(t0.elapsed()),
+                }
             }
         }
     }

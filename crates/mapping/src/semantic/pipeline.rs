@@ -215,6 +215,7 @@ pub fn run_mapping(
                 obj: det.obj_ms,
                 mcn: det.mcn_ms,
                 vslam: est.ms,
+                cloud: stage.cloud_ms,
                 voxm: stage.voxm_ms,
                 propagation: stage.propagation_ms,
             });

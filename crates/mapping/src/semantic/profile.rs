@@ -1,5 +1,12 @@
 //! Per-keyframe stage timings in the paper's profile layout (§IV: OBJ, MCN, VSLAM, VOXM,
 //! propagation, total), written as `profile.json` with mean and p95 per stage.
+//!
+//! What each stage holds: `obj` the detector, `mcn` the material classifier on the boxes' crops,
+//! `vslam` the pose (tracking, or the ground-truth lookup), `cloud` adding the keyframe's points to
+//! the semantic map's dense cloud (the paper counts the point cloud as part of VSLAM; it is
+//! reported apart here so that `vslam` stays SLAM's own time), `voxm` lifting the keyframe's 2D
+//! boxes to 3D and the voxel matching, `propagation` associating the boxes with the map's objects
+//! (fusion across frames) and MSCC + label propagation. `total` is their sum.
 
 use serde::Serialize;
 
@@ -8,13 +15,14 @@ pub struct KeyframeTimes {
     pub obj: f64,
     pub mcn: f64,
     pub vslam: f64,
+    pub cloud: f64,
     pub voxm: f64,
     pub propagation: f64,
 }
 
 impl KeyframeTimes {
     pub fn total(&self) -> f64 {
-        self.obj + self.mcn + self.vslam + self.voxm + self.propagation
+        self.obj + self.mcn + self.vslam + self.cloud + self.voxm + self.propagation
     }
 }
 
@@ -32,6 +40,7 @@ pub struct Profile {
     pub obj: StageSummary,
     pub mcn: StageSummary,
     pub vslam: StageSummary,
+    pub cloud: StageSummary,
     pub voxm: StageSummary,
     pub propagation: StageSummary,
     pub total: StageSummary,
@@ -58,6 +67,7 @@ impl Profile {
             obj: col(|t| t.obj),
             mcn: col(|t| t.mcn),
             vslam: col(|t| t.vslam),
+            cloud: col(|t| t.cloud),
             voxm: col(|t| t.voxm),
             propagation: col(|t| t.propagation),
             total: col(|t| t.total()),

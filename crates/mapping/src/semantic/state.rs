@@ -16,7 +16,8 @@ use super::map::Keyframe;
 use super::profile::KeyframeTimes;
 use crate::error::{MappingError, Result};
 
-const MAGIC: &[u8; 8] = b"MMAPST01";
+/// Format 02 added the `cloud` stage time; 01 states are refused with a clear message.
+const MAGIC: &[u8; 8] = b"MMAPST02";
 
 /// The resumable part of a mapping run.
 #[derive(Debug, Clone, Default)]
@@ -168,7 +169,7 @@ impl StateView<'_> {
         }
         w.u64(self.times.len() as u64);
         for t in self.times {
-            for v in [t.obj, t.mcn, t.vslam, t.voxm, t.propagation] {
+            for v in [t.obj, t.mcn, t.vslam, t.cloud, t.voxm, t.propagation] {
                 w.f64(v);
             }
         }
@@ -205,7 +206,17 @@ impl MapState {
     }
 
     pub fn decode(bytes: &[u8]) -> std::result::Result<MapState, String> {
-        let body = bytes.strip_prefix(MAGIC.as_slice()).ok_or("not a matmap map state (bad magic)")?;
+        let body = match bytes.strip_prefix(MAGIC.as_slice()) {
+            Some(body) => body,
+            None if bytes.starts_with(b"MMAPST") => {
+                return Err(format!(
+                    "map state format {} is not this matmap's ({}): map the sequence again without --resume",
+                    String::from_utf8_lossy(&bytes[..8.min(bytes.len())]),
+                    String::from_utf8_lossy(MAGIC)
+                ));
+            }
+            None => return Err("not a matmap map state (bad magic)".into()),
+        };
         let raw = lz4_flex::decompress_size_prepended(body).map_err(|e| format!("corrupt state: {e}"))?;
         let mut r = R { b: &raw, at: 0 };
         let mut s = MapState {
@@ -258,11 +269,12 @@ impl MapState {
             let t = r.f64()?;
             s.trajectory.push(StampedPose::new(t, r.pose()?));
         }
-        for _ in 0..r.len(40)? {
+        for _ in 0..r.len(48)? {
             s.times.push(KeyframeTimes {
                 obj: r.f64()?,
                 mcn: r.f64()?,
                 vslam: r.f64()?,
+                cloud: r.f64()?,
                 voxm: r.f64()?,
                 propagation: r.f64()?,
             });

@@ -234,38 +234,33 @@ impl VoxelMap {
             .collect();
         let mut order: Vec<(VoxelKey, u32)> =
             samples.iter().enumerate().map(|(i, s)| (s.0, i as u32)).collect();
-        order.sort_unstable();
-        self.marks.clear(self.voxels.len());
-        let mut stats_dirty: Vec<usize> = Vec::with_capacity(changed_cells.len() / 2);
-        for group in order.chunk_by(|a, b| a.0 == b.0) {
-            let vi = self.voxel_for(group[0].0);
-            let cells = &mut self.voxels[vi].cells;
-            for &(_, i) in group {
-                let c = changed_cells[i as usize];
-                match (cells.binary_search_by_key(&c, |s| s.key), samples[i as usize].1) {
-                    (Err(at), Some(s)) => cells.insert(at, s),
-                    (Ok(at), Some(s)) => cells[at] = s,
-                    (Ok(at), None) => {
-                        cells.remove(at);
-                    }
-                    (Err(_), None) => {}
-                }
-            }
-            stats_dirty.push(vi);
+        order.par_sort_unstable();
+        let groups: Vec<&[(VoxelKey, u32)]> = order.chunk_by(|a, b| a.0 == b.0).collect();
+        let found: Vec<Option<usize>> = groups.par_iter().map(|g| self.index.get(&g[0].0).copied()).collect();
+        // New voxels are made in key order, as a rebuild from the same dense map makes them.
+        let mut work: Vec<VoxelWork> = Vec::with_capacity(groups.len());
+        for (group, found) in groups.into_iter().zip(found) {
+            let vi = found.unwrap_or_else(|| self.voxel_for(group[0].0));
+            work.push((vi, std::mem::take(&mut self.voxels[vi].cells), group));
         }
-        self.marks.clear(self.voxels.len());
-        for &vi in &stats_dirty {
-            self.marks.insert(vi);
-        }
-        // Per-voxel statistics read only the voxel's own cells, normals only the moments and labels
-        // only the centroid: each runs in parallel over its voxels, summed in key order, so the
+        // Each voxel's cells are updated and summed on their own (rayon), in key order, so the
         // results are the sequential ones.
-        let stats: Vec<([f32; 3], [f32; 3], Moments)> = stats_dirty
-            .par_iter()
-            .map(|&vi| {
-                let v = &self.voxels[vi];
+        let done: Vec<(usize, Vec<CellSample>, VoxelStats)> = work
+            .into_par_iter()
+            .map(|(vi, mut cells, group)| {
+                for &(_, i) in group {
+                    let c = changed_cells[i as usize];
+                    match (cells.binary_search_by_key(&c, |s| s.key), samples[i as usize].1) {
+                        (Err(at), Some(s)) => cells.insert(at, s),
+                        (Ok(at), Some(s)) => cells[at] = s,
+                        (Ok(at), None) => {
+                            cells.remove(at);
+                        }
+                        (Err(_), None) => {}
+                    }
+                }
                 let (mut centroid, mut colour, mut m) = ([0f64; 3], [0f64; 3], Moments::default());
-                for c in &v.cells {
+                for c in &cells {
                     let (p, rgb) = (c.mean, c.colour);
                     for k in 0..3 {
                         centroid[k] += p[k] as f64;
@@ -273,16 +268,21 @@ impl VoxelMap {
                     }
                     m.add_point(p);
                 }
-                let n = v.cells.len().max(1) as f64;
-                (centroid.map(|x| (x / n) as f32), colour.map(|x| (x / n) as f32), m)
+                let n = cells.len().max(1) as f64;
+                (vi, cells, (centroid.map(|x| (x / n) as f32), colour.map(|x| (x / n) as f32), m))
             })
             .collect();
-        for (&vi, (centroid, colour, m)) in stats_dirty.iter().zip(stats) {
-            let v = &mut self.voxels[vi];
-            v.centroid = centroid;
+        self.marks.clear(self.voxels.len());
+        let mut stats_dirty: Vec<usize> = Vec::with_capacity(done.len());
+        for (vi, cells, (centroid, colour, m)) in done {
             self.attrs[vi].colour = colour;
-            self.attrs[vi].weight = v.cells.len() as u32;
+            self.attrs[vi].weight = cells.len() as u32;
+            let v = &mut self.voxels[vi];
+            v.cells = cells;
+            v.centroid = centroid;
             self.moments[vi] = m;
+            self.marks.insert(vi);
+            stats_dirty.push(vi);
         }
         // What MSCC must see: new statistics, and below, normals and labels that really changed.
         let mut changed: Vec<usize> = stats_dirty.clone();
@@ -324,11 +324,15 @@ impl VoxelMap {
                 }
             }
         }
+        let index = BoxIndex::new(boxes, cfg.max_box_distance, self.size * (1 << CHUNK_BITS) as f32);
         let labels: Vec<Option<usize>> = label_candidates
             .par_iter()
             .map(|&vi| {
                 let v = &self.voxels[vi];
-                if v.alive() { closest_box(v.centroid, boxes, cfg.max_box_distance) } else { None }
+                if !v.alive() {
+                    return None;
+                }
+                closest_box(v.centroid, boxes, index.candidates(v.centroid), cfg.max_box_distance)
             })
             .collect();
         for (&vi, label) in label_candidates.iter().zip(labels) {
@@ -421,6 +425,13 @@ impl VoxelMap {
     }
 }
 
+/// One voxel's update: its index, its cells (taken out of the voxel while they are rewritten) and
+/// the changed cells' entries of the sorted update list.
+type VoxelWork<'a> = (usize, Vec<CellSample>, &'a [(VoxelKey, u32)]);
+
+/// Centroid, mean colour and moments of a voxel's cells.
+type VoxelStats = ([f32; 3], [f32; 3], Moments);
+
 /// The box spanning `points` (`None` when there are none).
 fn bounds_of(points: impl Iterator<Item = [f32; 3]>) -> Option<Aabb> {
     points.fold(None, |acc: Option<Aabb>, p| {
@@ -446,20 +457,55 @@ fn box_distance(a: &Aabb, b: &Aabb) -> f32 {
         .sqrt()
 }
 
-fn closest_box(c: [f32; 3], boxes: &[(usize, Aabb)], max_distance: f32) -> Option<usize> {
-    let containing = boxes
-        .iter()
+/// The closest box to `c` (see the module docs) among `candidates`, indices into `boxes`: the
+/// smallest containing box, else the nearest within `max_distance`; ties go to the smaller object
+/// index, so the answer does not depend on the candidates' order.
+fn closest_box(c: [f32; 3], boxes: &[(usize, Aabb)], candidates: &[u32], max_distance: f32) -> Option<usize> {
+    let near = candidates.iter().map(|&i| &boxes[i as usize]);
+    let containing = near
+        .clone()
         .filter(|(_, b)| b.contains(c))
         .min_by(|a, b| a.1.volume().total_cmp(&b.1.volume()).then(a.0.cmp(&b.0)));
     if let Some((id, _)) = containing {
         return Some(*id);
     }
-    boxes
-        .iter()
-        .map(|(id, b)| (*id, b.distance(c)))
+    near.map(|(id, b)| (*id, b.distance(c)))
         .filter(|(_, d)| *d <= max_distance)
         .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
         .map(|(id, _)| id)
+}
+
+/// The boxes that may be closest to a point, by region: a coarse grid listing, per cell, every box
+/// whose extent grown by the matching distance overlaps the cell. A point's candidates are then
+/// the few boxes of its cell instead of every box of the map, with the same answer: a box that
+/// contains the point or lies within the distance of it is always listed in the point's cell.
+struct BoxIndex {
+    cell: f32,
+    buckets: FastMap<VoxelKey, Vec<u32>>,
+}
+
+impl BoxIndex {
+    fn new(boxes: &[(usize, Aabb)], reach: f32, cell: f32) -> Self {
+        // A little more than `reach`, so no rounding in `Aabb::distance` can leave a box out.
+        let grow = reach * 1.001 + 1e-5;
+        let mut buckets: FastMap<VoxelKey, Vec<u32>> = FastMap::default();
+        for (i, (_, b)) in boxes.iter().enumerate() {
+            let lo = key_of(b.min.map(|x| x - grow), cell);
+            let hi = key_of(b.max.map(|x| x + grow), cell);
+            for x in lo[0]..=hi[0] {
+                for y in lo[1]..=hi[1] {
+                    for z in lo[2]..=hi[2] {
+                        buckets.entry([x, y, z]).or_default().push(i as u32);
+                    }
+                }
+            }
+        }
+        BoxIndex { cell, buckets }
+    }
+
+    fn candidates(&self, p: [f32; 3]) -> &[u32] {
+        self.buckets.get(&key_of(p, self.cell)).map_or(&[], |v| v.as_slice())
+    }
 }
 
 /// Normal of the best-fit plane through the points summarised by `m`: the eigenvector of the
@@ -697,6 +743,36 @@ mod tests {
         (0..5).for_each(|i| m.add_point([i as f32 * 0.01, 0.0, 0.0]));
         let n = pca_normal(&m);
         assert!(n[0].abs() < 1e-6 && ((n[1] * n[1] + n[2] * n[2]).sqrt() - 1.0).abs() < 1e-5, "{n:?}");
+    }
+
+    #[test]
+    fn box_index_gives_the_closest_box_of_all_boxes() {
+        // Nested, overlapping, touching and far boxes; points inside, near and between them.
+        let boxes: Vec<(usize, Aabb)> = (0..40)
+            .map(|i| {
+                let t = i as f32;
+                let c = [(t * 0.71).sin() * 1.5, (t * 0.37).cos() * 1.2, (t * 0.13).sin() * 0.6];
+                let h =
+                    [0.05 + (i % 5) as f32 * 0.1, 0.04 + (i % 3) as f32 * 0.2, 0.1 + (i % 4) as f32 * 0.05];
+                (
+                    i * 3 % 41,
+                    Aabb::new(std::array::from_fn(|k| c[k] - h[k]), std::array::from_fn(|k| c[k] + h[k])),
+                )
+            })
+            .collect();
+        let all: Vec<u32> = (0..boxes.len() as u32).collect();
+        for reach in [0.0, 0.025, 0.3] {
+            let index = BoxIndex::new(&boxes, reach, 0.4);
+            let mut labelled = 0;
+            for i in 0..5000 {
+                let t = i as f32;
+                let p = [(t * 0.0137).sin() * 2.2, (t * 0.0291).cos() * 1.8, (t * 0.0071).sin() * 1.0];
+                let want = closest_box(p, &boxes, &all, reach);
+                assert_eq!(closest_box(p, &boxes, index.candidates(p), reach), want, "{p:?} reach {reach}");
+                labelled += want.is_some() as usize;
+            }
+            assert!(labelled > 100, "{labelled}");
+        }
     }
 
     #[test]
