@@ -122,6 +122,12 @@ impl Similarity {
     }
 }
 
+/// A block as one integer with the same identity (21 bits per axis: ±2^20 blocks, ±100 km at
+/// 0.1 m blocks), so that grouping by block sorts integers, not arrays.
+fn pack(b: Block) -> u64 {
+    b.iter().fold(0u64, |acc, &x| (acc << 21) | ((x as i64 + (1 << 20)) as u64 & ((1 << 21) - 1)))
+}
+
 /// Largest L1 length of a neighbour offset under `connectivity`.
 fn max_l1(connectivity: u8) -> u8 {
     match connectivity {
@@ -179,6 +185,7 @@ struct ScaleState {
     scratch_dsu: Vec<usize>,
     scratch_piece_at: Vec<u32>,
     scratch_made: Vec<u32>,
+    scratch_rejected: Vec<(u32, u32)>,
 }
 
 impl ScaleState {
@@ -196,6 +203,7 @@ impl ScaleState {
             scratch_dsu: Vec::new(),
             scratch_piece_at: Vec::new(),
             scratch_made: Vec::new(),
+            scratch_rejected: Vec::new(),
         }
     }
 
@@ -273,7 +281,7 @@ impl ScaleState {
         for (li, &v) in vs.iter().enumerate() {
             // Only the neighbours after v in key order: each pair once.
             let v = v as usize;
-            for &(j, l1) in &vm.neighbours[v][vm.lower[v] as usize..] {
+            for &(j, l1, _) in &vm.neighbours[v][vm.lower[v] as usize..] {
                 let lj = self.local[j as usize];
                 if l1 <= l1max && lj != NONE && sim.joinable(vm, v, j as usize) {
                     dsu.union(li, lj as usize);
@@ -309,19 +317,42 @@ impl ScaleState {
         self.scratch_made = made;
     }
 
+    /// New statistics for the pieces holding `voxels` (whose membership did not change); their
+    /// step-3 edges are dropped for `link_block` to test again.
+    fn restat(&mut self, vm: &VoxelMap, voxels: impl Iterator<Item = u32>) {
+        let mut pieces = std::mem::take(&mut self.scratch_made);
+        pieces.clear();
+        pieces.extend(voxels.map(|v| self.piece_of[v as usize]).filter(|&p| p != NONE));
+        pieces.sort_unstable();
+        pieces.dedup();
+        for &p in &pieces {
+            let mut edges = std::mem::take(&mut self.pieces[p as usize].edges);
+            for &e in &edges {
+                self.pieces[e as usize].edges.retain(|&x| x != p);
+            }
+            edges.clear();
+            let piece = &mut self.pieces[p as usize];
+            piece.edges = edges;
+            piece.stats = stats_of(vm, piece.voxels.iter().map(|&v| v as usize));
+        }
+        self.scratch_made = pieces;
+    }
+
     /// Step 3 for the pairs touching one (re-segmented) block.
     fn link_block(&mut self, vm: &VoxelMap, b: Block, cfg: &MsccConfig) {
         let l1max = max_l1(cfg.connectivity);
         let sim = Similarity::new(cfg);
-        let ScaleState { block_voxels, piece_of, pieces, interior, block_of, .. } = self;
+        let ScaleState { block_voxels, piece_of, pieces, interior, block_of, scratch_rejected, .. } = self;
         let Some(vs) = block_voxels.get(&b) else { return };
+        // Piece pairs found dissimilar so far: many voxel pairs join the same two pieces.
+        scratch_rejected.clear();
         for &v in vs {
             let p = piece_of[v as usize];
             if p == NONE || interior[v as usize] {
                 continue;
             }
             let label = vm.attrs[v as usize].label_code();
-            for &(j, l1) in &vm.neighbours[v as usize] {
+            for &(j, l1, _) in &vm.neighbours[v as usize] {
                 let q = piece_of[j as usize];
                 if l1 > l1max
                     || q == NONE
@@ -332,9 +363,14 @@ impl ScaleState {
                 {
                     continue;
                 }
+                if scratch_rejected.contains(&(p, q)) {
+                    continue;
+                }
                 if sim.similar(&pieces[p as usize].stats, &pieces[q as usize].stats) {
                     pieces[p as usize].edges.push(q);
                     pieces[q as usize].edges.push(p);
+                } else {
+                    scratch_rejected.push((p, q));
                 }
             }
         }
@@ -369,29 +405,99 @@ impl ScaleState {
 #[derive(Debug, Clone)]
 pub struct Mscc {
     scales: Vec<ScaleState>,
+    /// Step 2's voxel-pair test as it stood after the last update: bit `o` of voxel `v` is set
+    /// when `v` and its neighbour at offset `o` (see `VoxelMap::neighbours`) are joinable.
+    joinable: Vec<u32>,
     /// Object (index of the matched box) of each voxel after propagation.
     pub voxel_object: Vec<Option<usize>>,
 }
 
 impl Mscc {
     pub fn new(cfg: &MsccConfig) -> Self {
-        Mscc { scales: cfg.scales.iter().map(|&s| ScaleState::new(s)).collect(), voxel_object: Vec::new() }
+        Mscc {
+            scales: cfg.scales.iter().map(|&s| ScaleState::new(s)).collect(),
+            joinable: Vec::new(),
+            voxel_object: Vec::new(),
+        }
+    }
+
+    /// The voxel pairs whose step-2 test changed since the last update (each at least once);
+    /// brings `joinable` up to date. Only a changed voxel's pairs can change.
+    fn flipped_pairs(&mut self, vm: &VoxelMap, change: &VoxmChange, cfg: &MsccConfig) -> Vec<(u32, u32)> {
+        self.joinable.resize(vm.voxels.len(), 0);
+        let l1max = max_l1(cfg.connectivity);
+        let sim = Similarity::new(cfg);
+        let now: Vec<u32> = change
+            .voxels
+            .par_iter()
+            .map(|&v| {
+                let mut bits = 0u32;
+                for &(j, l1, o) in &vm.neighbours[v] {
+                    if l1 <= l1max && sim.joinable(vm, v, j as usize) {
+                        bits |= 1 << o;
+                    }
+                }
+                bits
+            })
+            .collect();
+        let mut flipped = Vec::new();
+        for (&v, bits) in change.voxels.iter().zip(now) {
+            let diff = self.joinable[v] ^ bits;
+            if diff != 0 {
+                for &(j, _, o) in &vm.neighbours[v] {
+                    if diff & (1 << o) != 0 {
+                        flipped.push((v as u32, j));
+                        let back = 1u32 << (25 - o);
+                        let other = &mut self.joinable[j as usize];
+                        *other = if bits & (1 << o) != 0 { *other | back } else { *other & !back };
+                    }
+                }
+                // A neighbour that vanished cannot leave a stale bit: voxels are never removed.
+                self.joinable[v] = bits;
+            }
+        }
+        flipped
     }
 
     /// Re-segments the blocks `change` touched and propagates object labels to clusters again.
     pub fn update(&mut self, vm: &VoxelMap, change: &VoxmChange, cfg: &MsccConfig) {
         let n = vm.voxels.len();
+        let flipped = self.flipped_pairs(vm, change, cfg);
         // The scales are independent until `merge`: one task each (rayon).
         let segs: Vec<Vec<u32>> = self
             .scales
             .par_iter_mut()
             .map(|st| {
                 st.grow(vm);
-                let mut dirty: Vec<Block> = change.voxels.iter().map(|&v| st.block_of[v]).collect();
-                dirty.sort_unstable();
-                dirty.dedup();
-                for &b in &dirty {
-                    st.rebuild_block(vm, b, cfg);
+                // Changed voxels by block. A block is segmented again only when a pair inside it
+                // changed its step-2 test or a voxel in it appeared or died; otherwise its pieces
+                // are the same voxel sets and only those holding a changed voxel get new
+                // statistics (and lose their step-3 edges, which `link_block` tests again).
+                // (block as one sortable integer, whether the block must be segmented again, voxel)
+                let mut touched: Vec<(u64, bool, u32)> = change
+                    .voxels
+                    .iter()
+                    .map(|&v| {
+                        let membership = (st.piece_of[v] == NONE) == vm.attrs[v].alive();
+                        (pack(st.block_of[v]), membership, v as u32)
+                    })
+                    .chain(
+                        flipped
+                            .iter()
+                            .filter(|&&(a, b)| st.block_of[a as usize] == st.block_of[b as usize])
+                            .map(|&(a, _)| (pack(st.block_of[a as usize]), true, a)),
+                    )
+                    .collect();
+                touched.sort_unstable_by_key(|t| t.0);
+                let mut dirty = Vec::new();
+                for group in touched.chunk_by(|a, b| a.0 == b.0) {
+                    let b = st.block_of[group[0].2 as usize];
+                    if group.iter().any(|t| t.1) {
+                        st.rebuild_block(vm, b, cfg);
+                    } else {
+                        st.restat(vm, group.iter().map(|t| t.2));
+                    }
+                    dirty.push(b);
                 }
                 for &b in &dirty {
                     st.link_block(vm, b, cfg);
@@ -540,7 +646,7 @@ fn propagate(vm: &VoxelMap, cluster: &[u32], cfg: &MsccConfig) -> Vec<Option<usi
             continue;
         }
         for &v in &members[a] {
-            for &(j, l1) in &vm.neighbours[v] {
+            for &(j, l1, _) in &vm.neighbours[v] {
                 let b = cluster[j as usize];
                 if l1 > l1max || b == NONE || b as usize == a {
                     continue;

@@ -138,8 +138,10 @@ pub struct VoxelMap {
     /// What MSCC reads of each voxel (same index as `voxels`).
     pub attrs: Vec<VoxelAttrs>,
     pub index: FastMap<VoxelKey, usize>,
-    /// The 26 neighbours of each voxel that exist: (voxel, L1 length of the offset: 1, 2 or 3).
-    pub neighbours: Vec<Vec<(u32, u8)>>,
+    /// The 26 neighbours of each voxel that exist: (voxel, L1 length of the offset: 1, 2 or 3,
+    /// index of the offset among the 26 in lexicographic order: the opposite offset is
+    /// `25 - index`).
+    pub neighbours: Vec<Vec<(u32, u8, u8)>>,
     /// How many of each voxel's neighbours have a smaller key: `neighbours[v][lower[v]..]` are
     /// the ones after it (pair loops visit each pair once).
     pub lower: Vec<u8>,
@@ -187,14 +189,14 @@ impl VoxelMap {
             self.offsets.sort_unstable();
         }
         let mut lower = 0u8;
-        for &o in &self.offsets {
+        for (oi, &o) in self.offsets.iter().enumerate() {
             let k = [key[0] + o[0], key[1] + o[1], key[2] + o[2]];
             if let Some(&j) = self.index.get(&k) {
                 let l1 = (o[0].abs() + o[1].abs() + o[2].abs()) as u8;
-                mine.push((j as u32, l1));
+                mine.push((j as u32, l1, oi as u8));
                 let theirs = &self.neighbours[j];
-                let at = theirs.partition_point(|&(n, _)| self.voxels[n as usize].key < key);
-                self.neighbours[j].insert(at, (i as u32, l1));
+                let at = theirs.partition_point(|&(n, _, _)| self.voxels[n as usize].key < key);
+                self.neighbours[j].insert(at, (i as u32, l1, 25 - oi as u8));
                 if k < key {
                     lower += 1;
                 } else {
@@ -289,7 +291,7 @@ impl VoxelMap {
         // Normals: the PCA neighbourhood of a voxel is itself and its 26 neighbours.
         let mut normal_dirty: Vec<usize> = stats_dirty.clone();
         for &vi in &stats_dirty {
-            for &(j, _) in &self.neighbours[vi] {
+            for &(j, _, _) in &self.neighbours[vi] {
                 if self.marks.insert(j as usize) {
                     normal_dirty.push(j as usize);
                 }
@@ -299,7 +301,7 @@ impl VoxelMap {
             .par_iter()
             .map(|&vi| {
                 let mut m = self.moments[vi];
-                for &(j, _) in &self.neighbours[vi] {
+                for &(j, _, _) in &self.neighbours[vi] {
                     m.add(&self.moments[j as usize]);
                 }
                 pca_normal(&m)
@@ -631,11 +633,15 @@ mod tests {
         assert!(floor[2].abs() > 0.99, "{floor:?}");
         // Neighbour lists are symmetric and sorted by key, `lower` splits them at the voxel's key.
         for (i, ns) in vm.neighbours.iter().enumerate() {
-            for &(j, l1) in ns {
-                assert!(vm.neighbours[j as usize].contains(&(i as u32, l1)));
+            for &(j, l1, o) in ns {
+                assert!(vm.neighbours[j as usize].contains(&(i as u32, l1, 25 - o)));
+                let (a, b) = (vm.voxels[i].key, vm.voxels[j as usize].key);
+                let mut offsets = neighbour_offsets(26);
+                offsets.sort_unstable();
+                assert_eq!(offsets[o as usize], [b[0] - a[0], b[1] - a[1], b[2] - a[2]]);
             }
             assert!(ns.windows(2).all(|w| vm.voxels[w[0].0 as usize].key < vm.voxels[w[1].0 as usize].key));
-            let lower = ns.iter().filter(|(j, _)| vm.voxels[*j as usize].key < vm.voxels[i].key).count();
+            let lower = ns.iter().filter(|(j, _, _)| vm.voxels[*j as usize].key < vm.voxels[i].key).count();
             assert_eq!(vm.lower[i] as usize, lower);
         }
     }
