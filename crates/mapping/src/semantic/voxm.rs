@@ -39,22 +39,12 @@ fn chunk_of(key: VoxelKey) -> VoxelKey {
     key.map(|k| k >> CHUNK_BITS)
 }
 
-/// One voxel of V: its cells and centroid (what VOXM reads); what MSCC reads is in [`VoxelAttrs`].
+/// One voxel of V: its key and centroid; its cells are in [`VoxelMap::cells`], what MSCC reads of
+/// it in [`VoxelAttrs`].
 #[derive(Debug, Clone)]
 pub struct Voxel {
     pub key: VoxelKey,
-    /// Dense-map cells in this voxel with their current mean and colour, sorted by key (sums run
-    /// in key order, so they are reproducible). The copies spare a lookup in the dense map, a
-    /// cache miss per cell once the map is large, for every unchanged cell of a changed voxel.
-    pub cells: Vec<CellSample>,
     pub centroid: [f32; 3],
-}
-
-impl Voxel {
-    /// A voxel whose cells all left it (after a pose correction) takes no part in anything.
-    pub fn alive(&self) -> bool {
-        !self.cells.is_empty()
-    }
 }
 
 /// The statistics of a voxel that MSCC compares, 32 bytes apart from the rest of the voxel so
@@ -69,6 +59,9 @@ pub struct VoxelAttrs {
     /// Weight of the voxel in cluster statistics: its number of map points (0: dead voxel).
     weight: u32,
 }
+
+/// [`VoxelMap::group_of`] of a voxel not being updated.
+const NONE_GROUP: u32 = u32::MAX;
 
 /// [`VoxelAttrs::label`] of a voxel no box matched.
 const NO_LABEL: u32 = u32::MAX;
@@ -137,6 +130,14 @@ pub struct VoxelMap {
     pub voxels: Vec<Voxel>,
     /// What MSCC reads of each voxel (same index as `voxels`).
     pub attrs: Vec<VoxelAttrs>,
+    /// Dense-map cells of each voxel with their current mean and colour, sorted by key (sums run
+    /// in key order, so they are reproducible). The copies spare a lookup in the dense map, a
+    /// cache miss per cell once the map is large, for every unchanged cell of a changed voxel. A
+    /// voxel whose cells all left it (after a pose correction) is dead: it takes no part in
+    /// anything.
+    pub cells: Vec<Vec<CellSample>>,
+    /// Scratch: the update group of each voxel being updated (NONE_GROUP elsewhere).
+    group_of: Vec<u32>,
     pub index: FastMap<VoxelKey, usize>,
     /// The 26 neighbours of each voxel that exist: (voxel, L1 length of the offset: 1, 2 or 3,
     /// index of the offset among the 26 in lexicographic order: the opposite offset is
@@ -176,7 +177,9 @@ impl VoxelMap {
             return i;
         }
         let i = self.voxels.len();
-        self.voxels.push(Voxel { key, cells: Vec::new(), centroid: [0.0; 3] });
+        self.voxels.push(Voxel { key, centroid: [0.0; 3] });
+        self.cells.push(Vec::new());
+        self.group_of.push(NONE_GROUP);
         self.attrs.push(VoxelAttrs { colour: [0.0; 3], normal: [0.0, 0.0, 1.0], label: NO_LABEL, weight: 0 });
         self.moments.push(Moments::default());
         self.index.insert(key, i);
@@ -240,17 +243,24 @@ impl VoxelMap {
         let groups: Vec<&[(VoxelKey, u32)]> = order.chunk_by(|a, b| a.0 == b.0).collect();
         let found: Vec<Option<usize>> = groups.par_iter().map(|g| self.index.get(&g[0].0).copied()).collect();
         // New voxels are made in key order, as a rebuild from the same dense map makes them.
-        let mut work: Vec<VoxelWork> = Vec::with_capacity(groups.len());
-        for (group, found) in groups.into_iter().zip(found) {
+        let mut stats_dirty: Vec<usize> = Vec::with_capacity(groups.len());
+        for (g, (group, found)) in groups.iter().zip(found).enumerate() {
             let vi = found.unwrap_or_else(|| self.voxel_for(group[0].0));
-            work.push((vi, std::mem::take(&mut self.voxels[vi].cells), group));
+            self.group_of[vi] = g as u32;
+            stats_dirty.push(vi);
         }
-        // Each voxel's cells are updated and summed on their own (rayon), in key order, so the
-        // results are the sequential ones.
-        let done: Vec<(usize, Vec<CellSample>, VoxelStats)> = work
-            .into_par_iter()
-            .map(|(vi, mut cells, group)| {
-                for &(_, i) in group {
+        // Each voxel's cells are updated and summed on their own, in key order, so the results are
+        // the sequential ones; one parallel pass over the voxel arrays reaches the updated ones.
+        let group_of = std::mem::take(&mut self.group_of);
+        self.cells
+            .par_iter_mut()
+            .zip(self.voxels.par_iter_mut())
+            .zip(self.attrs.par_iter_mut())
+            .zip(self.moments.par_iter_mut())
+            .zip(group_of.par_iter())
+            .filter(|(_, g)| **g != NONE_GROUP)
+            .for_each(|((((cells, voxel), attrs), moments), &g)| {
+                for &(_, i) in groups[g as usize] {
                     let c = changed_cells[i as usize];
                     match (cells.binary_search_by_key(&c, |s| s.key), samples[i as usize].1) {
                         (Err(at), Some(s)) => cells.insert(at, s),
@@ -262,7 +272,7 @@ impl VoxelMap {
                     }
                 }
                 let (mut centroid, mut colour, mut m) = ([0f64; 3], [0f64; 3], Moments::default());
-                for c in &cells {
+                for c in cells.iter() {
                     let (p, rgb) = (c.mean, c.colour);
                     for k in 0..3 {
                         centroid[k] += p[k] as f64;
@@ -271,20 +281,16 @@ impl VoxelMap {
                     m.add_point(p);
                 }
                 let n = cells.len().max(1) as f64;
-                (vi, cells, (centroid.map(|x| (x / n) as f32), colour.map(|x| (x / n) as f32), m))
-            })
-            .collect();
+                voxel.centroid = centroid.map(|x| (x / n) as f32);
+                attrs.colour = colour.map(|x| (x / n) as f32);
+                attrs.weight = cells.len() as u32;
+                *moments = m;
+            });
+        self.group_of = group_of;
         self.marks.clear(self.voxels.len());
-        let mut stats_dirty: Vec<usize> = Vec::with_capacity(done.len());
-        for (vi, cells, (centroid, colour, m)) in done {
-            self.attrs[vi].colour = colour;
-            self.attrs[vi].weight = cells.len() as u32;
-            let v = &mut self.voxels[vi];
-            v.cells = cells;
-            v.centroid = centroid;
-            self.moments[vi] = m;
+        for &vi in &stats_dirty {
+            self.group_of[vi] = NONE_GROUP;
             self.marks.insert(vi);
-            stats_dirty.push(vi);
         }
         // What MSCC must see: new statistics, and below, normals and labels that really changed.
         let mut changed: Vec<usize> = stats_dirty.clone();
@@ -331,7 +337,7 @@ impl VoxelMap {
             .par_iter()
             .map(|&vi| {
                 let v = &self.voxels[vi];
-                if !v.alive() {
+                if !self.attrs[vi].alive() {
                     return None;
                 }
                 closest_box(v.centroid, boxes, index.candidates(v.centroid), cfg.max_box_distance)
@@ -344,22 +350,31 @@ impl VoxelMap {
                 changed.push(vi);
             }
         }
-        // M : b → V for boxes that changed or hold a changed voxel. A box holds a changed voxel
-        // only if it overlaps the changed voxels' bounds (plus the same reach), so that box test
-        // rules most boxes out before the per-voxel one.
+        // M : b → V for boxes that changed or hold a changed voxel (one within `reach` of it: the
+        // box index finds those without testing every box against every changed voxel).
         let live: FastSet<usize> = boxes.iter().map(|(id, _)| *id).collect();
         self.anchors.retain(|id, _| live.contains(id));
         let reach = 2.0 * self.size;
-        let dirty_bounds = bounds_of(stats_dirty.iter().map(|&vi| self.voxels[vi].centroid));
+        let near_index = BoxIndex::new(boxes, reach, self.size * (1 << CHUNK_BITS) as f32);
+        let mut near_dirty = vec![false; boxes.len()];
+        for &vi in &stats_dirty {
+            let c = self.voxels[vi].centroid;
+            for &bi in near_index.candidates(c) {
+                let bi = bi as usize;
+                if !near_dirty[bi] && boxes[bi].1.distance(c) <= reach {
+                    near_dirty[bi] = true;
+                }
+            }
+        }
         let anchors: Vec<(usize, Option<usize>)> = boxes
             .par_iter()
-            .filter(|(id, b)| {
-                !self.anchors.contains_key(id)
+            .zip(&near_dirty)
+            .filter(|((id, b), near)| {
+                **near
+                    || !self.anchors.contains_key(id)
                     || changed_regions.iter().any(|r| r.intersection(b) > 0.0 || r == b)
-                    || (dirty_bounds.is_some_and(|d| box_distance(&d, b) <= reach)
-                        && stats_dirty.iter().any(|&vi| b.distance(self.voxels[vi].centroid) <= reach))
             })
-            .map(|(id, b)| (*id, self.anchor_voxel(grid, b)))
+            .map(|((id, b), _)| (*id, self.anchor_voxel(grid, b)))
             .collect();
         for (id, anchor) in anchors {
             match anchor {
@@ -414,10 +429,11 @@ impl VoxelMap {
                 let v = &self.voxels[vi];
                 let lo = centre_of(v.key, self.size).map(|c| c - 0.5 * self.size);
                 let hi = lo.map(|c| c + self.size);
+                let cells = &self.cells[vi];
                 let n = if inner.contains(lo) && inner.contains(hi) {
-                    v.cells.len()
+                    cells.len()
                 } else {
-                    v.cells.iter().filter(|c| b.contains(c.mean)).count()
+                    cells.iter().filter(|c| b.contains(c.mean)).count()
                 };
                 (vi, n)
             })
@@ -425,38 +441,6 @@ impl VoxelMap {
             .max_by(|a, b| a.1.cmp(&b.1).then(self.voxels[b.0].key.cmp(&self.voxels[a.0].key)))
             .map(|(vi, _)| vi)
     }
-}
-
-/// One voxel's update: its index, its cells (taken out of the voxel while they are rewritten) and
-/// the changed cells' entries of the sorted update list.
-type VoxelWork<'a> = (usize, Vec<CellSample>, &'a [(VoxelKey, u32)]);
-
-/// Centroid, mean colour and moments of a voxel's cells.
-type VoxelStats = ([f32; 3], [f32; 3], Moments);
-
-/// The box spanning `points` (`None` when there are none).
-fn bounds_of(points: impl Iterator<Item = [f32; 3]>) -> Option<Aabb> {
-    points.fold(None, |acc: Option<Aabb>, p| {
-        Some(match acc {
-            None => Aabb::new(p, p),
-            Some(a) => Aabb::new(
-                std::array::from_fn(|k| a.min[k].min(p[k])),
-                std::array::from_fn(|k| a.max[k].max(p[k])),
-            ),
-        })
-    })
-}
-
-/// Euclidean gap between two boxes (0 when they touch): a lower bound of `b.distance(p)` for
-/// every point `p` of `a`.
-fn box_distance(a: &Aabb, b: &Aabb) -> f32 {
-    (0..3)
-        .map(|k| {
-            let d = (a.min[k] - b.max[k]).max(b.min[k] - a.max[k]).max(0.0);
-            d * d
-        })
-        .sum::<f32>()
-        .sqrt()
 }
 
 /// The closest box to `c` (see the module docs) among `candidates`, indices into `boxes`: the
