@@ -70,10 +70,6 @@ pub struct LiftConfig {
     pub max_points: usize,
     pub shrink: f32,
     pub min_points: usize,
-    /// An object's box is the percentiles of at most this many of its observations' inlier points
-    /// (every k-th, evenly over all observations), so its cost does not grow with the number of
-    /// times the object was seen.
-    pub max_track_points: usize,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -40,6 +40,32 @@ pub struct ObjectTrack {
     pub world_box: Aabb,
 }
 
+/// A track's inlier points in the map frame, sorted per axis, and the pose each observation's
+/// points were placed with ([`ObjectTrack::recompute_box`]).
+#[derive(Debug, Clone, Default)]
+pub struct BoxCache {
+    axes: [Vec<f32>; 3],
+    placed: Vec<Isometry3<f64>>,
+}
+
+/// Merges the sorted `new` into the sorted `into` (total order of f32), from the back, in place.
+fn merge_sorted(into: &mut Vec<f32>, new: &[f32]) {
+    let mut i = into.len();
+    let mut j = new.len();
+    into.resize(i + j, 0.0);
+    let mut w = into.len();
+    while j > 0 {
+        if i > 0 && into[i - 1].total_cmp(&new[j - 1]).is_gt() {
+            into[w - 1] = into[i - 1];
+            i -= 1;
+        } else {
+            into[w - 1] = new[j - 1];
+            j -= 1;
+        }
+        w -= 1;
+    }
+}
+
 /// The fused material decision of one object.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FusedMaterial {
@@ -50,22 +76,36 @@ pub struct FusedMaterial {
 }
 
 impl ObjectTrack {
-    pub fn recompute_box(&mut self, poses: &[Isometry3<f64>], cfg: &LiftConfig) {
-        let total: usize = self.observations.iter().map(|o| o.lifted.points_cam.len()).sum();
-        let step = total.div_ceil(cfg.max_track_points.max(1)).max(1);
-        let mut pts = Vec::with_capacity(total / step + 1);
-        let mut index = 0;
-        for o in &self.observations {
-            let pose = &poses[o.keyframe];
-            // Every `step`-th point counted over all observations, in observation order.
-            let first = (step - index % step) % step;
-            let cam = &o.lifted.points_cam;
-            pts.extend((first..cam.len()).step_by(step).map(|i| transform_point(&cam[i], pose)));
-            index += cam.len();
+    /// The object's box: per-axis percentiles of all its observations' inlier points placed with
+    /// the current keyframe `poses`. `cache` holds those points sorted per axis from the last
+    /// call, so a new observation is merged in (linear in the points) rather than everything
+    /// re-sorted at every keyframe; a pose that changed since rebuilds it. The box is the same
+    /// either way.
+    pub fn recompute_box(&mut self, poses: &[Isometry3<f64>], cfg: &LiftConfig, cache: &mut BoxCache) {
+        let valid = cache.placed.len() <= self.observations.len()
+            && cache.placed.iter().zip(&self.observations).all(|(p, o)| *p == poses[o.keyframe]);
+        if !valid {
+            *cache = BoxCache::default();
         }
-        if let Some(b) = Aabb::from_percentiles(&pts, cfg.percentile_low, cfg.percentile_high) {
-            self.world_box = b;
+        for o in &self.observations[cache.placed.len()..] {
+            let pose = poses[o.keyframe];
+            let pts: Vec<[f32; 3]> = o.lifted.points_cam.iter().map(|p| transform_point(p, &pose)).collect();
+            for (k, axis) in cache.axes.iter_mut().enumerate() {
+                let mut new: Vec<f32> = pts.iter().map(|p| p[k]).collect();
+                new.sort_unstable_by(f32::total_cmp);
+                merge_sorted(axis, &new);
+            }
+            cache.placed.push(pose);
         }
+        let n = cache.axes[0].len();
+        if n == 0 {
+            return;
+        }
+        let at = |k: usize, q: f32| cache.axes[k][((n - 1) as f32 * q).round() as usize];
+        self.world_box = Aabb {
+            min: std::array::from_fn(|k| at(k, cfg.percentile_low)),
+            max: std::array::from_fn(|k| at(k, cfg.percentile_high)),
+        };
     }
 
     pub fn fuse(&self, cfg: &FusionConfig) -> FusedMaterial {
@@ -219,7 +259,7 @@ mod tests {
     }
 
     #[test]
-    fn object_box_uses_every_kth_point_past_the_cap() {
+    fn object_box_is_the_percentiles_of_all_points_cached_or_not() {
         let lift = LiftConfig {
             depth_bin: 0.05,
             mode_keep: 0.3,
@@ -229,13 +269,21 @@ mod tests {
             max_points: 600,
             shrink: 0.05,
             min_points: 20,
-            max_track_points: 500,
         };
-        // Observations from two keyframes; the second camera is moved 1 m along x.
-        let poses = [Isometry3::identity(), Isometry3::translation(1.0, 0.0, 0.0)];
+        let mut poses = vec![
+            Isometry3::identity(),
+            Isometry3::translation(1.0, 0.0, 0.0),
+            Isometry3::translation(0.0, 0.3, 0.1),
+        ];
         let pts = |n: usize, off: f32| -> Vec<[f32; 3]> {
             (0..n)
-                .map(|i| [off + (i % 97) as f32 * 0.01, (i % 13) as f32 * 0.02, 1.0 + (i % 7) as f32 * 0.03])
+                .map(|i| {
+                    [
+                        off + ((i * 37) % 97) as f32 * 0.01,
+                        ((i * 11) % 13) as f32 * 0.02,
+                        1.0 + (i % 7) as f32 * 0.03,
+                    ]
+                })
                 .collect()
         };
         let mk = |k: usize, p: Vec<[f32; 3]>| Observation {
@@ -249,23 +297,27 @@ mod tests {
             observations: vec![],
             world_box: Aabb::new([0.0; 3], [1.0; 3]),
         };
-        // Under the cap: the exact percentiles of all points, in the map frame.
-        t.observations = vec![mk(0, pts(200, 0.0)), mk(1, pts(250, 0.5))];
-        t.recompute_box(&poses, &lift);
-        let mut all: Vec<[f32; 3]> = transform_points(&t.observations[0].lifted.points_cam, &poses[0]);
-        all.extend(transform_points(&t.observations[1].lifted.points_cam, &poses[1]));
-        assert_eq!(t.world_box, Aabb::from_percentiles(&all, 0.03, 0.97).unwrap());
-        // Past the cap: every k-th point over both observations (k = ceil(1700 / 500) = 4).
-        t.observations = vec![mk(0, pts(701, 0.0)), mk(1, pts(999, 0.5))];
-        t.recompute_box(&poses, &lift);
-        let mut all: Vec<[f32; 3]> = transform_points(&t.observations[0].lifted.points_cam, &poses[0]);
-        all.extend(transform_points(&t.observations[1].lifted.points_cam, &poses[1]));
-        let every4: Vec<[f32; 3]> = all.iter().step_by(4).copied().collect();
-        assert_eq!(every4.len(), 425);
-        assert_eq!(t.world_box, Aabb::from_percentiles(&every4, 0.03, 0.97).unwrap());
-        // ... which is close to the box of all points.
-        let full = Aabb::from_percentiles(&all, 0.03, 0.97).unwrap();
-        assert!((0..3).all(|k| (t.world_box.min[k] - full.min[k]).abs() < 0.03
-            && (t.world_box.max[k] - full.max[k]).abs() < 0.03));
+        let mut cache = BoxCache::default();
+        let exact = |t: &ObjectTrack, poses: &[Isometry3<f64>]| {
+            let all: Vec<[f32; 3]> = t
+                .observations
+                .iter()
+                .flat_map(|o| transform_points(&o.lifted.points_cam, &poses[o.keyframe]))
+                .collect();
+            Aabb::from_percentiles(&all, 0.03, 0.97).unwrap()
+        };
+        // Observations arrive one by one; the cached box equals the box of all points each time.
+        for (k, (n, off)) in [(200, 0.0), (251, 0.5), (97, -0.2)].into_iter().enumerate() {
+            t.observations.push(mk(k, pts(n, off)));
+            t.recompute_box(&poses, &lift, &mut cache);
+            assert_eq!(t.world_box, exact(&t, &poses), "after observation {k}");
+        }
+        // A corrected pose invalidates the cache.
+        poses[1] = Isometry3::translation(1.2, -0.1, 0.0);
+        t.recompute_box(&poses, &lift, &mut cache);
+        assert_eq!(t.world_box, exact(&t, &poses));
+        let mut v = vec![1.0, 3.0, 5.0];
+        merge_sorted(&mut v, &[0.0, 3.0, 4.0, 9.0]);
+        assert_eq!(v, [0.0, 1.0, 3.0, 3.0, 4.0, 5.0, 9.0]);
     }
 }

@@ -22,7 +22,7 @@ use serde::Serialize;
 
 use super::aabb::Aabb;
 use super::config::{MappingConfig, PropagationMode};
-use super::fusion::{FusedMaterial, ObjectTrack, Observation, associate};
+use super::fusion::{BoxCache, FusedMaterial, ObjectTrack, Observation, associate};
 use super::lift::{lift_detection, transform_point, transform_points};
 use super::mscc::Mscc;
 use super::voxel::{PointGrid, VoxelKey, centre_of, key_of};
@@ -94,6 +94,8 @@ pub struct SemanticMap {
     /// Dense-map cells changed since the last [`SemanticMap::update`] (with repeats: one per
     /// point added or removed; sorted and deduplicated by the update).
     changed_cells: Vec<VoxelKey>,
+    /// Each track's sorted inlier points (see [`ObjectTrack::recompute_box`]).
+    box_caches: Vec<BoxCache>,
     /// Time spent by `add_keyframe` since the last update, reported with it.
     pending: StageTimes,
     /// Each track's box as the last update used it (`None`: not live then).
@@ -114,6 +116,7 @@ impl SemanticMap {
             per_box: HashMap::new(),
             changed_cells: Vec::new(),
             pending: StageTimes::default(),
+            box_caches: Vec::new(),
             used_boxes: Vec::new(),
         }
     }
@@ -140,7 +143,7 @@ impl SemanticMap {
         }
         let poses: Vec<Isometry3<f64>> = map.keyframes.iter().map(|k| k.pose).collect();
         for t in &mut map.tracks {
-            t.recompute_box(&poses, &map.config.lift);
+            t.recompute_box(&poses, &map.config.lift, &mut BoxCache::default());
         }
         map.reset_labels();
         map
@@ -207,7 +210,8 @@ impl SemanticMap {
             match associate(&self.tracks, &d.class, &b, &self.config.fusion) {
                 Some(i) => {
                     self.tracks[i].observations.push(obs);
-                    self.tracks[i].recompute_box(&poses, &self.config.lift);
+                    self.box_caches.resize_with(self.tracks.len(), BoxCache::default);
+                    self.tracks[i].recompute_box(&poses, &self.config.lift, &mut self.box_caches[i]);
                 }
                 None => {
                     let id = self.tracks.len() as i32 + 1;
@@ -251,9 +255,10 @@ impl SemanticMap {
             return;
         }
         let all: Vec<Isometry3<f64>> = self.keyframes.iter().map(|k| k.pose).collect();
-        for t in &mut self.tracks {
+        self.box_caches.resize_with(self.tracks.len(), BoxCache::default);
+        for (t, cache) in self.tracks.iter_mut().zip(&mut self.box_caches) {
             if t.observations.iter().any(|o| moved.contains(&o.keyframe)) {
-                t.recompute_box(&all, &self.config.lift);
+                t.recompute_box(&all, &self.config.lift, cache);
             }
         }
     }
