@@ -82,8 +82,9 @@ pub fn lift_detection(
         .map(|s| s.2)
         .collect();
     let peak = if central.len() >= cfg.min_points / 2 {
-        central.sort_by(f32::total_cmp);
-        bin(central[central.len() / 2])
+        // The median by selection: the value a full sort puts there.
+        let mid = central.len() / 2;
+        bin(*central.select_nth_unstable_by(mid, f32::total_cmp).1)
     } else {
         hist.iter().enumerate().max_by_key(|(i, c)| (**c, std::cmp::Reverse(*i)))?.0
     };

@@ -13,7 +13,9 @@
 //! labels to the labelled point cloud when the map is written.
 
 use std::collections::{BTreeMap, HashMap, HashSet};
-use std::time::{Duration, Instant};
+use std::time::Instant;
+
+use rayon::prelude::*;
 
 use matmap_data::detections::Detection;
 use matmap_data::{Camera, Material, RgbdFrame};
@@ -23,7 +25,7 @@ use serde::Serialize;
 use super::aabb::Aabb;
 use super::config::{MappingConfig, PropagationMode};
 use super::fusion::{BoxCache, FusedMaterial, ObjectTrack, Observation, associate};
-use super::lift::{lift_detection, transform_point, transform_points};
+use super::lift::{LiftedDetection, lift_detection, transform_point, transform_points};
 use super::mscc::Mscc;
 use super::voxel::{PointGrid, VoxelKey, centre_of, key_of};
 use super::voxm::VoxelMap;
@@ -189,14 +191,20 @@ impl SemanticMap {
         self.keyframes.push(Keyframe { timestamp: frame.timestamp, pose, points_cam: pts, colours: cols });
         self.pending.cloud_ms += ms(t0.elapsed());
         let poses: Vec<Isometry3<f64>> = self.keyframes.iter().map(|k| k.pose).collect();
-        let (mut lift_time, mut associate_time) = (Duration::ZERO, Duration::ZERO);
-        for d in detections {
-            let t1 = Instant::now();
-            let lifted = lift_detection(frame, &self.camera, d.bbox, &self.config.lift);
-            let world_box = lifted.as_ref().and_then(|l| l.world_box(&pose, &self.config.lift));
-            let t2 = Instant::now();
-            lift_time += t2 - t1;
-            let (Some(lifted), Some(b)) = (lifted, world_box) else { continue };
+        // Lifting reads only the frame: all boxes at once (rayon); association is sequential.
+        let t1 = Instant::now();
+        let lifted: Vec<Option<(LiftedDetection, Aabb)>> = detections
+            .par_iter()
+            .map(|d| {
+                let lifted = lift_detection(frame, &self.camera, d.bbox, &self.config.lift)?;
+                let world_box = lifted.world_box(&pose, &self.config.lift)?;
+                Some((lifted, world_box))
+            })
+            .collect();
+        self.pending.voxm_ms += ms(t1.elapsed());
+        let t2 = Instant::now();
+        for (d, lifted) in detections.iter().zip(lifted) {
+            let Some((lifted, b)) = lifted else { continue };
             if !self.classes.contains(&d.class) {
                 self.classes.push(d.class.clone());
             }
@@ -223,10 +231,8 @@ impl SemanticMap {
                     });
                 }
             }
-            associate_time += t2.elapsed();
         }
-        self.pending.voxm_ms += ms(lift_time);
-        self.pending.propagation_ms += ms(associate_time);
+        self.pending.propagation_ms += ms(t2.elapsed());
     }
 
     /// Replaces keyframe poses after SLAM optimised them: the points of every keyframe whose pose
