@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The Table IV ablation (not a test): maps one synthetic sequence from its ground-truth detections
-# and ground-truth poses three times and scores each map with `matmap eval map`:
+# and ground-truth poses (or the detections and poses the env below names) three times and scores each map with `matmap eval map`:
 #   mscc      [fusion] mode = voting,   [propagation] mode = mscc     (the paper: VOXM + MSCC + voting)
 #   bayesian  [fusion] mode = bayesian, [propagation] mode = mscc     (VOXM + MSCC + log-odds fusion)
 #   per-box   [fusion] mode = voting,   [propagation] mode = per-box  (points inside a 3D box take its label)
@@ -11,7 +11,10 @@
 # Usage: scripts/table-iv.sh SEQUENCE [OUT.md]
 # Env: MATMAP (binary; default: `cargo build` and the dev-profile binary, matmap-mapping is built
 #      at opt-level 3 there), MATMAP_MAP_CONFIG (base config; default configs/mapping/default.toml),
-#      MATMAP_TABLE_KEEP (folder to keep the maps and the eval JSON in).
+#      MATMAP_TABLE_KEEP (folder to keep the maps and the eval JSON in),
+#      MATMAP_TABLE_DETECTIONS (detections file; default SEQUENCE/detections.jsonl, the ground truth;
+#      `matmap detect --detector D --classifier C` writes one from trained checkpoints),
+#      MATMAP_TABLE_POSES (groundtruth, the default, or slam).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ $# -lt 1 || ! -d "$1" ]]; then
@@ -20,6 +23,8 @@ if [[ $# -lt 1 || ! -d "$1" ]]; then
 fi
 seq="$1"
 out="${2:-}"
+detections="${MATMAP_TABLE_DETECTIONS:-$seq/detections.jsonl}"
+poses="${MATMAP_TABLE_POSES:-groundtruth}"
 base="${MATMAP_MAP_CONFIG:-configs/mapping/default.toml}"
 if [[ -n "${MATMAP_TABLE_KEEP:-}" ]]; then
   work="$MATMAP_TABLE_KEEP"
@@ -40,7 +45,7 @@ for s in "${settings[@]}"; do
   cfg="$work/$name.toml"
   sed -e "/^\[fusion\]/,/^\[/ s/^mode = .*/mode = \"$fusion\"/" \
       -e "/^\[propagation\]/,/^\[/ s/^mode = .*/mode = \"$propagation\"/" "$base" >"$cfg"
-  "$bin" map --sequence "$seq" --detections "$seq/detections.jsonl" --poses groundtruth \
+  "$bin" map --sequence "$seq" --detections "$detections" --poses "$poses" \
     --config "$cfg" --out "$work/$name" >/dev/null 2>"$work/$name.log" || { cat "$work/$name.log" >&2; exit 1; }
   "$bin" eval map "$work/$name" --ground-truth "$seq" --json >"$work/$name.json"
   files+=("$work/$name.json")
