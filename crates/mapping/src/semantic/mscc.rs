@@ -30,11 +30,16 @@
 //! a tight box).
 //!
 //! **Incremental (dirty blocks).** Step 2 is local to a block, so after a keyframe only the blocks
-//! holding a voxel VOXM changed are re-segmented, at every scale; step 3 re-tests only the piece
+//! holding a voxel VOXM changed are looked at, at every scale; step 3 re-tests only the piece
 //! pairs that touch such a block (their edges are the only ones that can change); the piece graph's
 //! components, `merge` and propagation are then recomputed over pieces and clusters, which is
-//! cheap. Every tie is broken by voxel key, never by storage order, so the incremental result is
-//! exactly a full recompute's (tested in `semantic::map`).
+//! cheap. Step 2's voxel-pair test is cached (a bit per voxel and neighbour offset): a touched
+//! block is segmented again only when one of its internal pairs changed that test or one of its
+//! voxels appeared or died; otherwise its pieces are the same voxel sets and only the pieces
+//! holding a changed voxel get new statistics (and lose their step-3 edges for re-testing). The
+//! scales are independent until `merge` and run in parallel. Every tie is broken by voxel key,
+//! never by storage order, so the incremental result is exactly a full recompute's (tested in
+//! `semantic::map` and at every keyframe of a real sequence by `scripts/bench-mapper.sh`).
 
 use std::collections::BTreeMap;
 

@@ -20,7 +20,9 @@
 //!
 //! Each voxel keeps copies of its cells' means and colours, so re-summing a changed voxel reads no
 //! other memory; statistics, normals and labels of the dirty voxels, and the anchors of the
-//! touched boxes, are computed in parallel (rayon), each from read-only inputs, then applied.
+//! touched boxes, are computed in parallel (rayon), each from read-only inputs, then applied. The
+//! voxel data are parallel arrays (cells, moments, what MSCC reads) so that each pass touches
+//! only what it needs, and closest-box queries go through a box index rather than every box.
 
 use std::collections::BTreeMap;
 
