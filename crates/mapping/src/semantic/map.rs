@@ -239,6 +239,13 @@ impl SemanticMap {
     /// moved by at least the `[propagation]` thresholds leave their old cells for new ones, and
     /// the boxes of the objects seen from those keyframes are recomputed.
     pub fn update_poses(&mut self, poses: &[Isometry3<f64>]) {
+        // Re-placing points is work on the cloud: reported as `cloud` by the next update.
+        let t0 = Instant::now();
+        self.replace_points(poses);
+        self.pending.cloud_ms += ms(t0.elapsed());
+    }
+
+    fn replace_points(&mut self, poses: &[Isometry3<f64>]) {
         let cfg = &self.config.propagation;
         let mut moved = HashSet::new();
         for (i, (k, p)) in self.keyframes.iter_mut().zip(poses).enumerate() {

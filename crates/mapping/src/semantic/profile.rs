@@ -3,8 +3,9 @@
 //!
 //! What each stage holds: `obj` the detector, `mcn` the material classifier on the boxes' crops,
 //! `vslam` the pose (tracking, or the ground-truth lookup), `cloud` adding the keyframe's points to
-//! the semantic map's dense cloud (the paper counts the point cloud as part of VSLAM; it is
-//! reported apart here so that `vslam` stays SLAM's own time), `voxm` lifting the keyframe's 2D
+//! the semantic map's dense cloud and re-placing the points of keyframes SLAM corrected (the paper
+//! counts the point cloud as part of VSLAM; it is reported apart here so that `vslam` stays SLAM's
+//! own time), `voxm` lifting the keyframe's 2D
 //! boxes to 3D and the voxel matching, `propagation` associating the boxes with the map's objects
 //! (fusion across frames) and MSCC + label propagation. `total` is their sum.
 
