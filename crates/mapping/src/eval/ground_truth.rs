@@ -130,6 +130,7 @@ pub fn load_ground_truth(seq: &Path, frame_stride: usize, pixel_stride: u32) -> 
             material: o.material,
             aabb: Aabb::new(o.aabb_min, o.aabb_max),
             score: 1.0,
+            points: Vec::new(),
         })
         .collect();
     Ok(GroundTruthMap { points, objects, trajectory: gt, frames_used })

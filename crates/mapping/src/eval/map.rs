@@ -37,6 +37,11 @@ pub struct EvalObject {
     pub aabb: Aabb,
     /// Ranking score (predictions only).
     pub score: f32,
+    /// The object's map points (predictions, when the map has them): its box in the ground-truth
+    /// frame is then the box of its aligned points, not the box of its aligned box's corners,
+    /// which a rotation between the frames (a SLAM map starts in the first camera's frame)
+    /// inflates.
+    pub points: Vec<[f32; 3]>,
 }
 
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -187,7 +192,22 @@ pub fn evaluate_map(
     let gt = voxel_labels(ground_truth, voxel, None);
     let preds: Vec<EvalObject> = estimated_objects
         .iter()
-        .map(|o| EvalObject { aabb: transform_aabb(&o.aabb, alignment), ..o.clone() })
+        .map(|o| {
+            let aabb = if o.points.is_empty() {
+                transform_aabb(&o.aabb, alignment)
+            } else {
+                let aligned: Vec<[f32; 3]> = o
+                    .points
+                    .iter()
+                    .map(|p| {
+                        let q = alignment * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+                        [q.x as f32, q.y as f32, q.z as f32]
+                    })
+                    .collect();
+                Aabb::from_percentiles(&aligned, 0.0, 1.0).unwrap_or(o.aabb)
+            };
+            EvalObject { aabb, ..o.clone() }
+        })
         .collect();
     let (map25_material, ap25) = mean_ap(&preds, gt_objects, |o| o.material, 0.25);
     let (map50_material, ap50) = mean_ap(&preds, gt_objects, |o| o.material, 0.5);
@@ -237,7 +257,7 @@ mod tests {
     use nalgebra::{Translation3, UnitQuaternion};
 
     fn obj(class: &str, m: Material, min: [f32; 3], max: [f32; 3], score: f32) -> EvalObject {
-        EvalObject { class: class.into(), material: m, aabb: Aabb::new(min, max), score }
+        EvalObject { class: class.into(), material: m, aabb: Aabb::new(min, max), score, points: Vec::new() }
     }
 
     #[test]
@@ -257,6 +277,32 @@ mod tests {
         let ap = average_precision(&p, &g, 0.5).unwrap();
         assert!((ap - (0.5 + 0.5 * 2.0 / 3.0)).abs() < 1e-9, "{ap}");
         assert_eq!(average_precision(&p, &[], 0.5), None);
+    }
+
+    #[test]
+    fn object_boxes_are_remade_from_aligned_points() {
+        // A 1 m cube of points, in a map frame turned 30° about z from the ground truth's: its
+        // map-frame box is inflated, and the box of that box's turned corners more so (IoU < 0.5
+        // with the true box); the box of its aligned points is the true box.
+        let turn = Isometry3::from_parts(
+            Translation3::identity(),
+            UnitQuaternion::from_euler_angles(0.0, 0.0, 0.5236),
+        );
+        let pts: Vec<[f32; 3]> = (0..1000)
+            .map(|i| [(i % 10) as f32 / 9.0, ((i / 10) % 10) as f32 / 9.0, (i / 100) as f32 / 9.0])
+            .map(|p| {
+                let q = turn.inverse() * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+                [q.x as f32, q.y as f32, q.z as f32]
+            })
+            .collect();
+        let map_box = Aabb::from_percentiles(&pts, 0.0, 1.0).unwrap();
+        let gts = [obj("a", Material::Wood, [0.0; 3], [1.0; 3], 0.0)];
+        let mut pred = obj("a", Material::Wood, map_box.min, map_box.max, 0.9);
+        let corners = evaluate_map(&[], std::slice::from_ref(&pred), &[], &gts, &turn, 0.05);
+        assert!(corners.map50_material < 1.0, "{}", corners.map50_material);
+        pred.points = pts;
+        let remade = evaluate_map(&[], &[pred], &[], &gts, &turn, 0.05);
+        assert_eq!(remade.map50_material, 1.0);
     }
 
     #[test]

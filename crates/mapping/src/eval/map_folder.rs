@@ -8,6 +8,7 @@
 //! the camera centre and the tips of its three axes at [`POSE_TRIPOD_M`] — so the cameras'
 //! orientations fix that rotation too. The ATE figures reported stay TUM's.
 
+use std::collections::HashMap;
 use std::path::Path;
 
 use matmap_data::Material;
@@ -23,6 +24,9 @@ use crate::semantic::ply::read_ply;
 
 #[derive(Deserialize)]
 struct ObjectJson {
+    /// Instance id of the object's points in `map.ply` (absent in hand-written files).
+    #[serde(default)]
+    id: Option<i32>,
     class: String,
     material: Material,
     material_confidence: f32,
@@ -123,9 +127,17 @@ pub fn evaluate_map_folder(dir: &Path, sequence: &Path, opts: &MapEvalOptions) -
         .zip(&cloud.material)
         .map(|(p, m)| LabelledPoint { p: *p, material: *m })
         .collect();
+    // Each object's points, by instance id, so that its box can be re-made in the ground-truth frame.
+    let mut by_instance: HashMap<i32, Vec<[f32; 3]>> = HashMap::new();
+    for (p, &id) in cloud.points.iter().zip(&cloud.instance) {
+        if id > 0 {
+            by_instance.entry(id).or_default().push(*p);
+        }
+    }
     let est_objects: Vec<EvalObject> = objs
         .into_iter()
         .map(|o| EvalObject {
+            points: o.id.and_then(|id| by_instance.remove(&id)).unwrap_or_default(),
             class: o.class,
             material: o.material,
             aabb: Aabb::new(o.aabb_min, o.aabb_max),

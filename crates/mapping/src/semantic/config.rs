@@ -48,6 +48,10 @@ pub struct KeyframeConfig {
     pub min_rotation_deg: f64,
     pub max_frames: usize,
     pub detection_time_tolerance: f64,
+    /// With SLAM poses, also take a mapping keyframe when the motion rule above says so, not only
+    /// when SLAM makes a keyframe (SLAM keeps few keyframes on a slow path; the map then misses
+    /// views). Such frames follow SLAM's corrections through their reference keyframe.
+    pub motion_with_slam: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -34,6 +34,9 @@ pub struct PoseEstimate {
 pub trait PoseProvider {
     /// `None` when no pose is known for this frame (tracking lost, no ground truth near it).
     fn pose(&mut self, frame: &RgbdFrame) -> Result<Option<PoseEstimate>>;
+    /// The map took the frame of the last [`PoseProvider::pose`] as a keyframe: a source that
+    /// corrects poses reports that frame's pose in later `corrected_keyframes`.
+    fn keyframe_taken(&mut self) {}
 }
 
 /// Detections of one frame plus the time spent detecting (OBJ) and classifying (MCN).
@@ -173,6 +176,7 @@ pub fn run_mapping(
 ) -> Result<MapRun> {
     let hint = source.len_hint();
     let hash = config_hash(&config);
+    let config_keyframes = config.keyframes.clone();
     let mut policy = KeyframePolicy::new(config.keyframes.clone());
     let camera = source.camera();
     let (mut map, mut trajectory, mut times, mut frames, mut lost, resumed) = match options.resume {
@@ -206,10 +210,20 @@ pub fn run_mapping(
         if let Some(corrected) = &est.corrected_keyframes {
             map.update_poses(corrected);
         }
-        let keyframe = est.keyframe.unwrap_or_else(|| policy.is_keyframe(&est.pose, index));
+        let keyframe = match est.keyframe {
+            None => policy.is_keyframe(&est.pose, index),
+            Some(slam) => {
+                let moved = config_keyframes.motion_with_slam && policy.is_keyframe(&est.pose, index);
+                if slam && !moved {
+                    policy.last = Some((est.pose, index));
+                }
+                slam || moved
+            }
+        };
         if keyframe {
             let det = detector.detect(&frame)?;
             map.add_keyframe(&frame, est.pose, &det.detections);
+            poses.keyframe_taken();
             let stage = map.update();
             times.push(KeyframeTimes {
                 obj: det.obj_ms,
@@ -279,13 +293,12 @@ pub struct SlamPoses {
     slam: crate::slam::Slam,
     /// SLAM frame index of each semantic keyframe.
     keyframe_frames: Vec<usize>,
-    pending: Option<usize>,
     pub lost_frames: usize,
 }
 
 impl SlamPoses {
     pub fn new(slam: crate::slam::Slam) -> Self {
-        SlamPoses { slam, keyframe_frames: Vec::new(), pending: None, lost_frames: 0 }
+        SlamPoses { slam, keyframe_frames: Vec::new(), lost_frames: 0 }
     }
 
     pub fn slam(&self) -> &crate::slam::Slam {
@@ -294,13 +307,14 @@ impl SlamPoses {
 }
 
 impl PoseProvider for SlamPoses {
-    fn pose(&mut self, frame: &RgbdFrame) -> Result<Option<PoseEstimate>> {
-        // The semantic map takes a keyframe when SLAM made one on the previous call.
-        if let Some(i) = self.pending.take() {
+    fn keyframe_taken(&mut self) {
+        if let Some(i) = self.slam.frames_processed().checked_sub(1) {
             self.keyframe_frames.push(i);
         }
+    }
+
+    fn pose(&mut self, frame: &RgbdFrame) -> Result<Option<PoseEstimate>> {
         let t0 = std::time::Instant::now();
-        let index = self.slam.frames_processed();
         let out = self.slam.process(frame).map_err(|e| MappingError::Config(format!("SLAM: {e}")))?;
         let ms = t0.elapsed().as_secs_f64() * 1e3;
         // Tracking keeps world-to-camera poses (T_cw, as ORB-SLAM); the map wants camera-to-map.
@@ -309,9 +323,6 @@ impl PoseProvider for SlamPoses {
             return Ok(None);
         };
         let keyframe = out.new_keyframe.is_some();
-        if keyframe {
-            self.pending = Some(index);
-        }
         let corrected_keyframes = out.mapping.as_ref().map(|_| {
             self.keyframe_frames
                 .iter()
