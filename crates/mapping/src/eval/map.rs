@@ -286,7 +286,7 @@ mod tests {
         // with the true box); the box of its aligned points is the true box.
         let turn = Isometry3::from_parts(
             Translation3::identity(),
-            UnitQuaternion::from_euler_angles(0.0, 0.0, 0.5236),
+            UnitQuaternion::from_euler_angles(0.0, 0.0, std::f64::consts::FRAC_PI_6),
         );
         let pts: Vec<[f32; 3]> = (0..1000)
             .map(|i| [(i % 10) as f32 / 9.0, ((i / 10) % 10) as f32 / 9.0, (i / 100) as f32 / 9.0])
