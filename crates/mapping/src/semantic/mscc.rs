@@ -233,15 +233,20 @@ impl ScaleState {
         }
     }
 
-    /// Frees piece `p`, keeping its vectors' allocations for the next piece made.
-    fn kill(&mut self, p: u32) {
+    /// Removes every step-3 edge of piece `p` (on both ends), keeping its edge vector's allocation.
+    fn drop_edges(&mut self, p: u32) {
         let mut edges = std::mem::take(&mut self.pieces[p as usize].edges);
         for &e in &edges {
             self.pieces[e as usize].edges.retain(|&x| x != p);
         }
         edges.clear();
+        self.pieces[p as usize].edges = edges;
+    }
+
+    /// Frees piece `p`, keeping its vectors' allocations for the next piece made.
+    fn kill(&mut self, p: u32) {
+        self.drop_edges(p);
         let piece = &mut self.pieces[p as usize];
-        piece.edges = edges;
         piece.voxels.clear();
         piece.alive = false;
         self.free.push(p);
@@ -264,9 +269,7 @@ impl ScaleState {
     fn rebuild_block(&mut self, vm: &VoxelMap, b: Block, cfg: &MsccConfig) {
         let mut vs = std::mem::take(&mut self.scratch_voxels);
         vs.clear();
-        for &v in self.block_voxels.get(&b).map_or(&[][..], |x| &x[..]) {
-            vs.push(v);
-        }
+        vs.extend_from_slice(self.block_voxels.get(&b).map_or(&[], |x| x.as_slice()));
         for &v in &vs {
             let p = self.piece_of[v as usize];
             if p != NONE && self.pieces[p as usize].alive {
@@ -331,13 +334,8 @@ impl ScaleState {
         pieces.sort_unstable();
         pieces.dedup();
         for &p in &pieces {
-            let mut edges = std::mem::take(&mut self.pieces[p as usize].edges);
-            for &e in &edges {
-                self.pieces[e as usize].edges.retain(|&x| x != p);
-            }
-            edges.clear();
+            self.drop_edges(p);
             let piece = &mut self.pieces[p as usize];
-            piece.edges = edges;
             piece.stats = stats_of(vm, piece.voxels.iter().map(|&v| v as usize));
         }
         self.scratch_made = pieces;
