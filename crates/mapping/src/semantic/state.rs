@@ -348,5 +348,10 @@ mod tests {
         assert_eq!(back.times[0].voxm, 3.0);
         assert!(MapState::decode(&bytes[..bytes.len() - 3]).is_err());
         assert!(MapState::decode(b"garbage").is_err());
+        // A state of the earlier format (no `cloud` stage) is refused by name, not misread.
+        let mut old = bytes.clone();
+        old[..8].copy_from_slice(b"MMAPST01");
+        let err = MapState::decode(&old).unwrap_err();
+        assert!(err.contains("MMAPST01") && err.contains("without --resume"), "{err}");
     }
 }
