@@ -6,5 +6,5 @@
 # Usage: scripts/bench-crops.sh [--count 300] [--min-side 120] [--workers 2] [--batch 16] [--passes 2]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-exec cargo run -q -p matmap-data --example bench_crops \
+exec cargo run -q -p matmap-data --features burn --example bench_crops \
   --config 'profile.dev.package.matmap-data.opt-level=3' -- "$@"

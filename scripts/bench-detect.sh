@@ -4,7 +4,7 @@
 # of a frame classified in one batch; then `matmap map --detector --classifier` on the same
 # sequence for the full per-keyframe profile (profile.json). The detector's confidence threshold
 # is 0 and its cap MAX_DETECTIONS, so every frame has that many boxes (random weights give no
-# meaningful scores). Dev profile: dependencies and matmap-mapping at opt-level 3, matmap-model at
+# meaningful scores). Dev profile: dependencies, matmap-slam and matmap-mapping at opt-level 3, matmap-model at
 # 1, matmap-data at 0; BUILD_ARGS adds cargo flags, e.g. (in its own CARGO_TARGET_DIR)
 # BUILD_ARGS="--config profile.dev.package.matmap-model.opt-level=3 --config profile.dev.package.matmap-data.opt-level=3"
 # Usage: scripts/bench-detect.sh [FRAMES] [MAX_DETECTIONS]

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The speed levers of issue 4, each against PyTorch CPU in the same run: threads x batch, with
+# The speed levers of the material models, each against PyTorch CPU in the same run: threads x batch, with
 # BatchNorm folding (bench_models --fused: unfused and folded inference in one process), Burn
 # and PyTorch alternating per setting so that both see the same load. Prints JSON lines and a
 # Markdown table of ratios (Burn / PyTorch, images/s of the fastest step). Not part of the test suite.

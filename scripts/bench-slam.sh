@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# SLAM benchmark with peers (not a test; issue 6). For each TUM-layout sequence folder given
+# SLAM benchmark with peers (not a test). For each TUM-layout sequence folder given
 # (e.g. `matmap synth --parts sequence` output, or one replaying fr2_desk with --trajectory):
 #   - ours: `matmap slam` with loop closing on and off, local mapping in its thread and
 #     synchronous (configs/slam.toml, or configs/slam-160x120.toml for 160×120 frames), then
@@ -8,13 +8,13 @@
 #   - ORB extraction ms/frame: OpenCV ORB (1000 features, 8 levels, 1.2, one thread) against
 #     ours (the `ORB` figure of the `matmap slam` summary: grey conversion, pyramid, FAST,
 #     quadtree, orientation, descriptors, depth lookup); OpenCV's CPU ms/frame is given too, as on a
-#     shared box wall time also measures the other jobs (crates/mapping/examples/bench_slam.rs
+#     shared box wall time also measures the other jobs (crates/slam/examples/bench_slam.rs
 #     gives ours in CPU time on the synthetic room).
 # Prints one markdown table (docs/slam.md keeps the recorded one).
 #
 # Usage: scripts/bench-slam.sh SEQ_DIR [SEQ_DIR...]
 # Peers come from PyPI into .cache/slam-peers (open3d, opencv-python-headless); set
-# MATMAP_PEERS=0 to run ours only. Built in the dev profile, where matmap-mapping is opt-level 3.
+# MATMAP_PEERS=0 to run ours only. Built in the dev profile, where matmap-slam is opt-level 3.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 [ $# -ge 1 ] || { echo "usage: $0 SEQ_DIR [SEQ_DIR...]" >&2; exit 2; }

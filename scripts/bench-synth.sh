@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Benchmark of the synthetic world (issue 3 target: a 20 s sequence at 640×480 in under ~2 minutes
+# Benchmark of the synthetic world (target: a 20 s sequence at 640×480 in under ~2 minutes
 # on 2 cores). Release build, sequence only, then the full default output for dataset sizes.
 # Usage: scripts/bench-synth.sh [OUT_DIR] [THREADS]
 set -euo pipefail

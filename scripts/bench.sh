@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# One entry point for the side-by-side benchmarks (issue 8 "Benchmarks", issue 4 throughput vs
-# PyTorch). Not a test. Runs the parts one after another (never two at once, so they do not
-# compete for the cores) and prints one markdown report: date, commit, CPU model, cores, load
-# average before and after, then one table per part. docs/benchmarks.md keeps the recorded one.
+# One entry point for the side-by-side benchmarks (throughput vs PyTorch included). Not a test.
+# Runs the parts one after another (never two at once, so they do not compete for the cores)
+# and prints one markdown report: date, commit, CPU model, cores, load average before and
+# after, then one table per part. docs/benchmarks/ keeps the recorded ones.
 #
 #   scripts/bench.sh [--parts models,slam,mapper,memory,synth] [--seq20 DIR] [--slam-seq DIR]
 #                    [--threads "2 1"] [--size 224] [--batch 2] [--iters 3]
@@ -20,7 +20,7 @@
 #           sequence's ground-truth detections.jsonl is read (OBJ/MCN ≈ 0). Poses from our SLAM.
 #   memory  peak RSS of that same `matmap map` run (/usr/bin/time -v, maximum resident set).
 #   synth   wall time of a fresh `matmap synth --parts sequence` render of the default world
-#           (20 s, 640×480); issue 3's target is under ~2 min on 2 cores. If --seq20 is not given
+#           (20 s, 640×480); the target is under ~2 min on 2 cores. If --seq20 is not given
 #           this fresh sequence is the one mapped.
 # Everything but `models` uses the dev build (`cargo build --workspace`; matmap-data, -mapping
 # and -model are at opt-level 3 in the dev profile).

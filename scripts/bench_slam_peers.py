@@ -6,7 +6,7 @@
   bench_slam_peers.py orb SEQ [--max N]      OpenCV ORB (1000 features, 8 levels, 1.2) on the
                                              sequence's colour images; prints ms/frame as JSON.
 
-Only a benchmark oracle: never a runtime dependency (SPEC). Needs `open3d` and/or
+Only a benchmark oracle: never a runtime dependency. Needs `open3d` and/or
 `opencv-python-headless` (bench-slam.sh installs them into .cache/slam-peers).
 """
 import json

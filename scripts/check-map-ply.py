@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Opens a matmap map.ply with independent readers (plyfile; Open3D when installed) and checks the
-properties SPEC §5 promises. Usage: scripts/check-map-ply.py MAP_DIR  (pip install plyfile [open3d])."""
+properties docs/formats.md lists. Usage: scripts/check-map-ply.py MAP_DIR  (pip install plyfile [open3d])."""
 import json
 import sys
 from pathlib import Path

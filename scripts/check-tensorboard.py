@@ -1,6 +1,5 @@
 #!/usr/bin/env python3
-"""Checks that TensorBoard itself loads matmap's event files (issue 5: "the files must load in
-TensorBoard itself").
+"""Checks that TensorBoard itself, not only matmap's own reader, loads matmap's event files.
 
 Usage: scripts/check-tensorboard.py RUN_DIR [--tag TAG ...] [--min-points N]
 

@@ -26,7 +26,22 @@ import torch.nn as nn
 from safetensors.torch import save_file
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-CFG = tomllib.loads((ROOT / "configs/model/yolo-tiny.toml").read_text())
+def load_config(path):
+    """A config file with its `extends` chain merged in (docs/configs.md)."""
+    table = tomllib.loads(path.read_text())
+    base = table.pop("extends", None)
+    if base is None:
+        return table
+    merged = load_config(path.parent / base)
+    for key, value in table.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = {**merged[key], **value}
+        else:
+            merged[key] = value
+    return merged
+
+
+CFG = load_config(ROOT / "configs/model/yolo-tiny.toml")
 SIZE = 64
 
 

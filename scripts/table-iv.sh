@@ -9,7 +9,7 @@
 # writes it to OUT.md when given.
 #
 # Usage: scripts/table-iv.sh SEQUENCE [OUT.md]
-# Env: MATMAP (binary; default: `cargo build` and the dev-profile binary, matmap-mapping is built
+# Env: MATMAP (binary; default: `cargo build` and the dev-profile binary, matmap-slam and matmap-mapping are built
 #      at opt-level 3 there), MATMAP_MAP_CONFIG (base config; default configs/mapping/default.toml),
 #      MATMAP_TABLE_KEEP (folder to keep the maps and the eval JSON in),
 #      MATMAP_TABLE_DETECTIONS (detections file; default SEQUENCE/detections.jsonl, the ground truth;

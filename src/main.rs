@@ -1,4 +1,4 @@
-//! The `matmap` command line: argument parsing and wiring of the library crates only (SPEC §6).
+//! The `matmap` command line: argument parsing and wiring of the library crates only.
 
 mod cli;
 
@@ -11,7 +11,7 @@ fn main() -> ExitCode {
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            // One clear error, with its causes, and a non-zero exit (SPEC §8).
+            // One clear error, with its causes, and a non-zero exit.
             let mut shown = e.to_string();
             eprintln!("error: {shown}");
             for cause in e.chain().skip(1) {

@@ -1,5 +1,5 @@
 //! `matmap data inspect` on image-dataset folders: one JSON document on stdout, `--materials`,
-//! and a non-zero exit with one error naming the file on bad input (SPEC §6, §8).
+//! and a non-zero exit with one error naming the file on bad input.
 
 use std::path::Path;
 use std::process::Command;

@@ -1,4 +1,4 @@
-//! `matmap data inspect` on ROS1 bags: one JSON document with the keys SPEC §6 names, and a
+//! `matmap data inspect` on ROS1 bags: one JSON document with the keys docs/formats.md names, and a
 //! clear error (non-zero exit, file named) for a truncated bag.
 
 use std::path::Path;

@@ -6,7 +6,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 use matmap_data::trajectory::read_trajectory;
-use matmap_mapping::semantic::ply::read_ply;
+use matmap_mapping::ply::read_ply;
 
 const CI_CONFIG: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/demo/ci.toml");
 
@@ -90,11 +90,8 @@ fn demo_runs_every_stage_writes_summary_png_and_map_and_resumes() {
 fn a_bad_demo_config_is_one_error_naming_the_file() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.toml");
-    std::fs::write(
-        &bad,
-        std::fs::read_to_string(CI_CONFIG).unwrap().replace("test_seed = 1", "test_seed = 0"),
-    )
-    .unwrap();
+    // An overlay of the micro config that breaks one of its values.
+    std::fs::write(&bad, format!("extends = {CI_CONFIG:?}\ntest_seed = 0\n")).unwrap();
     let o = demo(dir.path(), &dir.path().join("out"), bad.to_str().unwrap());
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());

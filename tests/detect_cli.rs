@@ -12,7 +12,7 @@ use image::{DynamicImage, ImageBuffer, Luma};
 use matmap_data::Material;
 use matmap_data::detections::{read_detections, write_detections};
 use matmap_data::image_io::{read_depth16, read_rgb, write_png};
-use matmap_mapping::semantic::detect::fixture::TinyCheckpoints;
+use matmap_perception::fixture::TinyCheckpoints;
 
 const FIXTURE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/tum_mini");
 const CONFIGS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs");

@@ -1,6 +1,6 @@
 //! End to end: the `matmap` binary's `eval ate|rpe --json` on the real TUM trajectories of evo
 //! 1.38.1's test data, checked against the golden numbers of TUM's own scripts
-//! (research/datasets.md §4.6), and its errors on bad input.
+//! (docs/evaluation.md), and its errors on bad input.
 
 use std::path::PathBuf;
 use std::process::Command;

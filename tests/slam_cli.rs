@@ -1,6 +1,6 @@
 //! End to end: `matmap slam` reports loops in its JSON summary, loads `--vocabulary` files and
 //! names a bad one; `matmap vocab` refuses input without features (training and the file format
-//! are tested in `crates/mapping/src/slam/bow/vocabulary.rs`).
+//! are tested in `crates/slam/src/bow/vocabulary.rs`).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -3,9 +3,12 @@
 use std::path::PathBuf;
 
 use clap::Args;
+use matmap_data::config_file::Overrides;
 use matmap_model::BackendKind;
 use matmap_train::TrainConfig;
-use matmap_train::cv::{cross_validate, merge};
+use matmap_train::cv::{CvRun, cross_validate, merge};
+
+use super::progress::Terminal;
 
 #[derive(Args, Debug)]
 pub struct CvArgs {
@@ -30,20 +33,18 @@ pub struct CvArgs {
     /// Skip finished folds and resume the others from their last complete epoch (if any).
     #[arg(long)]
     pub resume: bool,
+    /// Override a config value, `section.key=value` (TOML value; repeatable), after the file and
+    /// its `extends` chain.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
 }
 
 pub fn run(a: CvArgs, backend: BackendKind) -> anyhow::Result<()> {
     if let Some(path) = &a.config {
-        let config = TrainConfig::load(path)?;
-        let results = cross_validate(
-            &config,
-            a.data.as_deref(),
-            a.folds,
-            a.fold,
-            &a.out,
-            a.resume,
-            &backend.autodiff_device()?,
-        )?;
+        let config = TrainConfig::load_with(path, &Overrides::parse(&a.set)?)?;
+        let run = CvRun { out: a.out.clone(), resume: a.resume, progress: Terminal::shared() };
+        let results =
+            cross_validate(&config, a.data.as_deref(), a.folds, a.fold, &run, &backend.autodiff_device()?)?;
         for r in &results {
             println!(
                 "{} {} fold {}: test accuracy {:.1} %, macro F1 {:.3} ({} samples)",

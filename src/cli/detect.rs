@@ -1,15 +1,17 @@
 //! `matmap detect`: OBJ + MCN from checkpoints over a sequence, written as `detections.jsonl`
-//! (SPEC §5) for `matmap map --detections` or any other tool.
+//! (docs/formats.md) for `matmap map --detections` or any other tool.
 
 use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
 use matmap_data::detections::write_detections;
-use matmap_mapping::semantic::detect::{CheckpointDetections, DetectorOptions, run_detection};
+use matmap_data::progress::ProgressSink;
 use matmap_model::BackendKind;
+use matmap_perception::run_detection;
+use matmap_pipeline::map_job::open_checkpoints;
 
-use super::progress::Progress;
+use super::progress::Terminal;
 use super::sequence::{self, SequenceArgs};
 
 #[derive(Args, Debug)]
@@ -43,24 +45,16 @@ pub struct CheckpointArgs {
     pub conf: Option<f32>,
 }
 
-pub fn open_checkpoints(
-    detector: &std::path::Path,
-    classifier: &std::path::Path,
-    conf: Option<f32>,
-    camera: matmap_data::Camera,
-    backend: BackendKind,
-) -> anyhow::Result<CheckpointDetections> {
-    let options = DetectorOptions { conf_threshold: conf };
-    Ok(CheckpointDetections::open(detector, classifier, &options, camera, &backend.device()?)?)
-}
-
 pub fn run(a: DetectArgs, backend: BackendKind) -> anyhow::Result<()> {
     let mut opened = sequence::open(&a.sequence)?;
     let c = &a.checkpoints;
     let mut provider = open_checkpoints(&c.detector, &c.classifier, c.conf, opened.source.camera(), backend)?;
-    let mut progress = Progress::new("detect", opened.source.len_hint());
-    let run = run_detection(opened.source.as_mut(), &mut provider, a.every, |i, n| progress.set(i, n))?;
-    progress.finish();
+    let progress = Terminal::new();
+    let hint = opened.source.len_hint();
+    let run = run_detection(opened.source.as_mut(), &mut provider, a.every, |i, n| {
+        progress.update("detect", i, n.or(hint), "")
+    })?;
+    progress.finish("detect");
     write_detections(&a.out, &run.frames).with_context(|| format!("writing {}", a.out.display()))?;
     let boxes: usize = run.frames.iter().map(|f| f.detections.len()).sum();
     let summary = serde_json::json!({

@@ -1,12 +1,12 @@
-//! `matmap eval ate|rpe`: trajectory metrics with the numbers of TUM's `evaluate_ate.py` and
-//! `evaluate_rpe.py --fixed_delta` (definitions in `matmap_mapping::eval`). The group will also
-//! hold `eval map`; `eval classify` scores a material checkpoint (`matmap_train::evaluate`).
+//! `matmap eval ate|rpe|map|classify`: trajectory metrics with the numbers of TUM's
+//! `evaluate_ate.py` and `evaluate_rpe.py --fixed_delta`, map scores (both in `matmap_eval`), and
+//! the accuracy of a material checkpoint (`matmap_train::evaluate`).
 
 use std::path::{Path, PathBuf};
 
 use clap::{Args, Subcommand};
 use matmap_data::trajectory::read_trajectory;
-use matmap_mapping::eval::{AteOptions, DeltaUnit, ErrorStats, RpeOptions, ate, rpe};
+use matmap_eval::{AteOptions, DeltaUnit, ErrorStats, RpeOptions, ate, rpe};
 
 #[derive(Subcommand, Debug)]
 pub enum EvalCommand {

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use matmap_mapping::eval::map_folder::{MapAlignment, MapEvalOptions, evaluate_map_folder};
+use matmap_eval::map_folder::{MapAlignment, MapEvalOptions, evaluate_map_folder};
 
 #[derive(Args, Debug)]
 pub struct EvalMapArgs {
@@ -18,7 +18,7 @@ pub struct EvalMapArgs {
     /// Use every n-th ground-truth frame.
     #[arg(long, default_value_t = 5)]
     pub frame_stride: usize,
-    /// Alignment of the map to the ground truth: positions (the ATE transform, SPEC §7) or poses
+    /// Alignment of the map to the ground truth: positions (the ATE transform) or poses
     /// (camera centres and orientations; well-conditioned on short, straight paths).
     #[arg(long, default_value = "positions", value_parser = parse_align)]
     pub align: MapAlignment,

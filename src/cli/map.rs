@@ -1,21 +1,19 @@
-//! `matmap map`: the semantic material map of a sequence (paper Algorithm 1; SPEC §5 map folder).
+//! `matmap map`: the semantic material map of a sequence (paper Algorithm 1; map folder: docs/formats.md).
 
 use std::path::PathBuf;
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use clap::{ArgGroup, Args, ValueEnum};
-use matmap_data::detections::read_detections;
-use matmap_mapping::semantic::MappingConfig;
-use matmap_mapping::semantic::detect::{ClassifiedBoxes, MaterialClassifier};
-use matmap_mapping::semantic::pipeline::{
-    DetectionProvider, FileDetections, GroundTruthPoses, PoseProvider, RunOptions, SlamPoses, run_mapping,
-    write_map_folder,
-};
-use matmap_mapping::semantic::state::MapState;
-use matmap_mapping::slam::{Slam, SlamConfig};
+use matmap_data::config_file::Overrides;
+use matmap_data::progress::ProgressSink;
+use matmap_mapping::MappingConfig;
+use matmap_mapping::pipeline::RunOptions;
+use matmap_mapping::state::MapState;
 use matmap_model::BackendKind;
+use matmap_pipeline::{DetectionInput, MapJob, PoseInput};
+use matmap_slam::SlamConfig;
 
-use super::progress::Progress;
+use super::progress::Terminal;
 use super::sequence::{self, SequenceArgs};
 
 #[derive(Args, Debug)]
@@ -23,7 +21,7 @@ use super::sequence::{self, SequenceArgs};
 pub struct MapArgs {
     #[command(flatten)]
     pub sequence: SequenceArgs,
-    /// Detections per frame (`detections.jsonl`, SPEC §5), from `matmap detect`, the synthetic
+    /// Detections per frame (`detections.jsonl`), from `matmap detect`, the synthetic
     /// world's ground truth or any external detector.
     #[arg(long)]
     pub detections: Option<PathBuf>,
@@ -57,6 +55,10 @@ pub struct MapArgs {
     /// Write `map.state` after every n-th keyframe.
     #[arg(long, default_value_t = 5)]
     pub checkpoint_every: usize,
+    /// Override a mapping config value, `section.key=value` (TOML value; repeatable), after
+    /// --config and its `extends` chain.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Print the run summary as JSON.
     #[arg(long)]
     pub json: bool,
@@ -71,45 +73,37 @@ pub enum PoseSourceArg {
 }
 
 pub fn run(a: MapArgs, backend: BackendKind) -> anyhow::Result<()> {
-    let config = match &a.config {
-        Some(p) => MappingConfig::load(p)?,
-        None => MappingConfig::default(),
+    let overrides = Overrides::parse(&a.set)?;
+    let mapping = match &a.config {
+        Some(p) => MappingConfig::load_with(p, &overrides)?,
+        None => MappingConfig::default_with(&overrides)?,
     };
     let mut opened = sequence::open(&a.sequence)?;
-    let mut poses: Box<dyn PoseProvider> = match a.poses {
+    let poses = match a.poses {
         PoseSourceArg::Slam => {
             if a.resume {
                 bail!("--resume needs --poses groundtruth: the SLAM state is not saved in map.state");
             }
-            let cfg = match &a.slam_config {
+            PoseInput::Slam(Box::new(match &a.slam_config {
                 Some(p) => SlamConfig::load(p)?,
                 None => SlamConfig::default(),
-            };
-            Box::new(SlamPoses::new(Slam::new(&cfg, opened.source.camera())))
+            }))
         }
         PoseSourceArg::Groundtruth => match opened.groundtruth.take() {
-            Some(gt) if !gt.is_empty() => Box::new(GroundTruthPoses::new(gt, 0.02)),
+            Some(gt) if !gt.is_empty() => PoseInput::GroundTruth(gt),
             _ => bail!(
                 "{}: no groundtruth.txt poses (needed for --poses groundtruth)",
                 a.sequence.sequence.display()
             ),
         },
     };
-    let mut detector: Box<dyn DetectionProvider> = match (&a.detections, &a.detector, &a.classifier) {
-        (Some(file), None, None) => {
-            Box::new(FileDetections::new(read_detections(file)?, config.keyframes.detection_time_tolerance))
-        }
+    let detections = match (&a.detections, &a.detector, &a.classifier) {
+        (Some(file), None, None) => DetectionInput::File(file.clone()),
         (Some(file), None, Some(cls)) => {
-            let boxes = Box::new(FileDetections::new(
-                read_detections(file)?,
-                config.keyframes.detection_time_tolerance,
-            ));
-            let device = backend.device()?;
-            let classifier = MaterialClassifier::open(cls, &device)?;
-            Box::new(ClassifiedBoxes::new(boxes, classifier, opened.source.camera(), &device))
+            DetectionInput::FileClassified { file: file.clone(), classifier: cls.clone() }
         }
         (None, Some(det), Some(cls)) => {
-            Box::new(super::detect::open_checkpoints(det, cls, a.conf, opened.source.camera(), backend)?)
+            DetectionInput::Checkpoints { detector: det.clone(), classifier: cls.clone(), conf: a.conf }
         }
         _ => bail!(
             "give --detections FILE (optionally with --classifier DIR) or both --detector DIR and --classifier DIR"
@@ -124,21 +118,19 @@ pub fn run(a: MapArgs, backend: BackendKind) -> anyhow::Result<()> {
     } else {
         None
     };
-    // The folder is only created once the inputs have been read without error.
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let job = MapJob { mapping, poses, detections, backend };
     let options = RunOptions { resume, checkpoint: Some((state_path, a.checkpoint_every)) };
-    let mut progress = Progress::new("map", opened.source.len_hint());
-    let run =
-        run_mapping(opened.source.as_mut(), poses.as_mut(), detector.as_mut(), config, options, |i, n| {
-            progress.set(i, n)
-        })?;
-    progress.finish();
-    write_map_folder(&a.out, &run).with_context(|| format!("writing {}", a.out.display()))?;
+    let progress = Terminal::new();
+    let hint = opened.source.len_hint();
+    let run = job.run_into(opened.source.as_mut(), options, &a.out, |i, n| {
+        progress.update("map", i, n.or(hint), "")
+    })?;
+    progress.finish("map");
     let summary = serde_json::json!({
         "frames": run.frames,
         "frames_without_pose": run.frames_without_pose,
         "frames_resumed": run.frames_resumed,
-        "keyframes": run.map.keyframes.len(),
+        "keyframes": run.map.keyframes().len(),
         "points": run.cloud.points.len(),
         "objects": run.cloud.objects.len(),
         "profile": run.profile,
@@ -150,7 +142,7 @@ pub fn run(a: MapArgs, backend: BackendKind) -> anyhow::Result<()> {
         eprintln!(
             "mapped {} frames ({} keyframes, {} without pose): {} points, {} objects; per keyframe (mean) cloud {:.1} ms, VOXM {:.1} ms, propagation {:.1} ms -> {}",
             run.frames,
-            run.map.keyframes.len(),
+            run.map.keyframes().len(),
             run.frames_without_pose,
             run.cloud.points.len(),
             run.cloud.objects.len(),

@@ -92,7 +92,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
-/// Prints one JSON document on stdout and nothing else (SPEC §6).
+/// Prints one JSON document on stdout and nothing else.
 pub fn print_json<T: serde::Serialize>(value: &T) -> anyhow::Result<()> {
     println!("{}", serde_json::to_string_pretty(value)?);
     Ok(())

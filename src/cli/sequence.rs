@@ -1,13 +1,9 @@
-//! `--sequence PATH` for the commands that read RGB-D streams: a TUM folder or a ROS1 bag (SPEC §4, §6).
+//! `--sequence PATH` for the commands that read RGB-D streams: a TUM folder or a ROS1 bag (docs/datasets.md).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::Context;
 use clap::Args;
-use matmap_data::rosbag::{BagRgbdSource, BagTopics};
-use matmap_data::trajectory::{StampedPose, read_trajectory};
-use matmap_data::tum::{TumOptions, TumSequence};
-use matmap_data::{Camera, RgbdSource};
+use matmap_pipeline::{OpenedSequence, SequenceInput, open_sequence};
 
 #[derive(Args, Debug, Clone)]
 pub struct SequenceArgs {
@@ -32,36 +28,20 @@ pub struct SequenceArgs {
     pub camera_info_topic: String,
 }
 
-pub struct OpenedSequence {
-    pub source: Box<dyn RgbdSource>,
-    pub groundtruth: Option<Vec<StampedPose>>,
-}
-
-fn is_bag(path: &Path) -> bool {
-    path.is_file()
-}
-
-pub fn open(args: &SequenceArgs) -> anyhow::Result<OpenedSequence> {
-    let camera = args.camera.as_deref().map(Camera::load).transpose()?;
-    let path = &args.sequence;
-    let mut opened = if is_bag(path) {
-        let topics = BagTopics {
-            rgb: args.rgb_topic.clone(),
-            depth: args.depth_topic.clone(),
-            camera_info: camera.is_none().then(|| args.camera_info_topic.clone()),
-        };
-        let bag = BagRgbdSource::open(path, &topics, camera)
-            .with_context(|| format!("opening bag {}", path.display()))?;
-        OpenedSequence { source: Box::new(bag), groundtruth: None }
-    } else {
-        let opts = TumOptions { camera, ..TumOptions::default() };
-        let seq =
-            TumSequence::open(path, &opts).with_context(|| format!("opening sequence {}", path.display()))?;
-        let groundtruth = seq.groundtruth().map(|g| g.to_vec());
-        OpenedSequence { source: Box::new(seq), groundtruth }
-    };
-    if let Some(gt) = &args.groundtruth {
-        opened.groundtruth = Some(read_trajectory(gt)?);
+impl SequenceArgs {
+    pub fn input(&self) -> SequenceInput {
+        SequenceInput {
+            path: self.sequence.clone(),
+            camera: self.camera.clone(),
+            groundtruth: self.groundtruth.clone(),
+            rgb_topic: self.rgb_topic.clone(),
+            depth_topic: self.depth_topic.clone(),
+            camera_info_topic: self.camera_info_topic.clone(),
+        }
     }
-    Ok(opened)
+}
+
+/// Opens `--sequence` with its overrides.
+pub fn open(args: &SequenceArgs) -> anyhow::Result<OpenedSequence> {
+    Ok(open_sequence(&args.input())?)
 }

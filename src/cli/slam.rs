@@ -1,17 +1,20 @@
 //! `matmap slam --sequence PATH --out trajectory.txt`: runs RGB-D SLAM over a sequence and writes
 //! the camera trajectory in TUM format.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::Arc;
 
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
+use matmap_data::config_file::Overrides;
+use matmap_data::progress::ProgressSink;
 use matmap_data::trajectory::write_trajectory;
-use matmap_mapping::slam::bow::Vocabulary;
-use matmap_mapping::slam::dense::write_ply;
-use matmap_mapping::slam::{Slam, SlamConfig, TrackingState};
+use matmap_mapping::MappingConfig;
+use matmap_mapping::ply::write_cloud_ply;
+use matmap_pipeline::slam_job::run_slam;
+use matmap_slam::bow::Vocabulary;
+use matmap_slam::{Slam, SlamConfig, TrackingState};
 
+use super::progress::Terminal;
 use super::sequence::{self, SequenceArgs};
 
 #[derive(Args, Debug)]
@@ -31,65 +34,59 @@ pub struct SlamArgs {
     /// configs/slam/vocab-synth.bin, embedded; train one with `matmap vocab`).
     #[arg(long)]
     pub vocabulary: Option<PathBuf>,
+    /// Override a SLAM setting, `section.key=value` (TOML value; repeatable), after --config
+    /// (or the shipped defaults).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Print the summary as one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
 }
 
 pub fn run(a: SlamArgs) -> anyhow::Result<()> {
+    let overrides = Overrides::parse(&a.set)?;
     let config = match &a.config {
-        Some(p) => SlamConfig::load(p)?,
-        None => SlamConfig::default(),
+        Some(p) => SlamConfig::load_with(p, &overrides)?,
+        None => SlamConfig::default_with(&overrides)?,
     };
     let mut opened = sequence::open(&a.sequence)?;
     let source = opened.source.as_mut();
-    let n = source.len_hint().unwrap_or(0);
-    let bar = if std::io::stderr().is_terminal() {
-        let b = ProgressBar::new(n as u64);
-        b.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} frames {msg} [{elapsed} < {eta}]")?);
-        b
-    } else {
-        ProgressBar::hidden()
-    };
+    let n = source.len_hint();
+    let progress = Terminal::new();
     let mut slam = match &a.vocabulary {
         Some(p) => Slam::with_vocabulary(&config, source.camera(), Arc::new(Vocabulary::load(p)?)),
         None => Slam::new(&config, source.camera()),
     };
-    let log =
-        |bar: &ProgressBar, msg: String| if bar.is_hidden() { eprintln!("{msg}") } else { bar.println(msg) };
     let mut lost_run = 0usize;
-    let summary = slam.run(source, |i, out| {
-        bar.inc(1);
+    let cloud_config = a.cloud.as_ref().map(|_| MappingConfig::default().cloud);
+    let run = run_slam(&mut slam, source, cloud_config.as_ref(), |i, out| {
+        progress.update("slam", i + 1, n, "frames");
         let lost = out.state == TrackingState::Lost;
         if lost && lost_run == 0 {
-            log(&bar, format!("frame {i}: tracking lost"));
+            progress.note(&format!("frame {i}: tracking lost"));
         }
         if out.relocalised {
-            log(&bar, format!("frame {i}: relocalised"));
+            progress.note(&format!("frame {i}: relocalised"));
         }
         if let Some(l) = &out.loop_closure {
-            log(
-                &bar,
-                format!(
-                    "frame {i}: loop closed, keyframe {} ↔ {} ({} matches, correction {:.3} m)",
-                    l.keyframe, l.loop_keyframe, l.inliers, l.correction_m
-                ),
-            );
+            progress.note(&format!(
+                "frame {i}: loop closed, keyframe {} ↔ {} ({} matches, correction {:.3} m)",
+                l.keyframe, l.loop_keyframe, l.inliers, l.correction_m
+            ));
         }
         lost_run = if lost { lost_run + 1 } else { 0 };
-        if bar.is_hidden() && (i + 1) % 100 == 0 {
-            eprintln!("{}/{n} frames", i + 1);
-        }
     })?;
-    bar.finish_and_clear();
-    let trajectory = slam.trajectory();
+    progress.finish("slam");
+    let (summary, trajectory) = (run.summary, run.trajectory);
     write_trajectory(&a.out, &trajectory)?;
-    if let Some(path) = &a.cloud {
-        let cloud = slam.dense_cloud();
-        write_ply(path, &cloud)?;
+    if let (Some(path), Some(cloud)) = (&a.cloud, &run.cloud) {
+        write_cloud_ply(path, cloud)?;
         if !a.json {
             eprintln!("wrote {} dense points to {}", cloud.len(), path.display());
         }
+    }
+    if let Some(why) = &summary.local_mapping_inline {
+        eprintln!("{why}");
     }
     if a.json {
         super::print_json(&summary)?;

@@ -1,15 +1,15 @@
 //! `matmap synth`: writes the synthetic RGB-D world (sequence, Washington crops, MINC patches,
-//! YOLO detection set). Parsing and wiring only; the world lives in `matmap_data::synth`.
+//! YOLO detection set). Parsing and wiring only; the world lives in `matmap_synth`.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
-use std::sync::Mutex;
 
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
-use matmap_data::synth::contact::write_contact_sheet;
-use matmap_data::synth::rosbag::BagCompression;
-use matmap_data::synth::{SynthConfig, SynthOptions, synthesize};
+use matmap_data::config_file::Overrides;
+use matmap_synth::contact::write_contact_sheet;
+use matmap_synth::rosbag::BagCompression;
+use matmap_synth::{SynthConfig, SynthOptions, synthesize};
+
+use super::progress::Terminal;
 
 #[derive(Args, Debug)]
 pub struct SynthArgs {
@@ -36,14 +36,19 @@ pub struct SynthArgs {
     #[arg(long)]
     pub contact_sheet: Option<PathBuf>,
     /// Print the run's figures as one JSON object.
+    /// Override a config value, `section.key=value` (TOML value; repeatable), after the file and
+    /// its `extends` chain.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     #[arg(long)]
     pub json: bool,
 }
 
 pub fn run(a: SynthArgs) -> anyhow::Result<()> {
+    let overrides = Overrides::parse(&a.set)?;
     let cfg = match &a.config {
-        Some(p) => SynthConfig::load(p)?,
-        None => SynthConfig::default_config()?,
+        Some(p) => SynthConfig::load_with(p, &overrides)?,
+        None => SynthConfig::default_with(&overrides)?,
     };
     for p in &a.parts {
         if !matches!(p.as_str(), "sequence" | "crops" | "yolo") {
@@ -68,35 +73,7 @@ pub fn run(a: SynthArgs) -> anyhow::Result<()> {
         yolo: has("yolo"),
         bag,
     };
-    let terminal = std::io::stderr().is_terminal();
-    let bar: Mutex<Option<(String, ProgressBar)>> = Mutex::new(None);
-    let progress = |stage: &str, done: usize, total: usize| {
-        let Ok(mut guard) = bar.lock() else { return };
-        if terminal {
-            if guard.as_ref().is_none_or(|(s, _)| s != stage) {
-                if let Some((_, b)) = guard.take() {
-                    b.finish();
-                }
-                let b = ProgressBar::new(total as u64);
-                if let Ok(style) = ProgressStyle::with_template("{msg:>9} [{bar:40}] {pos}/{len} {elapsed}") {
-                    b.set_style(style);
-                }
-                b.set_message(stage.to_string());
-                *guard = Some((stage.to_string(), b));
-            }
-            if let Some((_, b)) = guard.as_ref() {
-                b.set_position(done as u64);
-            }
-        } else if done == total || done.is_multiple_of(50) {
-            eprintln!("synth: {stage} {done}/{total}");
-        }
-    };
-    let summary = synthesize(&cfg, &opts, &progress)?;
-    if let Ok(mut g) = bar.lock()
-        && let Some((_, b)) = g.take()
-    {
-        b.finish();
-    }
+    let summary = synthesize(&cfg, &opts, &Terminal::new())?;
     if let Some(sheet) = &a.contact_sheet {
         write_contact_sheet(&a.out.join("sequence"), sheet, 4, 256)?;
     }

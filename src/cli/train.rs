@@ -4,9 +4,12 @@
 use std::path::PathBuf;
 
 use clap::Args;
+use matmap_data::config_file::Overrides;
 use matmap_model::BackendKind;
 use matmap_train::detector::{DETECTION_TASK, DetectorTrainConfig, DetectorTrainOptions, task_of};
 use matmap_train::{TrainConfig, TrainOptions};
+
+use super::progress::Terminal;
 
 #[derive(Args, Debug)]
 pub struct TrainArgs {
@@ -27,6 +30,10 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 1)]
     pub devices: usize,
     /// Print the run summary as one JSON object.
+    /// Override a config value, `section.key=value` (TOML value; repeatable), after the file and
+    /// its `extends` chain.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     #[arg(long)]
     pub json: bool,
 }
@@ -37,10 +44,16 @@ pub fn run(a: TrainArgs, backend: BackendKind) -> anyhow::Result<()> {
         return run_detector(a, backend);
     }
     anyhow::ensure!(a.devices >= 1, "--devices must be at least 1");
-    let config = TrainConfig::load(&a.config)?;
+    let config = TrainConfig::load_with(&a.config, &Overrides::parse(&a.set)?)?;
     let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(&config.file.name));
-    let opts =
-        TrainOptions { data: a.data, out, resume: a.resume, split: None, label: config.file.name.clone() };
+    let opts = TrainOptions {
+        data: a.data,
+        out,
+        resume: a.resume,
+        split: None,
+        label: config.file.name.clone(),
+        progress: Terminal::shared(),
+    };
     let summary = matmap_train::train::train_devices(&config, &opts, &backend.autodiff_devices(a.devices)?)?;
     if a.json {
         return super::print_json(&summary);
@@ -61,9 +74,15 @@ pub fn run(a: TrainArgs, backend: BackendKind) -> anyhow::Result<()> {
 }
 
 fn run_detector(a: TrainArgs, backend: BackendKind) -> anyhow::Result<()> {
-    let config = DetectorTrainConfig::load(&a.config)?;
+    let config = DetectorTrainConfig::load_with(&a.config, &Overrides::parse(&a.set)?)?;
     let out = a.out.unwrap_or_else(|| PathBuf::from("runs").join(&config.file.name));
-    let opts = DetectorTrainOptions { data: a.data, out, resume: a.resume, label: config.file.name.clone() };
+    let opts = DetectorTrainOptions {
+        data: a.data,
+        out,
+        resume: a.resume,
+        label: config.file.name.clone(),
+        progress: Terminal::shared(),
+    };
     let summary = matmap_train::detector::train_detector(&config, &opts, &backend.autodiff_device()?)?;
     if a.json {
         return super::print_json(&summary);

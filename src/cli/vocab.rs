@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
-use matmap_mapping::slam::SlamConfig;
-use matmap_mapping::slam::bow::{Vocabulary, VocabularyParams, training_descriptors};
+use matmap_slam::SlamConfig;
+use matmap_slam::bow::{Vocabulary, VocabularyParams, training_descriptors};
 
 use super::sequence::{self, SequenceArgs};
 
@@ -15,7 +15,7 @@ pub struct VocabArgs {
     /// Training sequences (TUM folders or ROS1 bags); repeat for several.
     #[arg(long = "sequence", required = true)]
     pub sequences: Vec<PathBuf>,
-    /// Output vocabulary (binary, see crates/mapping/src/slam/bow/vocabulary.rs); the shipped one
+    /// Output vocabulary (binary, see crates/slam/src/bow/vocabulary.rs); the shipped one
     /// is configs/slam/vocab-synth.bin.
     #[arg(long)]
     pub out: PathBuf,

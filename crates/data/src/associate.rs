@@ -40,6 +40,17 @@ pub fn associate(first: &[f64], second: &[f64], offset: f64, max_difference: f64
     matches
 }
 
+/// The index of the item whose stamp is nearest to `t` in `items` sorted by stamp, and the
+/// absolute difference; `None` for an empty slice.
+pub fn nearest<T>(items: &[T], t: f64, stamp: impl Fn(&T) -> f64) -> Option<(usize, f64)> {
+    let i = items.partition_point(|x| stamp(x) < t);
+    [i.checked_sub(1), (i < items.len()).then_some(i)]
+        .into_iter()
+        .flatten()
+        .map(|j| (j, (stamp(&items[j]) - t).abs()))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,4 +1,4 @@
-//! `detections.jsonl` (SPEC §5): one JSON object per RGB frame, written by `matmap detect` and the
+//! `detections.jsonl` (docs/formats.md): one JSON object per RGB frame, written by `matmap detect` and the
 //! synthetic world, read by `matmap map --detections`, so any external detector can feed the mapper.
 
 use std::io::{BufRead, BufReader, Write};
@@ -6,7 +6,9 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::associate::nearest;
 use crate::error::{DataError, Result};
+use crate::frame::RgbdFrame;
 use crate::taxonomy::Material;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -95,5 +97,46 @@ mod tests {
         std::fs::write(&p, "{\"timestamp\":1.0,\"detections\":[{\"bbox\":[5,5,1,1],\"class\":\"x\",\"score\":1,\"material\":\"wood\"}]}\n").unwrap();
         let e = read_detections(&p).unwrap_err().to_string();
         assert!(e.contains("line 1") && e.contains("bbox"), "{e}");
+    }
+}
+
+/// What a detection source failed with: its own typed error, boxed so that sources from any
+/// crate (a file here, networks in `matmap-perception`) drive the same mapper.
+pub type DetectionError = Box<dyn std::error::Error + Send + Sync>;
+
+/// Detections of one frame plus the time spent detecting (OBJ) and classifying (MCN).
+#[derive(Debug, Clone, Default)]
+pub struct TimedDetections {
+    pub detections: Vec<Detection>,
+    pub obj_ms: f64,
+    pub mcn_ms: f64,
+}
+
+/// A stream of detections for the frames of a sequence: a `detections.jsonl` ([`FileDetections`])
+/// or networks run on each frame.
+pub trait DetectionSource {
+    fn detect(&mut self, frame: &RgbdFrame) -> Result<TimedDetections, DetectionError>;
+}
+
+/// Detections read from a `detections.jsonl`, matched to frames by RGB timestamp.
+pub struct FileDetections {
+    frames: Vec<FrameDetections>,
+    tolerance: f64,
+}
+
+impl FileDetections {
+    pub fn new(mut frames: Vec<FrameDetections>, tolerance: f64) -> Self {
+        frames.sort_by(|a, b| a.timestamp.total_cmp(&b.timestamp));
+        FileDetections { frames, tolerance }
+    }
+}
+
+impl DetectionSource for FileDetections {
+    fn detect(&mut self, frame: &RgbdFrame) -> Result<TimedDetections, DetectionError> {
+        let detections = nearest(&self.frames, frame.timestamp, |f| f.timestamp)
+            .filter(|(_, d)| *d <= self.tolerance)
+            .map(|(i, _)| self.frames[i].detections.clone())
+            .unwrap_or_default();
+        Ok(TimedDetections { detections, obj_ms: 0.0, mcn_ms: 0.0 })
     }
 }

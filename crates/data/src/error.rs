@@ -1,4 +1,4 @@
-//! Typed errors of the data crate. Every variant names the file it is about (SPEC §8).
+//! Typed errors of the data crate. Every variant names the file it is about .
 
 use std::path::{Path, PathBuf};
 
@@ -17,6 +17,8 @@ pub enum DataError {
     /// A split or fold that cannot be made from the given samples (too few samples or groups).
     #[error("cannot make split: {0}")]
     Split(String),
+    #[error(transparent)]
+    Config(#[from] crate::config_file::ConfigError),
 }
 
 impl DataError {

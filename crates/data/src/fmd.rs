@@ -1,4 +1,4 @@
-//! Flickr Material Database (Sharan et al.), read as published (SPEC §4; research/datasets.md §2):
+//! Flickr Material Database (Sharan et al.), read as published (docs/datasets.md):
 //! `image/<cat>/*.jpg` and `mask/<cat>/<same name>.jpg` (512×384; masks are JPEG, so they are
 //! thresholded). File names are globbed, never built: foliage close-ups are `foliage_final_NNN_new.jpg`
 //! where the other classes use `_moderate_`.

@@ -1,4 +1,4 @@
-//! Image and depth codecs with errors that name the file (SPEC §8).
+//! Image and depth codecs with errors that name the file.
 //!
 //! Depth images are 16-bit single-channel PNGs; the readers check the bit depth instead of
 //! silently converting an 8-bit image (a common way to get a wrong map without any error).

@@ -1,7 +1,7 @@
-//! `matmap data inspect`: what a dataset folder or bag holds (SPEC §6).
+//! `matmap data inspect`: what a dataset folder or bag holds.
 //!
 //! Each reader fills one [`InspectReport`]; the CLI prints it as text or, with `--json`, as one
-//! JSON object whose keys are those SPEC §6 lists.
+//! JSON object whose keys docs/formats.md lists.
 
 use std::collections::BTreeMap;
 use std::fmt;

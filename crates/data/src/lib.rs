@@ -1,7 +1,10 @@
-//! matmap-data: readers for the real dataset formats (SPEC §4), the material taxonomy (§3),
-//! splits and folds, Burn datasets, and the synthetic RGB-D world.
+//! matmap-data: readers for the real dataset formats (MINC-2500, FMD, Washington RGB-D, TUM RGB-D,
+//! ROS 1 bags), the material taxonomy, splits and folds, crop datasets (Burn batchers behind the
+//! `burn` feature), and the file formats every other crate exchanges: frames, trajectories,
+//! detections and stage profiles.
 
 pub mod associate;
+pub mod config_file;
 pub mod crops;
 pub mod detections;
 mod dirscan;
@@ -14,11 +17,13 @@ pub mod image_io;
 pub mod inspect;
 pub mod materials;
 pub mod minc;
+pub mod ply;
+pub mod profile;
+pub mod progress;
 pub mod raster;
 pub mod rosbag;
 pub mod sample;
 pub mod splits;
-pub mod synth;
 pub mod taxonomy;
 pub mod trajectory;
 pub mod tum;

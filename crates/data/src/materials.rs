@@ -1,4 +1,4 @@
-//! Where the category → material tables of `configs/materials/` come from (SPEC §3).
+//! Where the category → material tables of `configs/materials/` come from (docs/datasets.md).
 //!
 //! The mappings are data, not code: a user edits `configs/materials/<name>.toml` or passes
 //! `--materials FILE`. So that the binary also works from any folder, the committed defaults

@@ -1,4 +1,4 @@
-//! MINC-2500 (Bell et al., CVPR 2015), read as published (SPEC §4; research/datasets.md §1):
+//! MINC-2500 (Bell et al., CVPR 2015), read as published (docs/datasets.md):
 //! `categories.txt` (line order = label order, never assumed alphabetical), `images/<cat>/*.jpg`
 //! (362×362 patches) and five split triples `labels/{train,validate,test}{1..5}.txt`, each line a
 //! relative path such as `images/brick/brick_001968.jpg`.

@@ -1,4 +1,4 @@
-//! The fixed material taxonomy of SPEC §3 (paper §IV-A: ten materials plus `other`).
+//! The fixed material taxonomy (docs/formats.md; paper §IV-A: ten materials plus `other`).
 //!
 //! Every file format matmap reads or writes uses these indices; dataset-specific category names
 //! are mapped onto them by [`MaterialMap`] tables in `configs/materials/`.

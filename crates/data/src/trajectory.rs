@@ -12,13 +12,13 @@ use crate::tum_text::parse_list;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StampedPose {
     pub timestamp: f64,
-    /// Camera-to-world transform.
-    pub pose: Isometry3<f64>,
+    /// The camera's pose: camera coordinates → world (map) coordinates.
+    pub world_from_camera: Isometry3<f64>,
 }
 
 impl StampedPose {
     pub fn new(timestamp: f64, pose: Isometry3<f64>) -> Self {
-        StampedPose { timestamp, pose }
+        StampedPose { timestamp, world_from_camera: pose }
     }
 }
 
@@ -71,8 +71,8 @@ pub fn read_trajectory(path: &Path) -> Result<Vec<StampedPose>> {
 pub fn format_trajectory(poses: &[StampedPose]) -> String {
     let mut s = String::from("# timestamp tx ty tz qx qy qz qw\n");
     for p in poses {
-        let t = p.pose.translation.vector;
-        let q = p.pose.rotation.quaternion();
+        let t = p.world_from_camera.translation.vector;
+        let q = p.world_from_camera.rotation.quaternion();
         let _ = writeln!(
             s,
             "{:.6} {:.9} {:.9} {:.9} {:.9} {:.9} {:.9} {:.9}",
@@ -96,11 +96,14 @@ mod tests {
         let text = "# gt\n1.0 1 2 3 0 0 0 1\n2.0,0,0,0,0,0,0,0\n3.0 nan 0 0 0 0 0 1\n4.0 0 0 1 0 0.7071068 0 0.7071068\n";
         let p = parse_trajectory(text, Path::new("gt.txt")).unwrap();
         assert_eq!(p.len(), 2);
-        assert_eq!(p[0].pose.translation.vector.y, 2.0);
+        assert_eq!(p[0].world_from_camera.translation.vector.y, 2.0);
         let back = parse_trajectory(&format_trajectory(&p), Path::new("x")).unwrap();
         for (a, b) in p.iter().zip(&back) {
-            assert!((a.pose.rotation.angle_to(&b.pose.rotation)) < 1e-8);
-            assert!((a.pose.translation.vector - b.pose.translation.vector).norm() < 1e-9);
+            assert!((a.world_from_camera.rotation.angle_to(&b.world_from_camera.rotation)) < 1e-8);
+            assert!(
+                (a.world_from_camera.translation.vector - b.world_from_camera.translation.vector).norm()
+                    < 1e-9
+            );
         }
         let e = parse_trajectory("1.0 1 2 3\n", Path::new("gt.txt")).unwrap_err().to_string();
         assert!(e.contains("gt.txt") && e.contains("line 1"), "{e}");

@@ -1,5 +1,5 @@
 //! Washington RGB-D Object dataset, cropped release (Lai, Bo, Ren, Fox, ICRA 2011), read as
-//! published (SPEC §4; research/datasets.md §3):
+//! published (docs/datasets.md):
 //! `rgbd-dataset/<cat>/<cat>_<i>/<cat>_<i>_<video>_<frame>_{crop.png,depthcrop.png,maskcrop.png,loc.txt}`,
 //! plus the category-recognition trials of `testinstance_ids.txt`.
 //!

@@ -1,5 +1,5 @@
 //! TUM folder reader and writer on tiny folders built here: association quirks, depth scale,
-//! camera sources, and the errors SPEC §8 asks for (missing file, size mismatch, 8-bit depth,
+//! camera sources, and the errors bad input must give (missing file, size mismatch, 8-bit depth,
 //! no camera).
 
 use std::path::Path;

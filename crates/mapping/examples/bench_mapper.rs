@@ -17,12 +17,10 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use matmap_data::RgbdSource;
-use matmap_data::detections::read_detections;
+use matmap_data::detections::{DetectionSource, FileDetections, read_detections};
 use matmap_data::tum::{TumOptions, TumSequence};
-use matmap_mapping::semantic::pipeline::{
-    DetectionProvider, FileDetections, GroundTruthPoses, KeyframePolicy, PoseProvider,
-};
-use matmap_mapping::semantic::{MappingConfig, SemanticMap};
+use matmap_mapping::pipeline::{GroundTruthPoses, KeyframePolicy, PoseSource};
+use matmap_mapping::{MappingConfig, SemanticMap};
 
 /// Nanoseconds all threads of this process have run on a CPU (Linux), the rayon workers
 /// included: the sum of `/proc/self/task/*/schedstat`. The machine is often shared, and wall time
@@ -84,13 +82,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for i in 0..seq.len() {
         let frame = seq.read_frame(i)?;
         let Some(est) = poses.pose(&frame)? else { continue };
-        if !policy.is_keyframe(&est.pose, i) {
+        if !policy.is_keyframe(&est.world_from_camera, i) {
             continue;
         }
-        let det = detector.detect(&frame)?;
-        incremental.add_keyframe(&frame, est.pose, &det.detections);
+        let det = detector.detect(&frame).map_err(|e| e.to_string())?;
+        incremental.add_keyframe(&frame, est.world_from_camera, &det.detections);
         if !incremental_only {
-            full.add_keyframe(&frame, est.pose, &det.detections);
+            full.add_keyframe(&frame, est.world_from_camera, &det.detections);
         }
         let mut stages = Default::default();
         let (w, c) = timed(|| {

@@ -12,6 +12,9 @@ pub enum MappingError {
     Invalid { path: PathBuf, message: String },
     #[error("{0}")]
     Config(String),
+    /// The detection source (a file, or networks run on the frames) failed.
+    #[error(transparent)]
+    Detections(matmap_data::detections::DetectionError),
 }
 
 impl MappingError {

@@ -4,8 +4,8 @@
 use image::{Rgb, RgbImage};
 use matmap_data::detections::Detection;
 use matmap_data::{Camera, Material, RgbdFrame};
-use matmap_mapping::semantic::ply::{read_ply, write_ply};
-use matmap_mapping::semantic::{MappingConfig, SemanticMap};
+use matmap_mapping::ply::{read_ply, write_ply};
+use matmap_mapping::{MappingConfig, SemanticMap};
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 struct Cuboid {
@@ -208,11 +208,9 @@ impl matmap_data::RgbdSource for VecSource {
 
 #[test]
 fn online_loop_writes_the_map_folder() {
-    use matmap_data::detections::FrameDetections;
+    use matmap_data::detections::{FileDetections, FrameDetections};
     use matmap_data::trajectory::StampedPose;
-    use matmap_mapping::semantic::pipeline::{
-        FileDetections, GroundTruthPoses, RunOptions, run_mapping, write_map_folder,
-    };
+    use matmap_mapping::pipeline::{GroundTruthPoses, RunOptions, run_mapping, write_map_folder};
 
     let cam = camera();
     let scene = [Cuboid { min: [-0.1, -0.1, 0.0], max: [0.1, 0.1, 0.2], colour: [30, 160, 30] }];
@@ -251,7 +249,7 @@ fn online_loop_writes_the_map_folder() {
     assert_eq!(run.frames, 12);
     assert_eq!(run.trajectory.len(), 12);
     // 0.03 m per frame: the 0.08 m motion rule makes every third frame a keyframe.
-    assert_eq!(run.map.keyframes.len(), 4);
+    assert_eq!(run.map.keyframes().len(), 4);
     assert_eq!(run.profile.keyframes, 4);
     assert_eq!(run.cloud.objects.len(), 1);
     assert_eq!(run.cloud.objects[0].observations, 4);
@@ -273,10 +271,11 @@ fn online_loop_writes_the_map_folder() {
 
 #[test]
 fn a_resumed_run_ends_with_the_same_map() {
+    use matmap_data::detections::FileDetections;
     use matmap_data::detections::FrameDetections;
     use matmap_data::trajectory::StampedPose;
-    use matmap_mapping::semantic::pipeline::{FileDetections, GroundTruthPoses, RunOptions, run_mapping};
-    use matmap_mapping::semantic::state::MapState;
+    use matmap_mapping::pipeline::{GroundTruthPoses, RunOptions, run_mapping};
+    use matmap_mapping::state::MapState;
 
     let cam = camera();
     let scene = [
@@ -318,7 +317,7 @@ fn a_resumed_run_ends_with_the_same_map() {
     assert_eq!(saved.frames_done, 7);
     let resumed = run(frames, RunOptions { resume: Some(saved), checkpoint: None });
     assert_eq!(resumed.frames_resumed, 7);
-    assert_eq!(resumed.map.keyframes.len(), whole.map.keyframes.len());
+    assert_eq!(resumed.map.keyframes().len(), whole.map.keyframes().len());
     assert_eq!(resumed.cloud.points, whole.cloud.points);
     assert_eq!(resumed.cloud.instance, whole.cloud.instance);
     assert_eq!(resumed.cloud.material, whole.cloud.material);
@@ -377,7 +376,10 @@ fn incremental_labels_equal_a_full_recompute() {
     poses[4].translation.vector.y += 0.001;
     map.update_poses(&poses);
     assert!(!map.has_pending_changes());
-    assert_eq!(map.keyframes[4].pose.translation.vector.y + 0.001, poses[4].translation.vector.y);
+    assert_eq!(
+        map.keyframes()[4].world_from_camera.translation.vector.y + 0.001,
+        poses[4].translation.vector.y
+    );
     map.update();
     assert_eq!(map.cloud().points, before.points);
 }
@@ -385,7 +387,7 @@ fn incremental_labels_equal_a_full_recompute() {
 /// The `per-box` ablation labels exactly the points inside the lifted 3D boxes, without MSCC.
 #[test]
 fn per_box_propagation_labels_the_points_inside_each_box() {
-    use matmap_mapping::semantic::config::PropagationMode;
+    use matmap_mapping::config::PropagationMode;
     let cam = camera();
     let scene = [Cuboid { min: [-0.1, -0.1, 0.0], max: [0.1, 0.1, 0.2], colour: [200, 40, 40] }];
     let mut config = MappingConfig::default();

@@ -1,4 +1,4 @@
-//! Runtime backend choice (SPEC §2). Burn 0.22 has no backend type parameter: a [`Device`]
+//! Runtime backend choice (docs/model.md). Burn 0.22 has no backend type parameter: a [`Device`]
 //! picks where tensors run, so the CLI's `--backend` flag only has to pick a device.
 
 use std::fmt;
@@ -57,7 +57,7 @@ impl BackendKind {
             #[cfg(feature = "cuda")]
             BackendKind::Cuda => Ok(Device::cuda(0)),
             #[cfg(feature = "ndarray")]
-            #[allow(deprecated)] // kept because the design card names it (SPEC §2)
+            #[allow(deprecated)] // kept because the design card names it
             BackendKind::Ndarray => Ok(Device::ndarray()),
             #[allow(unreachable_patterns)]
             other => Err(ModelError::BackendNotCompiled {

@@ -1,4 +1,4 @@
-//! Checkpoint folders (SPEC §5): `model.bpk` (Burnpack weights, burn-store) and `model.json`
+//! Checkpoint folders (docs/formats.md): `model.bpk` (Burnpack weights, burn-store) and `model.json`
 //! (architecture, full config, class list, `other` rule, input normalisation, crop size, depth
 //! encoding and free-form training metadata), so that the folder alone is enough to run
 //! inference. Both files are written atomically, weights first: `model.json` appearing is the

@@ -1,4 +1,4 @@
-//! Typed errors of the model crate. Every variant that is about a file names it (SPEC §8).
+//! Typed errors of the model crate. Every variant that is about a file names it.
 
 use std::path::{Path, PathBuf};
 
@@ -35,7 +35,7 @@ impl ModelError {
 pub type Result<T, E = ModelError> = std::result::Result<T, E>;
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so a crash
-/// never leaves a half-written checkpoint (SPEC §8).
+/// never leaves a half-written checkpoint.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     use std::io::Write;
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));

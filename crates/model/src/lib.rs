@@ -1,5 +1,5 @@
 //! matmap-model: ResNet backbones, the CAFN material classifier, baselines, the YOLO detector,
-//! weight import and checkpoint folders (SPEC §2).
+//! weight import and checkpoint folders (docs/model.md).
 
 pub mod backend;
 pub mod baselines;

@@ -4,6 +4,7 @@
 //! below 0.5 → `other`). The class list is data in the config: `matmap-data` (the taxonomy's
 //! home) is not a dependency of this crate.
 
+use matmap_data::config_file::{self, Overrides};
 use std::path::Path;
 
 use burn::config::Config;
@@ -13,7 +14,7 @@ use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
 use crate::baselines::{LateFusion, SingleBranch};
-use crate::cafn::{Cafn, CafnConfig, FusionConfig};
+use crate::cafn::{CaFusionConfig, Cafn, CafnConfig};
 use crate::error::{ModelError, Result};
 use crate::resnet::ResNetConfig;
 
@@ -77,7 +78,7 @@ pub struct MaterialModelConfig {
     /// The RGB branch; the depth branch is the same network with `input.depth_channels` inputs.
     pub backbone: ResNetConfig,
     /// Gates and cascade (used by `cafn` only).
-    pub fusion: FusionConfig,
+    pub fusion: CaFusionConfig,
     /// The materials the heads predict, in taxonomy order (without `other`).
     pub classes: Vec<String>,
     pub other: OtherRule,
@@ -87,8 +88,13 @@ pub struct MaterialModelConfig {
 impl MaterialModelConfig {
     /// Reads a TOML model config (`configs/model/*.toml`).
     pub fn load_toml(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| ModelError::io(path, e))?;
-        let config: Self = toml::from_str(&text).map_err(|e| ModelError::parse(path, e.to_string()))?;
+        Self::load_toml_with(path, &Overrides::default())
+    }
+
+    /// [`MaterialModelConfig::load_toml`] with its `extends` chain and `--set` overrides.
+    pub fn load_toml_with(path: &Path, overrides: &Overrides) -> Result<Self> {
+        let config: Self =
+            config_file::load(path, overrides).map_err(|e| ModelError::parse(e.path, e.message))?;
         config.validate().map_err(|e| ModelError::parse(path, e.to_string()))?;
         Ok(config)
     }
@@ -178,6 +184,8 @@ pub struct Prediction {
     pub confidence: f32,
     /// Softmax over `classes`.
     pub probabilities: Vec<f32>,
+    /// The network's logits over `classes` (empty where only probabilities were given).
+    pub logits: Vec<f32>,
 }
 
 impl MaterialModel {
@@ -229,21 +237,32 @@ impl MaterialModel {
         }
     }
 
-    /// Softmax decisions with the `other` rule, one per batch item.
+    /// Softmax decisions with the `other` rule over `classes`, one per batch item: the one
+    /// inference path of the material classifier (`matmap predict`, the mapper's MCN stage).
     pub fn predict(
         &self,
         rgb: Tensor<4>,
         depth: Tensor<4>,
-        config: &MaterialModelConfig,
+        classes: &[String],
+        other: &OtherRule,
     ) -> Result<Vec<Prediction>> {
-        let probs = softmax(self.forward(rgb, depth).logits, 1);
+        let logits = self.forward(rgb, depth).logits;
+        let probs = softmax(logits.clone(), 1);
         let [n, k] = probs.dims();
-        let values: Vec<f32> = probs
-            .into_data()
-            .convert::<f32>()
-            .try_into_vec::<f32>()
-            .map_err(|e| ModelError::Config(format!("cannot read probabilities: {e:?}")))?;
-        Ok((0..n).map(|i| decide(&values[i * k..(i + 1) * k], &config.classes, &config.other)).collect())
+        let read = |t: Tensor<2>| {
+            t.into_data()
+                .convert::<f32>()
+                .try_into_vec::<f32>()
+                .map_err(|e| ModelError::Config(format!("cannot read the classifier output: {e:?}")))
+        };
+        let (logits, probs) = (read(logits)?, read(probs)?);
+        Ok((0..n)
+            .map(|i| {
+                let mut p = decide(&probs[i * k..(i + 1) * k], classes, other);
+                p.logits = logits[i * k..(i + 1) * k].to_vec();
+                p
+            })
+            .collect())
     }
 }
 
@@ -254,5 +273,5 @@ pub fn decide(probabilities: &[f32], classes: &[String], other: &OtherRule) -> P
         Some(name) if !probabilities.is_empty() && (p as f64) >= other.threshold => (best, name.clone()),
         _ => (classes.len(), other.label.clone()),
     };
-    Prediction { index, label, confidence: p, probabilities: probabilities.to_vec() }
+    Prediction { index, label, confidence: p, probabilities: probabilities.to_vec(), logits: Vec::new() }
 }

@@ -46,13 +46,10 @@ fn committed_configs_parse_and_validate() {
     // A broken file is an error naming it.
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.toml");
-    std::fs::write(
-        &bad,
-        std::fs::read_to_string(config_path("cafn-tiny-64.toml"))
-            .unwrap()
-            .replace("threshold = 0.5", "threshold = 5.0"),
-    )
-    .unwrap();
+    // An overlay of the shipped tiny config that breaks one value of its base.
+    let base = config_path("cafn-tiny-64.toml").canonicalize().unwrap();
+    std::fs::write(&bad, format!("extends = {:?}\n[other]\nthreshold = 5.0\n", base.display().to_string()))
+        .unwrap();
     let err = MaterialModelConfig::load_toml(&bad).unwrap_err().to_string();
     assert!(err.contains("bad.toml") && err.contains("threshold"), "{err}");
 }
@@ -154,7 +151,7 @@ fn other_rule_uses_the_configured_threshold() {
     let c = tiny(Architecture::RgbOnly);
     let model = c.init(&device).unwrap();
     let (rgb, depth) = inputs(&c, 3, &device);
-    let preds = model.predict(rgb, depth, &c).unwrap();
+    let preds = model.predict(rgb, depth, &c.classes, &c.other).unwrap();
     assert_eq!(preds.len(), 3);
     for p in preds {
         assert_eq!(p.probabilities.len(), 10);

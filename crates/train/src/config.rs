@@ -2,6 +2,7 @@
 //! and the optimisation settings of paper §IV-A (Adam, lr 1e-5, weight decay 5e-4, batch 4,
 //! 50 epochs for the paper config). Paths inside a config are relative to the config file.
 
+use matmap_data::config_file::{self, Overrides};
 use std::path::{Path, PathBuf};
 
 use burn::lr_scheduler::cosine::CosineAnnealingLrSchedulerConfig;
@@ -161,7 +162,12 @@ impl TrainConfig {
     /// preprocessing: the model config's `input` (which `model.json` records for inference) is
     /// set from it, so a checkpoint always states the normalisation it was trained with.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| TrainError::io(path, e))?;
+        Self::load_with(path, &Overrides::default())
+    }
+
+    /// [`TrainConfig::load`] with `extends` chains and `--set` overrides; keys under `model.` and
+    /// `crops.` go to the model and crop configs the file names.
+    pub fn load_with(path: &Path, overrides: &Overrides) -> Result<Self> {
         match crate::detector::task_of(path)?.as_deref() {
             None | Some("material") => {}
             Some(crate::detector::DETECTION_TASK) => {
@@ -177,14 +183,14 @@ impl TrainConfig {
                 ));
             }
         }
-        let file: TrainConfigFile =
-            toml::from_str(&text).map_err(|e| TrainError::invalid(path, e.to_string()))?;
+        let file: TrainConfigFile = config_file::load(path, &overrides.without_sections(&["model", "crops"]))
+            .map_err(|e| TrainError::invalid(e.path, e.message))?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let model_path = dir.join(&file.model);
-        let mut model = MaterialModelConfig::load_toml(&model_path)
+        let mut model = MaterialModelConfig::load_toml_with(&model_path, &overrides.section("model"))
             .map_err(|e| TrainError::invalid(&model_path, e.to_string()))?;
         let crops_path = dir.join(&file.crops);
-        let mut crops = CropConfig::load(&crops_path)?;
+        let mut crops = CropConfig::load_with(&crops_path, &overrides.section("crops"))?;
         crops.loader.batch_size = file.batch_size;
         crops.loader.num_workers = file.num_workers;
         crops.loader.shuffle_seed = file.seed;

@@ -7,6 +7,7 @@
 //! `--merge` builds `report.md`, `report.csv` and `confusion.png` from whatever folds finished.
 //! Several methods cross-validated into the same `--out` give the columns of Table II.
 
+use matmap_data::progress::Progress;
 use std::path::{Path, PathBuf};
 
 use burn::tensor::Device;
@@ -48,10 +49,10 @@ pub fn run_fold(
     loaded: &LoadedData,
     folds: &[Split],
     fold: usize,
-    out: &Path,
-    resume: bool,
+    run: &CvRun,
     device: &Device,
 ) -> Result<FoldResult> {
+    let (out, resume) = (run.out.as_path(), run.resume);
     let split = folds.get(fold.wrapping_sub(1)).ok_or_else(|| {
         TrainError::Config(format!(
             "--fold {fold} is out of range: there are {} folds (1..={})",
@@ -79,6 +80,7 @@ pub fn run_fold(
         resume,
         split: Some(train_split),
         label: format!("{} fold {fold}/{}", config.model.arch.name(), folds.len()),
+        progress: run.progress.clone(),
     };
     let summary = train_on(config, &loaded.dataset, &opts, device)?;
     let (model, _) = matmap_model::checkpoint::load(&summary.checkpoint, &device.clone().without_autodiff())
@@ -154,14 +156,23 @@ fn order(method: &str) -> usize {
     ["rgb_only", "depth_only", "late_fusion", "cafn"].iter().position(|m| *m == method).unwrap_or(4)
 }
 
+/// Where a cross-validation writes and how it goes on.
+#[derive(Debug, Clone)]
+pub struct CvRun {
+    /// Output folder: `<method>/fold-<k>/` per fold.
+    pub out: PathBuf,
+    /// Keep finished folds and resume the others from their last complete epoch.
+    pub resume: bool,
+    pub progress: Progress,
+}
+
 /// Loads the data once and runs the requested folds (all when `fold` is `None`).
 pub fn cross_validate(
     config: &TrainConfig,
     data: Option<&Path>,
     k: usize,
     fold: Option<usize>,
-    out: &Path,
-    resume: bool,
+    run: &CvRun,
     device: &Device,
 ) -> Result<Vec<FoldResult>> {
     let root = data
@@ -174,7 +185,7 @@ pub fn cross_validate(
         Some(f) => vec![f],
         None => (1..=folds.len()).collect(),
     };
-    which.into_iter().map(|f| run_fold(config, &loaded, &folds, f, out, resume, device)).collect()
+    which.into_iter().map(|f| run_fold(config, &loaded, &folds, f, run, device)).collect()
 }
 
 #[cfg(test)]

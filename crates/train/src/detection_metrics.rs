@@ -9,7 +9,7 @@
 //! `AP = Σ_k (r_k − r_{k−1}) · max_{j ≥ k} p_j`. A class without ground truth in the split has no
 //! AP and is left out of the means; a class with ground truth but no detection has AP 0.
 
-use matmap_model::yolo::{Detection, box_iou};
+use matmap_model::yolo::{DetectedBox, box_iou};
 use serde::Serialize;
 
 /// The ten IoU thresholds 0.50, 0.55, …, 0.95 of `mAP@0.5:0.95`; index 0 is `AP@0.5`.
@@ -65,14 +65,14 @@ impl DetectionEvaluator {
 
     /// Adds one image. Detections and boxes of a class index outside the evaluator's range are
     /// ignored (they cannot come from a detector of this class list).
-    pub fn add_image(&mut self, detections: &[Detection], truths: &[GroundTruth]) {
+    pub fn add_image(&mut self, detections: &[DetectedBox], truths: &[GroundTruth]) {
         let num_classes = self.positives.len();
         for t in truths.iter().filter(|t| t.class < num_classes) {
             self.positives[t.class] += 1;
         }
         for class in 0..num_classes {
             let gts: Vec<[f32; 4]> = truths.iter().filter(|t| t.class == class).map(|t| t.bbox).collect();
-            let mut dets: Vec<&Detection> = detections.iter().filter(|d| d.class == class).collect();
+            let mut dets: Vec<&DetectedBox> = detections.iter().filter(|d| d.class == class).collect();
             dets.sort_by(|a, b| b.score.total_cmp(&a.score));
             let mut matched = vec![[false; 10]; gts.len()];
             for d in dets {
@@ -165,8 +165,8 @@ pub fn average_precision(recall: &[f64], precision: &[f64]) -> f64 {
 mod tests {
     use super::*;
 
-    fn det(bbox: [f32; 4], score: f32, class: usize) -> Detection {
-        Detection { bbox, score, class }
+    fn det(bbox: [f32; 4], score: f32, class: usize) -> DetectedBox {
+        DetectedBox { bbox, score, class }
     }
 
     fn gt(bbox: [f32; 4], class: usize) -> GroundTruth {

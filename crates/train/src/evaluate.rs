@@ -7,7 +7,6 @@ use std::sync::Arc;
 
 use burn::data::dataloader::DataLoader;
 use burn::tensor::Device;
-use burn::tensor::activation::softmax;
 use matmap_data::crops::{
     CropBatch, CropBatcher, CropConfig, CropInput, CropIntrinsics, CropPreprocessor, DepthMap,
 };
@@ -132,7 +131,7 @@ pub fn eval_classify(
     })
 }
 
-/// `matmap predict --json` (SPEC §6): `{material, probabilities: {name → p}, logits: [..]}`.
+/// `matmap predict --json` (docs/formats.md): `{material, probabilities: {name → p}, logits: [..]}`.
 #[derive(Debug, Clone, Serialize)]
 pub struct PredictReport {
     /// The decided material, `other` when the top probability is below the threshold.
@@ -178,18 +177,14 @@ pub fn predict(
     };
     let prepared = CropPreprocessor::new(crops).prepare(input, None)?;
     let (rgb_t, depth_t, _) = CropBatcher::stack(&[&prepared], device);
-    let logits = model.forward(rgb_t, depth_t).logits;
-    let probs = softmax(logits.clone(), 1);
-    let to_vec = |t: burn::tensor::Tensor<2>| -> Result<Vec<f32>> {
-        t.into_data().convert::<f32>().try_to_vec::<f32>().map_err(|e| TrainError::Config(format!("{e:?}")))
-    };
-    let logits = to_vec(logits)?;
-    let probs = to_vec(probs)?;
-    let decision = matmap_model::material::decide(&probs, &meta.classes, &meta.other);
+    let decision = model
+        .predict(rgb_t, depth_t, &meta.classes, &meta.other)
+        .map_err(|e| TrainError::invalid(checkpoint_dir, e.to_string()))?
+        .remove(0);
     Ok(PredictReport {
         material: decision.label,
         confidence: decision.confidence,
-        probabilities: meta.classes.iter().cloned().zip(probs).collect(),
-        logits,
+        probabilities: meta.classes.iter().cloned().zip(decision.probabilities).collect(),
+        logits: decision.logits,
     })
 }

@@ -1,4 +1,4 @@
-//! Classification metrics, defined once (SPEC §7): overall accuracy, per-class accuracy (recall,
+//! Classification metrics, defined once (docs/evaluation.md): overall accuracy, per-class accuracy (recall,
 //! the paper's Tables I–II), macro F1 and the confusion matrix; over folds, mean ± std.
 
 use serde::{Deserialize, Serialize};

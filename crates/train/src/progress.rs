@@ -1,8 +1,9 @@
-//! Training progress for people: a progress bar with ETA on a terminal, plain log lines
-//! otherwise (SPEC §6). Implements burn-train's renderer traits so the learner drives it.
+//! Training progress: burn-train's renderer traits turned into [`ProgressSink`] reports (one task
+//! per epoch split, a note with each split's figures), so the caller decides how they are shown.
+//!
+//! [`ProgressSink`]: matmap_data::progress::ProgressSink
 
 use std::collections::BTreeMap;
-use std::io::IsTerminal;
 use std::time::Instant;
 
 use burn::train::LearnerSummary;
@@ -11,13 +12,13 @@ use burn::train::metric::MetricDefinition;
 use burn::train::renderer::{
     EvaluationName, MetricState, MetricsRenderer, MetricsRendererEvaluation, MetricsRendererTraining,
 };
-use indicatif::{ProgressBar, ProgressStyle};
+use matmap_data::progress::Progress;
 
-/// Renders progress on stderr.
+/// Reports training progress to a sink.
 pub struct ProgressRenderer {
     label: String,
-    bar: Option<ProgressBar>,
-    terminal: bool,
+    sink: Progress,
+    task: Option<String>,
     epoch: usize,
     epochs: usize,
     split: String,
@@ -30,11 +31,11 @@ pub struct ProgressRenderer {
 
 impl ProgressRenderer {
     /// `label` prefixes every line (e.g. the run or fold name).
-    pub fn new(label: impl Into<String>) -> Self {
+    pub fn new(label: impl Into<String>, sink: Progress) -> Self {
         ProgressRenderer {
             label: label.into(),
-            bar: None,
-            terminal: std::io::stderr().is_terminal(),
+            sink,
+            task: None,
             epoch: 1,
             epochs: 0,
             split: String::new(),
@@ -77,7 +78,7 @@ impl TrainingProgressLogger for ProgressRenderer {
     ) {
         self.epochs = total_epochs;
         self.epoch = starting_epoch.max(1);
-        eprintln!("{}: training epochs {}..={}", self.label, self.epoch, total_epochs);
+        self.sink.note(&format!("{}: training epochs {}..={}", self.label, self.epoch, total_epochs));
     }
 
     fn update_epoch(&mut self, epoch: usize) {
@@ -89,35 +90,24 @@ impl TrainingProgressLogger for ProgressRenderer {
         self.split_items = total_items;
         self.split_start = Instant::now();
         self.latest.clear();
-        if self.terminal {
-            let bar = ProgressBar::new(total_items as u64);
-            bar.set_style(
-                ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg} (ETA {eta})")
-                    .unwrap_or_else(|_| ProgressStyle::default_bar())
-                    .progress_chars("=> "),
-            );
-            bar.set_prefix(format!("{} epoch {}/{} {}", self.label, self.epoch, self.epochs, split));
-            self.bar = Some(bar);
-        }
+        self.task = Some(format!("{} epoch {}/{} {}", self.label, self.epoch, self.epochs, split));
     }
 
     fn update_split(&mut self, items_processed: usize) {
-        if let Some(bar) = &self.bar {
-            bar.set_position(items_processed as u64);
-            if let Some(loss) = self.latest.get("Loss") {
-                bar.set_message(loss.clone());
-            }
+        if let Some(task) = &self.task {
+            let loss = self.latest.get("Loss").map_or("", String::as_str);
+            self.sink.update(task, items_processed, Some(self.split_items), loss);
         }
     }
 
     fn end_split(&mut self) {
-        if let Some(bar) = self.bar.take() {
-            bar.finish_and_clear();
+        if let Some(task) = self.task.take() {
+            self.sink.finish(&task);
         }
         let secs = self.split_start.elapsed().as_secs_f64();
         let metrics: Vec<String> = self.latest.iter().map(|(k, v)| format!("{k}: {v}")).collect();
         let metrics = if metrics.is_empty() { String::new() } else { format!("; {}", metrics.join(", ")) };
-        eprintln!(
+        self.sink.note(&format!(
             "{} epoch {}/{} {}: {} items in {:.1} s ({:.1} items/s){metrics}",
             self.label,
             self.epoch,
@@ -126,19 +116,19 @@ impl TrainingProgressLogger for ProgressRenderer {
             self.split_items,
             secs,
             self.split_items as f64 / secs.max(1e-9),
-        );
+        ));
     }
 
     fn end(&mut self) {
-        if let Some(bar) = self.bar.take() {
-            bar.finish_and_clear();
+        if let Some(task) = self.task.take() {
+            self.sink.finish(&task);
         }
     }
 
     fn log_event_training(&mut self, event: String) {
         // burn-train reports every iteration as an event; the bar and split lines cover those.
         if event != "Iteration" {
-            eprintln!("{}: {event}", self.label);
+            self.sink.note(&format!("{}: {event}", self.label));
         }
     }
 }
@@ -156,7 +146,7 @@ impl EvaluationProgressLogger for ProgressRenderer {
     }
     fn end_global_progress(&mut self) {}
     fn log_event_evaluation(&mut self, event: String) {
-        eprintln!("{}: {event}", self.label);
+        self.sink.note(&format!("{}: {event}", self.label));
     }
 }
 

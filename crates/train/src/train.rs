@@ -43,6 +43,8 @@ pub struct TrainOptions {
     pub split: Option<Split>,
     /// Prefix of progress lines.
     pub label: String,
+    /// Where progress is reported.
+    pub progress: matmap_data::progress::Progress,
 }
 
 /// The outcome of a run, also written as `summary.json` in the run folder.
@@ -172,7 +174,7 @@ pub fn train_on_devices(
         )
         .with_checkpointing_strategy(KeepLastNCheckpoints::new(config.file.checkpoints_kept))
         .with_application_logger(None)
-        .renderer(Box::new(ProgressRenderer::new(opts.label.clone())))
+        .renderer(Box::new(ProgressRenderer::new(opts.label.clone(), opts.progress.clone())))
         .num_epochs(config.file.epochs);
     if let Some(k) = resume_epoch {
         training = training.checkpoint(k);

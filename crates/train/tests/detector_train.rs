@@ -72,6 +72,7 @@ fn options(data: &Path, out: &Path, resume: bool) -> DetectorTrainOptions {
         out: out.to_path_buf(),
         resume,
         label: "test".into(),
+        progress: Default::default(),
     }
 }
 

@@ -28,7 +28,14 @@ fn tiny_config(epochs: usize) -> TrainConfig {
 }
 
 fn options(out: &Path) -> TrainOptions {
-    TrainOptions { data: None, out: out.to_path_buf(), resume: false, split: None, label: "test".into() }
+    TrainOptions {
+        data: None,
+        out: out.to_path_buf(),
+        resume: false,
+        split: None,
+        label: "test".into(),
+        progress: Default::default(),
+    }
 }
 
 #[test]

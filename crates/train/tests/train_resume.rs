@@ -26,7 +26,14 @@ fn tiny_config(epochs: usize) -> TrainConfig {
 }
 
 fn options(out: &Path, resume: bool) -> TrainOptions {
-    TrainOptions { data: None, out: out.to_path_buf(), resume, split: None, label: "test".into() }
+    TrainOptions {
+        data: None,
+        out: out.to_path_buf(),
+        resume,
+        split: None,
+        label: "test".into(),
+        progress: Default::default(),
+    }
 }
 
 /// Logits of a checkpoint on a fixed input.

@@ -4,6 +4,7 @@
 //! their size, depth encoding, normalisation or augmentation. Every one of those choices is an
 //! interpretation and is therefore a named option here, with the default documented.
 
+use crate::config_file::{self, Overrides};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -230,8 +231,14 @@ impl CropConfig {
     }
 
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| DataError::io(path, e))?;
-        Self::from_toml_str(&text, path)
+        Self::load_with(path, &Overrides::default())
+    }
+
+    /// [`CropConfig::load`] with its `extends` chain and `--set` overrides.
+    pub fn load_with(path: &Path, overrides: &Overrides) -> Result<Self> {
+        let cfg: CropConfig = config_file::load(path, overrides)?;
+        cfg.validate(path)?;
+        Ok(cfg)
     }
 
     /// The crop config a material checkpoint was trained with: the `crops` entry of the

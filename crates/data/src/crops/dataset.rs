@@ -1,7 +1,7 @@
 //! A Burn `Dataset` of preprocessed crops over a [`MaterialDataset`] and one index list of a
 //! [`Split`](crate::sample::Split) (its `train`, `validate` or `test`).
 //!
-//! Error policy (SPEC §8): [`CropDataset::new`] checks every sample up front — index in range,
+//! Error policy: [`CropDataset::new`] checks every sample up front — index in range,
 //! label one of the ten classes, each file present with a readable header of the right kind
 //! (8-bit RGB, 16-bit depth, 8-bit mask) and RGB/depth/mask of the same size — and returns the
 //! first problem as one error naming the file. What can only be seen when decoding the whole file

@@ -1,6 +1,6 @@
 //! CHUNK records: a compressed run of CONNECTION and MESSAGE_DATA records. `compression` is
 //! `none`, `bz2` (a standard bzip2 stream) or `lz4` (roslz4, which is the LZ4 *frame* format,
-//! magic `04 22 4D 18`); `size` is the uncompressed length (research/datasets.md §5).
+//! magic `04 22 4D 18`); `size` is the uncompressed length.
 //!
 //! One chunk is decompressed at a time, straight from the file reader, so a bag of any size
 //! is read with memory bounded by its largest chunk.

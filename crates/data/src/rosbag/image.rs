@@ -1,4 +1,4 @@
-//! `sensor_msgs/Image` and `sensor_msgs/CompressedImage` decoding (SPEC §4).
+//! `sensor_msgs/Image` and `sensor_msgs/CompressedImage` decoding (docs/datasets.md).
 //!
 //! Image: Header, u32 height, u32 width, string encoding, u8 is_bigendian, u32 step, uint8[]
 //! data. Rows are `step` bytes apart (padding is skipped) and multi-byte samples follow
@@ -317,7 +317,7 @@ mod tests {
 
     #[test]
     fn research_test_vector_16uc1() {
-        // 4x6 16UC1, values 500, 600, …, 2800: 93 bytes (research/datasets.md §5).
+        // 4x6 16UC1, values 500, 600, …, 2800: 93 bytes.
         let vals: Vec<u16> = (0..24).map(|i| 500 + 100 * i).collect();
         let data: Vec<u8> = vals.iter().flat_map(|v| v.to_le_bytes()).collect();
         let m = image_msg(4, 6, "16UC1", false, 12, &data);

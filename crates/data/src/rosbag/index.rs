@@ -1,6 +1,6 @@
 //! Finding the messages of a bag: through its index (CONNECTION and CHUNK_INFO records at
 //! `index_pos`, INDEX_DATA records after each chunk) or, when `index_pos` is 0, by a linear
-//! scan that decompresses each chunk once, one at a time (research/datasets.md §5).
+//! scan that decompresses each chunk once, one at a time.
 
 use std::collections::BTreeMap;
 use std::io::{Read, Seek};

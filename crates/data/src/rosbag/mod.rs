@@ -1,4 +1,4 @@
-//! ROS1 bag v2.0 reading (SPEC §4): a streaming record reader over any `Read + Seek` source,
+//! ROS1 bag v2.0 reading (docs/datasets.md): a streaming record reader over any `Read + Seek` source,
 //! chunk decompression (`none`, `bz2`, `lz4` frame), the index or a linear scan for unindexed
 //! bags, ROS1 message decoding (`sensor_msgs/Image`, `CompressedImage`, `CameraInfo`), and an
 //! [`RgbdSource`](crate::frame::RgbdSource) that pairs RGB and depth topics by header stamp.

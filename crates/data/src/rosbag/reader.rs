@@ -2,7 +2,7 @@
 //! scans it linearly when `index_pos` is 0, as an interrupted recording leaves it), and reads
 //! messages one chunk at a time, in time order.
 //!
-//! Layout (ROS `FORMATS`, wiki Bags/Format/2.0; research/datasets.md §5): the 13-byte magic
+//! Layout (ROS `FORMATS`, wiki Bags/Format/2.0; docs/datasets.md): the 13-byte magic
 //! `#ROSBAG V2.0\n`, a BAG_HEADER record padded to 4096 bytes, then per chunk a CHUNK record
 //! followed by one INDEX_DATA record per connection in it, and at `index_pos` the CONNECTION
 //! records and one CHUNK_INFO record per chunk.

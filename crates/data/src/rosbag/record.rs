@@ -1,6 +1,6 @@
 //! ROS1 bag v2.0 records: `<u32 header_len><header><u32 data_len><data>`, little-endian, where
 //! the header is a run of `<u32 field_len><name>=<value>` fields (ROS `FORMATS`, wiki
-//! Bags/Format/2.0; research/datasets.md §5). Values are binary: u32/u64 little-endian, time =
+//! Bags/Format/2.0). Values are binary: u32/u64 little-endian, time =
 //! u32 sec + u32 nsec.
 
 use std::fmt;

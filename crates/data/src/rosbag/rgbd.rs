@@ -1,6 +1,6 @@
 //! An [`RgbdSource`] over a bag: an RGB topic and a depth topic (Image or CompressedImage),
 //! paired by header stamp with TUM's association rule (greedy, max 0.02 s), and the camera from
-//! a CameraInfo topic. Defaults are the TUM RGB-D bag topics (SPEC §6).
+//! a CameraInfo topic. Defaults are the TUM RGB-D bag topics.
 //!
 //! Streaming: opening reads only the headers of the image messages (their stamps), one chunk
 //! at a time; each frame's two images are decoded when the frame is asked for.

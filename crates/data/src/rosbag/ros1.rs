@@ -1,6 +1,6 @@
 //! ROS1 message serialization: little-endian, no padding; `string` and dynamic arrays are a
 //! u32 length then the elements, fixed arrays the elements only; `time` is (u32 sec, u32 nsec);
-//! `std_msgs/Header` is (u32 seq, time stamp, string frame_id) (research/datasets.md §5).
+//! `std_msgs/Header` is (u32 seq, time stamp, string frame_id).
 
 use std::path::Path;
 
@@ -10,7 +10,7 @@ use super::reader::Connection;
 use super::record::Time;
 
 /// MD5 sums of the message definitions this module decodes (ROS1 noetic; verified against
-/// rosbags and real bags, research/datasets.md §5).
+/// rosbags and real bags).
 pub const KNOWN_MD5: [(&str, &str); 3] = [
     ("sensor_msgs/Image", "060021388200f6f0f447d0fcd9c64743"),
     ("sensor_msgs/CompressedImage", "8f7a12909da2c9d3332d540a0977563f"),

@@ -1,4 +1,4 @@
-//! Where a TUM folder's intrinsics come from (SPEC §4): an explicit camera file, the folder's
+//! Where a TUM folder's intrinsics come from (docs/datasets.md): an explicit camera file, the folder's
 //! `camera.json`, or the Freiburg camera named in the folder name.
 
 use std::fmt;
@@ -14,7 +14,7 @@ pub enum DepthFactor {
     #[default]
     Tum,
     /// ORB-SLAM2's `DepthMapFactor`: 5000 for fr1 and fr3, 5208 for fr2 (a ≈ 1.0416 correction
-    /// of the fr2 Kinect's depth; research/datasets.md §4.2).
+    /// of the fr2 Kinect's depth).
     OrbSlam2,
 }
 

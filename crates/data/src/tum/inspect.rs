@@ -1,4 +1,4 @@
-//! The `tum` arm of `matmap data inspect` (SPEC §6): list and association counts, the camera and
+//! The `tum` arm of `matmap data inspect`: list and association counts, the camera and
 //! where it came from, and image sizes and depth statistics over a bounded sample of frames.
 
 use std::collections::BTreeMap;

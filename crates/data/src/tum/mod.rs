@@ -1,4 +1,4 @@
-//! TUM RGB-D sequence folders (Sturm et al., IROS 2012; SPEC §4): `rgb.txt`, `depth.txt`,
+//! TUM RGB-D sequence folders (Sturm et al., IROS 2012; docs/datasets.md): `rgb.txt`, `depth.txt`,
 //! optional `groundtruth.txt`, `rgb/*.png` (8-bit colour) and `depth/*.png` (16-bit, 5000 = 1 m,
 //! 0 = no depth), read exactly as TUM's tools read them, plus a writer for the same layout that
 //! the synthetic world and the tests use.

@@ -1,4 +1,4 @@
-//! Writes a TUM RGB-D folder (SPEC §5, synthetic sequences): `rgb/<ts>.png`, `depth/<ts>.png`
+//! Writes a TUM RGB-D folder (docs/formats.md, synthetic sequences): `rgb/<ts>.png`, `depth/<ts>.png`
 //! (16-bit at the camera's depth scale), `rgb.txt`, `depth.txt`, `camera.json` and, if given,
 //! `groundtruth.txt`. Every file is written atomically.
 

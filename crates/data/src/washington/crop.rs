@@ -1,5 +1,5 @@
 //! Reading one Washington frame group: RGB crop, 16-bit depth crop (mm), foreground mask and the
-//! crop's position, with the three images checked to be the same size (SPEC §8: mismatched
+//! crop's position, with the three images checked to be the same size (mismatched
 //! RGB/depth sizes are an error naming the file).
 
 use std::path::Path;

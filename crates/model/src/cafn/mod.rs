@@ -20,4 +20,4 @@ mod network;
 
 pub use cascade::{Cascade, CrossModalResidual};
 pub use gate::{CaFusionGate, CaFusionGateConfig, FusionOutput, GateOutput};
-pub use network::{Cafn, CafnConfig, CafnOutput, FusionConfig, GateInput};
+pub use network::{CaFusionConfig, Cafn, CafnConfig, CafnOutput, GateInput};

@@ -26,7 +26,7 @@ pub enum GateInput {
 
 /// The fusion part of a CAFN (gates, cascade, heads); the backbones come from the model config.
 #[derive(Config, Debug, PartialEq)]
-pub struct FusionConfig {
+pub struct CaFusionConfig {
     #[config(default = "GateInput::Features")]
     pub gate_input: GateInput,
     #[config(default = "FusionOutput::Complementary")]
@@ -43,7 +43,7 @@ pub struct FusionConfig {
 pub struct CafnConfig {
     pub rgb: ResNetConfig,
     pub depth: ResNetConfig,
-    pub fusion: FusionConfig,
+    pub fusion: CaFusionConfig,
     pub classes: usize,
 }
 

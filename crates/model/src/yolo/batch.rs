@@ -118,7 +118,7 @@ impl Letterbox {
     }
 
     /// A box `[x_min, y_min, x_max, y_max]` in input pixels → source pixels, clipped to the
-    /// source image (the `detections.jsonl` coordinates of SPEC §5).
+    /// source image (the `detections.jsonl` coordinates, docs/formats.md).
     pub fn bbox_to_source(&self, b: [f32; 4]) -> [f32; 4] {
         let sx = self.inner_w as f32 / self.source_w.max(1) as f32;
         let sy = self.inner_h as f32 / self.source_h.max(1) as f32;

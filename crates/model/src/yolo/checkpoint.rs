@@ -1,4 +1,4 @@
-//! Detector checkpoint folders, the detector's twin of the material checkpoint (SPEC §5,
+//! Detector checkpoint folders, the detector's twin of the material checkpoint (docs/formats.md,
 //! [`crate::checkpoint`]): `model.bpk` (Burnpack weights) and `model.json` (architecture, the
 //! full [`YoloConfig`] with classes, input size, anchors and NMS settings, and free-form training
 //! metadata), so that the folder alone runs the OBJ step of the paper's Algorithm 1 (§III-A).
@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use super::batch::{Letterbox, image_to_chw};
 use super::config::YoloConfig;
-use super::decode::Detection;
+use super::decode::DetectedBox;
 use super::error::YoloError;
 use super::model::Yolo;
 use crate::checkpoint::{META_FILE, WEIGHTS_FILE};
@@ -162,7 +162,7 @@ pub fn detect_images(
     meta: &DetectorMeta,
     images: &[RgbImage],
     device: &Device,
-) -> Vec<Vec<Detection>> {
+) -> Vec<Vec<DetectedBox>> {
     if images.is_empty() {
         return Vec::new();
     }
@@ -179,13 +179,13 @@ pub fn detect_images(
         .into_iter()
         .zip(&boxes)
         .map(|(dets, lb)| {
-            dets.into_iter().map(|d| Detection { bbox: lb.bbox_to_source(d.bbox), ..d }).collect()
+            dets.into_iter().map(|d| DetectedBox { bbox: lb.bbox_to_source(d.bbox), ..d }).collect()
         })
         .collect()
 }
 
 /// [`detect_images`] for one image.
-pub fn detect_image(model: &Yolo, meta: &DetectorMeta, rgb: &RgbImage, device: &Device) -> Vec<Detection> {
+pub fn detect_image(model: &Yolo, meta: &DetectorMeta, rgb: &RgbImage, device: &Device) -> Vec<DetectedBox> {
     detect_images(model, meta, std::slice::from_ref(rgb), device).pop().unwrap_or_default()
 }
 

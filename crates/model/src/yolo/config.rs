@@ -3,6 +3,7 @@
 //! board, door, mat, robot and trash bin, or the synthetic world's classes). Values live in
 //! `configs/model/yolo-*.toml`; nothing here is a hidden constant.
 
+use matmap_data::config_file::{self, Overrides};
 use std::path::Path;
 
 use burn::config::Config;
@@ -54,9 +55,15 @@ pub struct YoloConfig {
 impl YoloConfig {
     /// Reads and validates a config TOML.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, YoloError> {
-        let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| YoloError::io(path, e))?;
-        Self::from_toml_str(&text, &path.display().to_string())
+        Self::load_with(path.as_ref(), &Overrides::default())
+    }
+
+    /// [`YoloConfig::load`] with its `extends` chain and `--set` overrides.
+    pub fn load_with(path: &Path, overrides: &Overrides) -> Result<Self, YoloError> {
+        let config: Self = config_file::load(path, overrides)
+            .map_err(|e| YoloError::Parse { path: e.path, message: e.message })?;
+        config.validate(&path.display().to_string())?;
+        Ok(config)
     }
 
     /// Parses and validates a config from TOML text; `origin` names it in errors.
@@ -186,9 +193,9 @@ mod tests {
     #[test]
     fn bad_configs_are_named_errors() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/model");
-        let good = std::fs::read_to_string(root.join("yolo-tiny.toml")).unwrap();
-        let bad_size = good.replace("input_size = 160", "input_size = 100");
-        assert_ne!(bad_size, good, "fixture must contain input_size = 160");
+        let good = std::fs::read_to_string(root.join("yolo-s.toml")).unwrap();
+        let bad_size = good.replace("input_size = 640", "input_size = 100");
+        assert_ne!(bad_size, good, "fixture must contain input_size = 640");
         let err = config(&bad_size).unwrap_err().to_string();
         assert!(err.contains("test.toml") && err.contains("multiple of 32"), "{err}");
         let err = config("name = 3").unwrap_err().to_string();

@@ -10,7 +10,7 @@ use super::anchors::AnchorSet;
 
 /// One detected box in input pixels.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Detection {
+pub struct DetectedBox {
     /// `[x_min, y_min, x_max, y_max]` in input pixels.
     pub bbox: [f32; 4],
     /// `objectness · class probability`.
@@ -27,7 +27,7 @@ pub fn decode(
     anchors: &AnchorSet,
     conf_threshold: f32,
     multi_label: bool,
-) -> Vec<Vec<Detection>> {
+) -> Vec<Vec<DetectedBox>> {
     let batch = outputs.first().map(|o| o.dims()[0]).unwrap_or(0);
     let mut per_image = vec![Vec::new(); batch];
     for (level, out) in outputs.iter().enumerate() {
@@ -46,7 +46,7 @@ fn decode_level(
     level: usize,
     conf_threshold: f32,
     multi_label: bool,
-    per_image: &mut [Vec<Detection>],
+    per_image: &mut [Vec<DetectedBox>],
 ) {
     let [n, na, ny, nx, no] = dims;
     let stride = anchors.stride(level);
@@ -68,7 +68,7 @@ fn decode_level(
         let scores = v[5..].iter().map(|c| c * obj).enumerate();
         if multi_label {
             per_image[image].extend(
-                scores.filter(|&(_, s)| s > conf_threshold).map(|(class, score)| Detection {
+                scores.filter(|&(_, s)| s > conf_threshold).map(|(class, score)| DetectedBox {
                     bbox,
                     score,
                     class,
@@ -77,7 +77,7 @@ fn decode_level(
         } else if let Some((class, score)) = scores.reduce(|best, x| if x.1 > best.1 { x } else { best })
             && score > conf_threshold
         {
-            per_image[image].push(Detection { bbox, score, class });
+            per_image[image].push(DetectedBox { bbox, score, class });
         }
     }
 }

@@ -1,5 +1,5 @@
 //! Typed errors of the detector crate part: every one names the file (or the config) and what is
-//! wrong with it, so the CLI can print one clear line (SPEC §8).
+//! wrong with it, so the CLI can print one clear line.
 
 use std::path::PathBuf;
 

@@ -4,14 +4,19 @@
 use burn::tensor::Tensor;
 
 use super::anchors::AnchorSet;
-use super::decode::{Detection, decode};
+use super::decode::{DetectedBox, decode};
 use super::model::Yolo;
 use super::nms::{NmsConfig, nms};
 
 impl Yolo {
     /// Detections per image for `[N, 3, S, S]` letterboxed images in [0, 1], in input pixels,
     /// highest score first.
-    pub fn detect(&self, images: Tensor<4>, anchors: &AnchorSet, config: &NmsConfig) -> Vec<Vec<Detection>> {
+    pub fn detect(
+        &self,
+        images: Tensor<4>,
+        anchors: &AnchorSet,
+        config: &NmsConfig,
+    ) -> Vec<Vec<DetectedBox>> {
         let outputs = self.forward(images);
         decode(&outputs, anchors, config.conf_threshold, config.multi_label)
             .into_iter()

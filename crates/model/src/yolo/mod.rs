@@ -41,7 +41,7 @@ pub use batch::{DetectionBatch, DetectionBatcher, DetectionItem, LabelBox, Lette
 pub use checkpoint::{DetectorMeta, detect_image, detect_images, is_detector_checkpoint};
 pub use config::{STRIDES, YoloConfig};
 pub use dataset::YoloDataset;
-pub use decode::{Detection, decode};
+pub use decode::{DetectedBox, decode};
 pub use error::YoloError;
 pub use loss::{YoloLoss, YoloLossConfig, YoloLossOutput};
 pub use model::Yolo;

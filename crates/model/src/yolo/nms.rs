@@ -4,7 +4,7 @@
 
 use burn::config::Config;
 
-use super::decode::Detection;
+use super::decode::DetectedBox;
 
 /// Inference thresholds (YOLOv5 `detect.py` defaults: conf 0.25, IoU 0.45, 1000 detections;
 /// `val.py` uses 300 and multi-label).
@@ -55,11 +55,11 @@ pub fn box_iou(a: [f32; 4], b: [f32; 4]) -> f32 {
 
 /// Class-aware greedy NMS on one image's candidates; returns at most `max_detections` boxes,
 /// highest score first.
-pub fn nms(mut candidates: Vec<Detection>, config: &NmsConfig) -> Vec<Detection> {
+pub fn nms(mut candidates: Vec<DetectedBox>, config: &NmsConfig) -> Vec<DetectedBox> {
     candidates.retain(|d| d.score.is_finite() && d.bbox.iter().all(|v| v.is_finite()));
     candidates.sort_by(|a, b| b.score.total_cmp(&a.score));
     candidates.truncate(config.max_candidates);
-    let mut kept: Vec<Detection> = Vec::new();
+    let mut kept: Vec<DetectedBox> = Vec::new();
     for d in candidates {
         if kept.len() == config.max_detections {
             break;
@@ -77,8 +77,8 @@ pub fn nms(mut candidates: Vec<Detection>, config: &NmsConfig) -> Vec<Detection>
 mod tests {
     use super::*;
 
-    fn det(bbox: [f32; 4], score: f32, class: usize) -> Detection {
-        Detection { bbox, score, class }
+    fn det(bbox: [f32; 4], score: f32, class: usize) -> DetectedBox {
+        DetectedBox { bbox, score, class }
     }
 
     #[test]
@@ -109,7 +109,7 @@ mod tests {
 
     #[test]
     fn max_detections_caps_the_output() {
-        let boxes: Vec<Detection> =
+        let boxes: Vec<DetectedBox> =
             (0..10).map(|i| det([i as f32 * 20.0, 0.0, i as f32 * 20.0 + 10.0, 10.0], 0.5, 0)).collect();
         assert_eq!(nms(boxes, &NmsConfig::new().with_max_detections(4)).len(), 4);
     }
@@ -122,7 +122,7 @@ mod tests {
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/yolo/testdata/nms_torchvision.json");
         let data: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
         let f = |v: &serde_json::Value| v.as_f64().unwrap() as f32;
-        let candidates: Vec<Detection> = data["boxes"]
+        let candidates: Vec<DetectedBox> = data["boxes"]
             .as_array()
             .unwrap()
             .iter()
@@ -135,7 +135,7 @@ mod tests {
             .collect();
         let config = NmsConfig::new().with_iou_threshold(f(&data["iou_threshold"])).with_max_detections(1000);
         let kept = nms(candidates.clone(), &config);
-        let want: Vec<Detection> = data["keep"]
+        let want: Vec<DetectedBox> = data["keep"]
             .as_array()
             .unwrap()
             .iter()

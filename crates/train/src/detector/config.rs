@@ -3,6 +3,7 @@
 //! schedule (linear warm-up, then cosine or linear decay), the augmentation and the validation
 //! settings. Paths inside a config are relative to the config file, like the material configs.
 
+use matmap_data::config_file::{self, Overrides};
 use std::path::{Path, PathBuf};
 
 use matmap_model::yolo::YoloConfig;
@@ -183,8 +184,7 @@ pub const DETECTION_TASK: &str = "detection";
 
 /// The `task` of a training config file: `Some("detection")`, `Some("material")` or `None`.
 pub fn task_of(path: &Path) -> Result<Option<String>> {
-    let text = std::fs::read_to_string(path).map_err(|e| TrainError::io(path, e))?;
-    let value: toml::Table = toml::from_str(&text).map_err(|e| TrainError::invalid(path, e.to_string()))?;
+    let (value, _) = config_file::read_layered(path).map_err(|e| TrainError::invalid(e.path, e.message))?;
     match value.get("task") {
         None => Ok(None),
         Some(toml::Value::String(s)) => Ok(Some(s.clone())),
@@ -195,12 +195,17 @@ pub fn task_of(path: &Path) -> Result<Option<String>> {
 impl DetectorTrainConfig {
     /// Reads the config and the model config it names.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| TrainError::io(path, e))?;
-        let file: DetectorTrainConfigFile =
-            toml::from_str(&text).map_err(|e| TrainError::invalid(path, e.to_string()))?;
+        Self::load_with(path, &Overrides::default())
+    }
+
+    /// [`DetectorTrainConfig::load`] with `extends` chains and `--set` overrides; keys under
+    /// `model.` go to the model config the file names.
+    pub fn load_with(path: &Path, overrides: &Overrides) -> Result<Self> {
+        let file: DetectorTrainConfigFile = config_file::load(path, &overrides.without_sections(&["model"]))
+            .map_err(|e| TrainError::invalid(e.path, e.message))?;
         let model_path = path.parent().unwrap_or(Path::new(".")).join(&file.model);
-        let mut model =
-            YoloConfig::load(&model_path).map_err(|e| TrainError::invalid(&model_path, e.to_string()))?;
+        let mut model = YoloConfig::load_with(&model_path, &overrides.section("model"))
+            .map_err(|e| TrainError::invalid(&model_path, e.to_string()))?;
         if let Some(size) = file.input_size {
             model.input_size = size;
         }

@@ -1,4 +1,4 @@
-//! Training the YOLO detector (issue 5, paper §III-A's OBJ stage) on a YOLO text-layout dataset,
+//! Training the YOLO detector (paper §III-A's OBJ stage) on a YOLO text-layout dataset,
 //! e.g. the one `matmap synth --parts yolo` writes.
 //!
 //! Why a hand-written loop and not burn-train's `SupervisedTraining` + `Learner` (which the

@@ -42,6 +42,8 @@ pub struct DetectorTrainOptions {
     pub resume: bool,
     /// Prefix of progress lines.
     pub label: String,
+    /// Where progress is reported.
+    pub progress: matmap_data::progress::Progress,
 }
 
 /// One epoch's figures (kept in the epoch state, `model.json` and `report.md`).
@@ -242,7 +244,7 @@ pub fn train_detector(
     let per_epoch = train.len().div_ceil(f.batch_size);
     let total = per_epoch * f.epochs;
     let mut tb = TensorBoardLogger::new(opts.out.join(TENSORBOARD_DIR))?;
-    let mut progress = ProgressRenderer::new(opts.label.clone());
+    let mut progress = ProgressRenderer::new(opts.label.clone(), opts.progress.clone());
     progress.start(f.epochs, resume_epoch + 1, Some(train.len()), None);
     let t_run = Instant::now();
     let mut step_seconds = 0.0;
@@ -307,7 +309,7 @@ pub fn train_detector(
             map50_95: metrics.as_ref().map(|m| m.map50_95),
         };
         log_epoch(&mut tb, &record, metrics.as_ref());
-        eprintln!(
+        opts.progress.note(&format!(
             "{} epoch {}/{}: loss {:.4} (box {:.4}, obj {:.4}, cls {:.4}), lr {:.2e}, {:.2} images/s{}",
             opts.label,
             epoch + 1,
@@ -322,7 +324,7 @@ pub fn train_detector(
                 .as_ref()
                 .map(|m| format!(", val mAP@0.5 {:.4}, mAP@0.5:0.95 {:.4}", m.map50, m.map50_95))
                 .unwrap_or_default()
-        );
+        ));
         history.push(record);
         if metrics.is_some() {
             last_metrics = metrics;

@@ -1,4 +1,4 @@
-//! TensorBoard logging behind burn-train's `MetricLogger` trait (SPEC §5: event files under
+//! TensorBoard logging behind burn-train's `MetricLogger` trait (event files under
 //! `runs/<name>/`). The event writer is `tensorboard-rs` 0.5.9, unmaintained since 2022 and on
 //! protobuf 2; everything it touches is in this module, so it can be replaced by another writer
 //! without changing the training code.

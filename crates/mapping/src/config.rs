@@ -1,0 +1,205 @@
+//! Configuration of the semantic mapper (`configs/mapping/*.toml`); the defaults are the
+//! shipped `configs/mapping/default.toml`, embedded so the binary works from any folder.
+
+use matmap_data::config_file::{self, Overrides};
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{MappingError, Result};
+
+const DEFAULT_TOML: &str = include_str!("../../../configs/mapping/default.toml");
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MappingConfig {
+    pub cloud: CloudConfig,
+    pub lift: LiftConfig,
+    pub voxm: VoxmConfig,
+    pub mscc: MsccConfig,
+    pub fusion: LabelFusionConfig,
+    pub propagation: PropagationConfig,
+    pub keyframes: KeyframeConfig,
+}
+
+/// How labels reach the map points: the paper's VOXM + MSCC, or the ablation without clustering.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PropagationMode {
+    /// VOXM + MSCC + propagation to clusters (paper §III-D).
+    Mscc,
+    /// Plain per-box propagation: a point inside a 3D box takes its label (the smallest box wins).
+    PerBox,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PropagationConfig {
+    pub mode: PropagationMode,
+    /// A pose correction moves a keyframe's points only when it moves the camera at least this
+    /// far (metres) or turns it at least `pose_rotation_deg`; smaller corrections leave them.
+    pub pose_translation: f64,
+    pub pose_rotation_deg: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KeyframeConfig {
+    pub min_translation: f64,
+    pub min_rotation_deg: f64,
+    pub max_frames: usize,
+    pub detection_time_tolerance: f64,
+    /// With SLAM poses, also take a mapping keyframe when the motion rule above says so, not only
+    /// when SLAM makes a keyframe (SLAM keeps few keyframes on a slow path; the map then misses
+    /// views). Such frames follow SLAM's corrections through their reference keyframe.
+    pub motion_with_slam: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CloudConfig {
+    pub pixel_stride: u32,
+    pub min_depth: f32,
+    pub max_depth: f32,
+    pub point_voxel: f32,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LiftConfig {
+    pub depth_bin: f32,
+    pub mode_keep: f32,
+    pub percentile_low: f32,
+    pub percentile_high: f32,
+    pub stride: u32,
+    pub max_points: usize,
+    pub shrink: f32,
+    pub min_points: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VoxmConfig {
+    pub voxel: f32,
+    pub max_box_distance: f32,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MsccConfig {
+    pub scales: Vec<f32>,
+    pub connectivity: u8,
+    pub colour_threshold: f32,
+    pub normal_threshold_deg: f32,
+    pub absorb_max_voxels: usize,
+    pub min_label_fraction: f32,
+    /// Which similarities two voxels of the same object need to join (step 2 of MSCC).
+    pub object_similarity: ObjectSimilarity,
+}
+
+/// `either` joins same-object voxels that agree in colour *or* normal (textured and curved objects
+/// stay whole); `both` asks what unlabelled voxels need (flat objects on walls and floors — doors,
+/// posters, cushions — stay apart from the surface behind them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ObjectSimilarity {
+    Either,
+    Both,
+}
+
+/// How repeated observations of an object are fused (paper: voting; Kimera-style Bayesian as ablation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FusionMode {
+    Voting,
+    Bayesian,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LabelFusionConfig {
+    pub mode: FusionMode,
+    pub merge_iou: f32,
+    pub merge_distance: f32,
+    pub other_threshold: f32,
+    pub min_observations: usize,
+}
+
+impl Default for MappingConfig {
+    fn default() -> Self {
+        MappingConfig::from_toml_str(DEFAULT_TOML).expect("the shipped configs/mapping/default.toml is valid")
+    }
+}
+
+impl MappingConfig {
+    pub fn from_toml_str(text: &str) -> Result<Self> {
+        let c: MappingConfig = toml::from_str(text).map_err(|e| MappingError::Config(e.to_string()))?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    pub fn load(path: &Path) -> Result<Self> {
+        Self::load_with(path, &Overrides::default())
+    }
+
+    /// The shipped defaults with `--set` overrides.
+    pub fn default_with(overrides: &Overrides) -> Result<Self> {
+        let origin = Path::new("configs/mapping/default.toml");
+        let c: MappingConfig = config_file::from_text(DEFAULT_TOML, origin, overrides)
+            .map_err(|e| MappingError::invalid(e.path, e.message))?;
+        c.validate().map_err(|e| MappingError::invalid(origin, e.to_string()))?;
+        Ok(c)
+    }
+
+    /// [`MappingConfig::load`] with its `extends` chain and `--set` overrides.
+    pub fn load_with(path: &Path, overrides: &Overrides) -> Result<Self> {
+        let c: MappingConfig =
+            config_file::load(path, overrides).map_err(|e| MappingError::invalid(e.path, e.message))?;
+        c.validate().map_err(|e| MappingError::invalid(path, e.to_string()))?;
+        Ok(c)
+    }
+
+    fn validate(&self) -> Result<()> {
+        let bad = |m: &str| Err(MappingError::Config(m.to_string()));
+        if self.cloud.pixel_stride == 0 || self.lift.stride == 0 {
+            return bad("pixel strides must be at least 1");
+        }
+        if !(self.cloud.point_voxel > 0.0 && self.voxm.voxel > 0.0) {
+            return bad("voxel sizes must be positive");
+        }
+        if self.mscc.scales.is_empty() || self.mscc.scales.windows(2).any(|w| w[0] <= w[1]) {
+            return bad("mscc.scales must be non-empty and strictly decreasing (coarse to fine)");
+        }
+        if self.mscc.scales.iter().any(|&s| s < self.voxm.voxel) {
+            return bad("every mscc scale must be at least voxm.voxel");
+        }
+        if ![6, 18, 26].contains(&self.mscc.connectivity) {
+            return bad("mscc.connectivity must be 6, 18 or 26");
+        }
+        if !(self.propagation.pose_translation >= 0.0 && self.propagation.pose_rotation_deg >= 0.0) {
+            return bad("propagation pose thresholds must be non-negative");
+        }
+        if !(0.0..=1.0).contains(&self.lift.percentile_low)
+            || self.lift.percentile_low >= self.lift.percentile_high
+        {
+            return bad("lift percentiles must satisfy 0 <= low < high <= 1");
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shipped_default_parses_and_validation_rejects_bad_scales() {
+        let c = MappingConfig::default();
+        assert_eq!(c.fusion.mode, FusionMode::Voting);
+        let text = DEFAULT_TOML.replace("scales = [0.4, 0.1]", "scales = [0.1, 0.2]");
+        let e = MappingConfig::from_toml_str(&text).unwrap_err().to_string();
+        assert!(e.contains("decreasing"), "{e}");
+        let text = DEFAULT_TOML.replace("connectivity = 26", "connectivity = 8");
+        assert!(MappingConfig::from_toml_str(&text).is_err());
+    }
+}

@@ -1,0 +1,411 @@
+//! The semantic map SM (paper Algorithm 1): keyframes' coloured points, the objects seen in them,
+//! and the per-point material/object labels that VOXM + MSCC + propagation give.
+//!
+//! Points are stored per keyframe in the camera frame, so when SLAM corrects poses (bundle
+//! adjustment, loop closure) [`SemanticMap::update_poses`] moves the points of every keyframe whose
+//! pose changed by more than `[propagation] pose_translation` / `pose_rotation_deg` and the labels
+//! follow.
+//!
+//! Labelling is incremental: [`SemanticMap::update`] (once per keyframe) hands VOXM only the
+//! dense-map cells that changed since the last update and the boxes that appeared or moved, and
+//! MSCC only the blocks VOXM changed (see `voxm` and `mscc`); the result equals a recompute from
+//! scratch ([`SemanticMap::reset_labels`] + `update`). [`SemanticMap::cloud`] expands the per-voxel
+//! labels to the labelled point cloud when the map is written.
+
+use std::collections::{BTreeMap, HashMap};
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use matmap_data::detections::Detection;
+use matmap_data::{Camera, Material, RgbdFrame};
+use nalgebra::Isometry3;
+use serde::Serialize;
+
+use super::aabb::Aabb;
+pub use super::cloud::MappedKeyframe;
+use super::cloud::{KeyframeCloud, sample_frame};
+use super::config::{MappingConfig, PropagationMode};
+use super::fusion::{BoxCache, FusedMaterial, ObjectTrack, Observation, associate};
+use super::lift::{LiftedDetection, lift_detection};
+use super::mscc::Mscc;
+use super::voxel::{VoxelKey, centre_of, key_of};
+use super::voxm::VoxelMap;
+
+/// One object of the finished map (`objects.json`, docs/formats.md).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct MapObject {
+    pub id: i32,
+    pub class: String,
+    pub material: Material,
+    pub material_confidence: f32,
+    pub centroid: [f32; 3],
+    pub aabb_min: [f32; 3],
+    pub aabb_max: [f32; 3],
+    /// Extent of the labelled points in metres (x, y, z).
+    pub size: [f32; 3],
+    pub points: usize,
+    pub observations: usize,
+    /// Fused distribution over the 11 labels (ten materials + other).
+    pub material_distribution: Vec<f32>,
+}
+
+/// The labelled point cloud: every point with a material, an instance and a class.
+#[derive(Debug, Clone, Default)]
+pub struct LabelledCloud {
+    pub points: Vec<[f32; 3]>,
+    pub colours: Vec<[u8; 3]>,
+    /// Material index per point (255 = unlabelled).
+    pub material: Vec<u8>,
+    /// Object id per point (0 = none).
+    pub instance: Vec<i32>,
+    /// Index into `classes` per point (0 = none).
+    pub class: Vec<u16>,
+    pub classes: Vec<String>,
+    pub objects: Vec<MapObject>,
+}
+
+/// Milliseconds spent per stage (see `matmap_data::profile`) since the previous update: `cloud` adding
+/// keyframe points to the dense map, `voxm` lifting boxes + VOXM, `propagation` associating boxes
+/// with objects + MSCC + propagation.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimes {
+    pub cloud_ms: f64,
+    pub voxm_ms: f64,
+    pub propagation_ms: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct SemanticMap {
+    pub config: MappingConfig,
+    pub camera: Camera,
+    /// The keyframes' dense cloud that the labels are computed on.
+    pub cloud: KeyframeCloud,
+    pub tracks: Vec<ObjectTrack>,
+    classes: Vec<String>,
+    voxels: VoxelMap,
+    mscc: Mscc,
+    /// `per-box` propagation: the object of each dense-map cell inside a box.
+    per_box: HashMap<VoxelKey, usize>,
+    /// Dense-map cells changed since the last [`SemanticMap::update`] (with repeats: one per
+    /// point added or removed; sorted and deduplicated by the update).
+    changed_cells: Vec<VoxelKey>,
+    /// Each track's sorted inlier points (see [`ObjectTrack::recompute_box`]).
+    box_caches: Vec<BoxCache>,
+    /// Time spent by `add_keyframe` since the last update, reported with it.
+    pending: StageTimes,
+    /// Each track's box as the last update used it (`None`: not live then).
+    used_boxes: Vec<Option<Aabb>>,
+}
+
+impl SemanticMap {
+    pub fn new(config: MappingConfig, camera: Camera) -> Self {
+        SemanticMap {
+            cloud: KeyframeCloud::new(config.cloud.point_voxel),
+            voxels: VoxelMap::new(config.voxm.voxel),
+            mscc: Mscc::new(&config.mscc),
+            config,
+            camera,
+            tracks: Vec::new(),
+            classes: vec!["none".into()],
+            per_box: HashMap::new(),
+            changed_cells: Vec::new(),
+            pending: StageTimes::default(),
+            box_caches: Vec::new(),
+            used_boxes: Vec::new(),
+        }
+    }
+
+    /// Rebuilds a map from saved keyframes and objects (`--resume`); the next
+    /// [`SemanticMap::update`] labels it from scratch.
+    pub fn restore(
+        config: MappingConfig,
+        camera: Camera,
+        keyframes: Vec<MappedKeyframe>,
+        tracks: Vec<ObjectTrack>,
+        classes: Vec<String>,
+    ) -> Self {
+        let mut map = SemanticMap::new(config, camera);
+        map.cloud = KeyframeCloud::restore(map.config.cloud.point_voxel, keyframes);
+        map.tracks = tracks;
+        if !classes.is_empty() {
+            map.classes = classes;
+        }
+        let poses = map.cloud.poses();
+        for t in &mut map.tracks {
+            t.recompute_box(&poses, &map.config.lift, &mut BoxCache::default());
+        }
+        map.reset_labels();
+        map
+    }
+
+    /// Forgets every incremental result: the next [`SemanticMap::update`] recomputes VOXM, MSCC
+    /// and propagation over the whole map.
+    pub fn reset_labels(&mut self) {
+        self.voxels = VoxelMap::new(self.config.voxm.voxel);
+        self.mscc = Mscc::new(&self.config.mscc);
+        self.per_box.clear();
+        self.used_boxes.clear();
+        self.changed_cells = self.cloud.grid.cells.keys().copied().collect();
+    }
+
+    /// Object class names; index 0 is `none`.
+    pub fn classes(&self) -> &[String] {
+        &self.classes
+    }
+
+    /// Adds a keyframe with its pose (camera → map) and its frame's detections (Algorithm 1's
+    /// loop body up to "Generate a sparse 3D point cloud"). Its time is reported by the next
+    /// [`SemanticMap::update`]: the points as `cloud`, the lifting of the boxes as `voxm`, their
+    /// association with the map's objects as `propagation`.
+    pub fn add_keyframe(&mut self, frame: &RgbdFrame, pose: Isometry3<f64>, detections: &[Detection]) {
+        let t0 = Instant::now();
+        let (points_cam, colours) = sample_frame(frame, &self.camera, &self.config.cloud);
+        let keyframe =
+            MappedKeyframe { timestamp: frame.timestamp, world_from_camera: pose, points_cam, colours };
+        let kf = self.cloud.add(keyframe, &mut self.changed_cells);
+        self.pending.cloud_ms += ms(t0.elapsed());
+        let poses = self.cloud.poses();
+        // Lifting reads only the frame: all boxes at once (rayon); association is sequential.
+        let t1 = Instant::now();
+        let lifted: Vec<Option<(LiftedDetection, Aabb)>> = detections
+            .par_iter()
+            .map(|d| {
+                let lifted = lift_detection(frame, &self.camera, d.bbox, &self.config.lift)?;
+                let world_box = lifted.world_box(&pose, &self.config.lift)?;
+                Some((lifted, world_box))
+            })
+            .collect();
+        self.pending.voxm_ms += ms(t1.elapsed());
+        let t2 = Instant::now();
+        for (d, lifted) in detections.iter().zip(lifted) {
+            let Some((lifted, b)) = lifted else { continue };
+            if !self.classes.contains(&d.class) {
+                self.classes.push(d.class.clone());
+            }
+            let obs = Observation {
+                keyframe: kf,
+                lifted,
+                score: d.score,
+                material: d.material,
+                probs: d.material_probs.clone(),
+            };
+            match associate(&self.tracks, &d.class, &b, &self.config.fusion) {
+                Some(i) => {
+                    self.tracks[i].observations.push(obs);
+                    self.box_caches.resize_with(self.tracks.len(), BoxCache::default);
+                    self.tracks[i].recompute_box(&poses, &self.config.lift, &mut self.box_caches[i]);
+                }
+                None => {
+                    let id = self.tracks.len() as i32 + 1;
+                    self.tracks.push(ObjectTrack {
+                        id,
+                        class: d.class.clone(),
+                        observations: vec![obs],
+                        world_box: b,
+                    });
+                }
+            }
+        }
+        self.pending.propagation_ms += ms(t2.elapsed());
+    }
+
+    /// Replaces keyframe poses after SLAM optimised them: the points of every keyframe whose pose
+    /// moved by at least the `[propagation]` thresholds leave their old cells for new ones, and
+    /// the boxes of the objects seen from those keyframes are recomputed.
+    pub fn update_poses(&mut self, poses: &[Isometry3<f64>]) {
+        // Re-placing points is work on the cloud: reported as `cloud` by the next update.
+        let t0 = Instant::now();
+        self.replace_points(poses);
+        self.pending.cloud_ms += ms(t0.elapsed());
+    }
+
+    fn replace_points(&mut self, poses: &[Isometry3<f64>]) {
+        let cfg = &self.config.propagation;
+        let moved = self.cloud.move_keyframes(
+            poses,
+            cfg.pose_translation,
+            cfg.pose_rotation_deg,
+            &mut self.changed_cells,
+        );
+        if moved.is_empty() {
+            return;
+        }
+        let all = self.cloud.poses();
+        self.box_caches.resize_with(self.tracks.len(), BoxCache::default);
+        for (t, cache) in self.tracks.iter_mut().zip(&mut self.box_caches) {
+            if t.observations.iter().any(|o| moved.contains(&o.keyframe)) {
+                t.recompute_box(&all, &self.config.lift, cache);
+            }
+        }
+    }
+
+    pub fn num_points(&self) -> usize {
+        self.cloud.len()
+    }
+
+    /// The keyframes taken so far, with their points and current poses.
+    pub fn keyframes(&self) -> &[MappedKeyframe] {
+        &self.cloud.keyframes
+    }
+
+    /// Whether points or boxes changed since the last [`SemanticMap::update`].
+    pub fn has_pending_changes(&self) -> bool {
+        !self.changed_cells.is_empty() || self.used_boxes.len() != self.tracks.len()
+    }
+
+    fn is_live(&self, t: &ObjectTrack) -> bool {
+        t.observations.len() >= self.config.fusion.min_observations
+    }
+
+    /// VOXM, MSCC and label propagation for what changed since the last call (paper §III-D, once
+    /// per keyframe); returns the time of the paper's two stages.
+    pub fn update(&mut self) -> StageTimes {
+        let t0 = Instant::now();
+        let boxes: Vec<(usize, Aabb)> = (0..self.tracks.len())
+            .filter(|&i| self.is_live(&self.tracks[i]))
+            .map(|i| (i, self.tracks[i].world_box))
+            .collect();
+        self.used_boxes.resize(self.tracks.len(), None);
+        let mut regions = Vec::new();
+        let mut now: Vec<Option<Aabb>> = vec![None; self.tracks.len()];
+        for (i, b) in &boxes {
+            now[*i] = Some(*b);
+        }
+        for (used, now) in self.used_boxes.iter_mut().zip(now) {
+            if *used != now {
+                regions.extend(*used);
+                regions.extend(now);
+                *used = now;
+            }
+        }
+        let pending = std::mem::take(&mut self.pending);
+        let mut cells: Vec<VoxelKey> = std::mem::take(&mut self.changed_cells);
+        cells.sort_unstable();
+        cells.dedup();
+        match self.config.propagation.mode {
+            PropagationMode::Mscc => {
+                let change =
+                    self.voxels.update(&self.cloud.grid, &cells, &boxes, &regions, &self.config.voxm);
+                let t1 = Instant::now();
+                self.mscc.update(&self.voxels, &change, &self.config.mscc);
+                let t2 = Instant::now();
+                StageTimes {
+                    cloud_ms: pending.cloud_ms,
+                    voxm_ms: pending.voxm_ms + ms(t1 - t0),
+                    propagation_ms: pending.propagation_ms + ms(t2 - t1),
+                }
+            }
+            PropagationMode::PerBox => {
+                // No voxels and no clusters: every point inside a box takes the smallest such box.
+                self.per_box = self
+                    .cloud
+                    .grid
+                    .cells
+                    .iter()
+                    .filter_map(|(k, c)| {
+                        let p = c.mean();
+                        boxes
+                            .iter()
+                            .filter(|(_, b)| b.contains(p))
+                            .min_by(|a, b| a.1.volume().total_cmp(&b.1.volume()).then(a.0.cmp(&b.0)))
+                            .map(|(i, _)| (*k, *i))
+                    })
+                    .collect();
+                StageTimes {
+                    cloud_ms: pending.cloud_ms,
+                    voxm_ms: pending.voxm_ms,
+                    propagation_ms: pending.propagation_ms + ms(t0.elapsed()),
+                }
+            }
+        }
+    }
+
+    /// The object (track index) the last update gave to the dense-map cell `cell`.
+    fn object_of_cell(&self, cell: &VoxelKey) -> Option<usize> {
+        match self.config.propagation.mode {
+            PropagationMode::Mscc => {
+                let key = key_of(centre_of(*cell, self.cloud.grid.size), self.voxels.size);
+                let vi = *self.voxels.index.get(&key)?;
+                self.mscc.voxel_object.get(vi).copied().flatten()
+            }
+            PropagationMode::PerBox => self.per_box.get(cell).copied(),
+        }
+    }
+
+    /// Per-voxel object labels of the last update, keyed by voxel (for comparing two maps).
+    pub fn voxel_objects(&self) -> BTreeMap<VoxelKey, usize> {
+        self.voxels
+            .voxels
+            .iter()
+            .zip(&self.mscc.voxel_object)
+            .filter_map(|(v, o)| o.map(|o| (v.key, o)))
+            .collect()
+    }
+
+    /// The labelled point cloud and its objects, from the last [`SemanticMap::update`].
+    pub fn cloud(&self) -> LabelledCloud {
+        let keys = self.cloud.grid.sorted_keys();
+        let n = keys.len();
+        let fused: Vec<Option<FusedMaterial>> =
+            self.tracks.iter().map(|t| self.is_live(t).then(|| t.fuse(&self.config.fusion))).collect();
+        let class_of: Vec<u16> = self
+            .tracks
+            .iter()
+            .map(|t| self.classes.iter().position(|x| *x == t.class).unwrap_or(0) as u16)
+            .collect();
+        let mut cloud = LabelledCloud {
+            points: Vec::with_capacity(n),
+            colours: Vec::with_capacity(n),
+            material: vec![Material::Unlabeled.index(); n],
+            instance: vec![0; n],
+            class: vec![0; n],
+            classes: self.classes.clone(),
+            objects: Vec::new(),
+        };
+        let mut members: Vec<Vec<usize>> = vec![Vec::new(); self.tracks.len()];
+        for (i, k) in keys.iter().enumerate() {
+            let cell = &self.cloud.grid.cells[k];
+            cloud.points.push(cell.mean());
+            cloud.colours.push(cell.colour());
+            if let Some(o) = self.object_of_cell(k)
+                && let Some(f) = &fused[o]
+            {
+                cloud.material[i] = f.material.index();
+                cloud.instance[i] = self.tracks[o].id;
+                cloud.class[i] = class_of[o];
+                members[o].push(i);
+            }
+        }
+        for (o, t) in self.tracks.iter().enumerate() {
+            let Some(f) = &fused[o] else { continue };
+            let pts: Vec<[f32; 3]> = members[o].iter().map(|&i| cloud.points[i]).collect();
+            let Some(b) = Aabb::from_percentiles(&pts, 0.0, 1.0) else { continue };
+            let centroid = std::array::from_fn(|k| pts.iter().map(|p| p[k]).sum::<f32>() / pts.len() as f32);
+            cloud.objects.push(MapObject {
+                id: t.id,
+                class: t.class.clone(),
+                material: f.material,
+                material_confidence: f.confidence,
+                centroid,
+                aabb_min: b.min,
+                aabb_max: b.max,
+                size: b.size(),
+                points: pts.len(),
+                observations: t.observations.len(),
+                material_distribution: f.distribution.to_vec(),
+            });
+        }
+        cloud
+    }
+
+    /// [`SemanticMap::update`] then [`SemanticMap::cloud`].
+    pub fn label(&mut self) -> (LabelledCloud, StageTimes) {
+        let times = self.update();
+        (self.cloud(), times)
+    }
+}
+
+fn ms(d: std::time::Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}

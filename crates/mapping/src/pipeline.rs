@@ -1,0 +1,292 @@
+//! Algorithm 1 of the paper as an online loop: frames in, poses and detections per frame,
+//! keyframes into the [`SemanticMap`], VOXM + MSCC + propagation after every keyframe, and the map
+//! folder (docs/formats.md) out.
+//!
+//! Poses and detections come through two small traits so that ground truth, SLAM, a
+//! `detections.jsonl` file or the detector + classifier checkpoints can drive the same loop.
+
+use std::path::{Path, PathBuf};
+
+use matmap_data::associate::nearest;
+use matmap_data::detections::DetectionSource;
+use matmap_data::trajectory::{StampedPose, write_trajectory};
+use matmap_data::{RgbdFrame, RgbdSource};
+use nalgebra::Isometry3;
+
+use super::config::{KeyframeConfig, MappingConfig};
+use super::map::{LabelledCloud, SemanticMap};
+use super::ply::write_ply;
+use super::state::{MapState, StateView};
+use crate::error::{MappingError, Result};
+use matmap_data::profile::{KeyframeTimes, Profile};
+
+/// The camera pose of one frame, and whether the pose source made it a keyframe.
+#[derive(Debug, Clone)]
+pub struct PoseEstimate {
+    pub world_from_camera: Isometry3<f64>,
+    /// `Some` when the source decides keyframes (SLAM); `None` lets the keyframe policy decide.
+    pub keyframe: Option<bool>,
+    /// Corrected poses of all keyframes so far, after a bundle adjustment or loop closure.
+    pub corrected_keyframes: Option<Vec<Isometry3<f64>>>,
+    /// Milliseconds the source spent on this frame (VSLAM in the profile).
+    pub ms: f64,
+}
+
+pub trait PoseSource {
+    /// `None` when no pose is known for this frame (tracking lost, no ground truth near it).
+    fn pose(&mut self, frame: &RgbdFrame) -> Result<Option<PoseEstimate>>;
+    /// The map took the frame of the last [`PoseSource::pose`] as a keyframe: a source that
+    /// corrects poses reports that frame's pose in later `corrected_keyframes`.
+    fn keyframe_taken(&mut self) {}
+}
+
+/// Ground-truth poses, looked up at the nearest stamp within `max_difference` seconds.
+pub struct GroundTruthPoses {
+    poses: Vec<StampedPose>,
+    max_difference: f64,
+}
+
+impl GroundTruthPoses {
+    pub fn new(mut poses: Vec<StampedPose>, max_difference: f64) -> Self {
+        poses.sort_by(|a, b| a.timestamp.total_cmp(&b.timestamp));
+        GroundTruthPoses { poses, max_difference }
+    }
+}
+
+impl PoseSource for GroundTruthPoses {
+    fn pose(&mut self, frame: &RgbdFrame) -> Result<Option<PoseEstimate>> {
+        Ok(nearest(&self.poses, frame.timestamp, |p| p.timestamp)
+            .filter(|(_, d)| *d <= self.max_difference)
+            .map(|(i, _)| PoseEstimate {
+                world_from_camera: self.poses[i].world_from_camera,
+                keyframe: None,
+                corrected_keyframes: None,
+                ms: 0.0,
+            }))
+    }
+}
+
+/// Decides keyframes by motion when the pose source does not.
+pub struct KeyframePolicy {
+    cfg: KeyframeConfig,
+    last: Option<(Isometry3<f64>, usize)>,
+}
+
+impl KeyframePolicy {
+    pub fn new(cfg: KeyframeConfig) -> Self {
+        KeyframePolicy { cfg, last: None }
+    }
+
+    pub fn is_keyframe(&mut self, pose: &Isometry3<f64>, frame_index: usize) -> bool {
+        let take = match &self.last {
+            None => true,
+            Some((p, i)) => {
+                let d = p.inverse() * pose;
+                d.translation.vector.norm() >= self.cfg.min_translation
+                    || d.rotation.angle().to_degrees() >= self.cfg.min_rotation_deg
+                    || frame_index - i >= self.cfg.max_frames
+            }
+        };
+        if take {
+            self.last = Some((*pose, frame_index));
+        }
+        take
+    }
+}
+
+/// Everything a mapping run produced.
+pub struct MapRun {
+    pub map: SemanticMap,
+    pub cloud: LabelledCloud,
+    pub trajectory: Vec<StampedPose>,
+    pub profile: Profile,
+    pub frames: usize,
+    pub frames_without_pose: usize,
+    /// Frames skipped because a resumed state had already consumed them.
+    pub frames_resumed: usize,
+}
+
+/// Resume and checkpoint settings of a run.
+#[derive(Default)]
+pub struct RunOptions {
+    /// State of an interrupted run to continue from.
+    pub resume: Option<MapState>,
+    /// Where to write `map.state`, and after how many keyframes.
+    pub checkpoint: Option<(PathBuf, usize)>,
+}
+
+/// A fingerprint of the mapping config, so a state is only resumed with the config that made it.
+pub fn config_hash(config: &MappingConfig) -> u64 {
+    let text = toml::to_string(config).unwrap_or_default();
+    text.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
+}
+
+/// Runs the online loop over `source` until it ends. `progress(frame_index, frames_hint)` is called
+/// after every frame.
+pub fn run_mapping(
+    source: &mut dyn RgbdSource,
+    poses: &mut dyn PoseSource,
+    detector: &mut dyn DetectionSource,
+    config: MappingConfig,
+    options: RunOptions,
+    mut progress: impl FnMut(usize, Option<usize>),
+) -> Result<MapRun> {
+    let hint = source.len_hint();
+    let hash = config_hash(&config);
+    let config_keyframes = config.keyframes.clone();
+    let mut policy = KeyframePolicy::new(config.keyframes.clone());
+    let camera = source.camera();
+    let (mut map, mut trajectory, mut times, mut frames, mut lost, resumed) = match options.resume {
+        Some(st) => {
+            if st.config_hash != hash {
+                return Err(MappingError::Config("the saved map state was made with a different mapping config; remove map.state or use the same --config".into()));
+            }
+            let skipped = source.skip_frames(st.frames_done)?;
+            if skipped != st.frames_done {
+                return Err(MappingError::Config(format!(
+                    "the saved state consumed {} frames but the sequence has only {skipped}",
+                    st.frames_done
+                )));
+            }
+            policy.last = st.policy_last;
+            let map = SemanticMap::restore(config, camera, st.keyframes, st.tracks, st.classes);
+            (map, st.trajectory, st.times, st.frames_done, st.frames_without_pose, st.frames_done)
+        }
+        None => (SemanticMap::new(config, camera), Vec::new(), Vec::new(), 0, 0, 0),
+    };
+    while let Some(frame) = source.next_frame() {
+        let frame = frame?;
+        let index = frames;
+        frames += 1;
+        let Some(est) = poses.pose(&frame)? else {
+            lost += 1;
+            progress(frames, hint);
+            continue;
+        };
+        trajectory.push(StampedPose::new(frame.timestamp, est.world_from_camera));
+        if let Some(corrected) = &est.corrected_keyframes {
+            map.update_poses(corrected);
+        }
+        let keyframe = match est.keyframe {
+            None => policy.is_keyframe(&est.world_from_camera, index),
+            Some(slam) => {
+                let moved =
+                    config_keyframes.motion_with_slam && policy.is_keyframe(&est.world_from_camera, index);
+                if slam && !moved {
+                    policy.last = Some((est.world_from_camera, index));
+                }
+                slam || moved
+            }
+        };
+        if keyframe {
+            let det = detector.detect(&frame).map_err(MappingError::Detections)?;
+            map.add_keyframe(&frame, est.world_from_camera, &det.detections);
+            poses.keyframe_taken();
+            let stage = map.update();
+            times.push(KeyframeTimes {
+                obj: det.obj_ms,
+                mcn: det.mcn_ms,
+                vslam: est.ms,
+                cloud: stage.cloud_ms,
+                voxm: stage.voxm_ms,
+                propagation: stage.propagation_ms,
+            });
+            if let Some((path, every)) = &options.checkpoint
+                && map.keyframes().len() % (*every).max(1) == 0
+            {
+                let view = StateView {
+                    frames_done: frames,
+                    frames_without_pose: lost,
+                    keyframes: map.keyframes(),
+                    tracks: &map.tracks,
+                    classes: map.classes(),
+                    trajectory: &trajectory,
+                    times: &times,
+                    policy_last: policy.last,
+                    config_hash: hash,
+                };
+                view.save(path)?;
+            }
+        }
+        progress(frames, hint);
+    }
+    if map.keyframes().is_empty() {
+        return Err(MappingError::Config(format!(
+            "no keyframe was mapped: {frames} frames read, {lost} without a pose"
+        )));
+    }
+    if map.has_pending_changes() {
+        map.update();
+    }
+    let cloud = map.cloud();
+    Ok(MapRun {
+        profile: Profile::from_keyframes(&times, frames),
+        map,
+        cloud,
+        trajectory,
+        frames,
+        frames_without_pose: lost,
+        frames_resumed: resumed,
+    })
+}
+
+/// Writes `map.ply`, `objects.json`, `trajectory.txt` and `profile.json` into `out`, each atomically.
+pub fn write_map_folder(out: &Path, run: &MapRun) -> Result<()> {
+    std::fs::create_dir_all(out).map_err(|e| MappingError::io(out, e))?;
+    write_ply(&out.join("map.ply"), &run.cloud)?;
+    matmap_data::fsutil::write_atomic(&out.join("objects.json"), to_json(&run.cloud.objects).as_bytes())?;
+    matmap_data::fsutil::write_atomic(&out.join("profile.json"), to_json(&run.profile).as_bytes())?;
+    write_trajectory(&out.join("trajectory.txt"), &run.trajectory)?;
+    Ok(())
+}
+
+fn to_json<T: serde::Serialize>(value: &T) -> String {
+    serde_json::to_string_pretty(value).expect("plain data serialises")
+}
+
+/// Poses from the RGB-D SLAM of this crate: SLAM decides keyframes, and after every local bundle
+/// adjustment the semantic keyframes are re-posed from SLAM's optimised keyframes, so the labelled
+/// cloud follows the corrections.
+pub struct SlamPoses {
+    slam: matmap_slam::Slam,
+    /// SLAM frame index of each semantic keyframe.
+    keyframe_frames: Vec<usize>,
+    pub lost_frames: usize,
+}
+
+impl SlamPoses {
+    pub fn new(slam: matmap_slam::Slam) -> Self {
+        SlamPoses { slam, keyframe_frames: Vec::new(), lost_frames: 0 }
+    }
+
+    pub fn slam(&self) -> &matmap_slam::Slam {
+        &self.slam
+    }
+}
+
+impl PoseSource for SlamPoses {
+    fn keyframe_taken(&mut self) {
+        if let Some(i) = self.slam.frames_processed().checked_sub(1) {
+            self.keyframe_frames.push(i);
+        }
+    }
+
+    fn pose(&mut self, frame: &RgbdFrame) -> Result<Option<PoseEstimate>> {
+        let t0 = std::time::Instant::now();
+        let out = self.slam.process(frame).map_err(|e| MappingError::Config(format!("SLAM: {e}")))?;
+        let ms = t0.elapsed().as_secs_f64() * 1e3;
+        // Tracking keeps world-to-camera poses (T_cw, as ORB-SLAM); the map wants camera-to-map.
+        let Some(pose) = out.camera_from_world.map(|t_cw| t_cw.inverse()) else {
+            self.lost_frames += 1;
+            return Ok(None);
+        };
+        let keyframe = out.new_keyframe.is_some();
+        let corrected_keyframes = out.mapping.as_ref().map(|_| {
+            self.keyframe_frames
+                .iter()
+                .map(|&f| self.slam.frame_pose(f).unwrap_or_else(Isometry3::identity))
+                .collect()
+        });
+        Ok(Some(PoseEstimate { world_from_camera: pose, keyframe: Some(keyframe), corrected_keyframes, ms }))
+    }
+}

@@ -1,0 +1,359 @@
+//! `map.state`: everything `matmap map --resume` needs to continue a run — keyframes (camera-frame
+//! points), objects with their observations, the trajectory so far, per-keyframe timings and how
+//! many frames were consumed. Little-endian binary, LZ4-compressed, written atomically after every
+//! keyframe, so a killed run resumes from its last keyframe.
+
+use std::path::Path;
+
+use matmap_data::Material;
+use matmap_data::trajectory::StampedPose;
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+
+use super::aabb::Aabb;
+use super::fusion::{ObjectTrack, Observation};
+use super::lift::LiftedDetection;
+use super::map::MappedKeyframe;
+use crate::error::{MappingError, Result};
+use matmap_data::profile::KeyframeTimes;
+
+/// Format 02 added the `cloud` stage time; 01 states are refused with a clear message.
+const MAGIC: &[u8; 8] = b"MMAPST02";
+
+/// The resumable part of a mapping run.
+#[derive(Debug, Clone, Default)]
+pub struct MapState {
+    /// Frames of the source already consumed.
+    pub frames_done: usize,
+    pub frames_without_pose: usize,
+    pub keyframes: Vec<MappedKeyframe>,
+    pub tracks: Vec<ObjectTrack>,
+    pub classes: Vec<String>,
+    pub trajectory: Vec<StampedPose>,
+    pub times: Vec<KeyframeTimes>,
+    /// Last keyframe of the motion policy: (pose, frame index).
+    pub policy_last: Option<(Isometry3<f64>, usize)>,
+    /// Fingerprint of the mapping config the state was made with.
+    pub config_hash: u64,
+}
+
+struct W(Vec<u8>);
+
+impl W {
+    fn u64(&mut self, v: u64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn f64(&mut self, v: f64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn f32(&mut self, v: f32) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn str(&mut self, s: &str) {
+        self.u64(s.len() as u64);
+        self.0.extend_from_slice(s.as_bytes());
+    }
+    fn pose(&mut self, p: &Isometry3<f64>) {
+        let t = p.translation.vector;
+        let q = p.rotation.quaternion();
+        for v in [t.x, t.y, t.z, q.i, q.j, q.k, q.w] {
+            self.f64(v);
+        }
+    }
+    fn points(&mut self, pts: &[[f32; 3]]) {
+        self.u64(pts.len() as u64);
+        for p in pts {
+            p.iter().for_each(|c| self.f32(*c));
+        }
+    }
+}
+
+struct R<'a> {
+    b: &'a [u8],
+    at: usize,
+}
+
+impl R<'_> {
+    fn take(&mut self, n: usize) -> std::result::Result<&[u8], String> {
+        let end = self.at.checked_add(n).filter(|e| *e <= self.b.len()).ok_or("truncated state")?;
+        let s = &self.b[self.at..end];
+        self.at = end;
+        Ok(s)
+    }
+    fn u64(&mut self) -> std::result::Result<u64, String> {
+        Ok(u64::from_le_bytes(self.take(8)?.try_into().expect("8 bytes")))
+    }
+    fn len(&mut self, elem: usize) -> std::result::Result<usize, String> {
+        let n = self.u64()? as usize;
+        // A corrupt length cannot make us allocate more than the bytes that remain.
+        if n.saturating_mul(elem.max(1)) > self.b.len() - self.at {
+            return Err("corrupt length".into());
+        }
+        Ok(n)
+    }
+    fn f64(&mut self) -> std::result::Result<f64, String> {
+        Ok(f64::from_le_bytes(self.take(8)?.try_into().expect("8 bytes")))
+    }
+    fn f32(&mut self) -> std::result::Result<f32, String> {
+        Ok(f32::from_le_bytes(self.take(4)?.try_into().expect("4 bytes")))
+    }
+    fn str(&mut self) -> std::result::Result<String, String> {
+        let n = self.len(1)?;
+        String::from_utf8(self.take(n)?.to_vec()).map_err(|_| "bad string".into())
+    }
+    fn pose(&mut self) -> std::result::Result<Isometry3<f64>, String> {
+        let mut v = [0f64; 7];
+        for x in &mut v {
+            *x = self.f64()?;
+        }
+        let q = UnitQuaternion::from_quaternion(Quaternion::new(v[6], v[3], v[4], v[5]));
+        Ok(Isometry3::from_parts(Translation3::new(v[0], v[1], v[2]), q))
+    }
+    fn points(&mut self) -> std::result::Result<Vec<[f32; 3]>, String> {
+        let n = self.len(12)?;
+        (0..n).map(|_| Ok([self.f32()?, self.f32()?, self.f32()?])).collect()
+    }
+}
+
+/// Borrowed view of a run, for writing without copying the map.
+pub struct StateView<'a> {
+    pub frames_done: usize,
+    pub frames_without_pose: usize,
+    pub keyframes: &'a [MappedKeyframe],
+    pub tracks: &'a [ObjectTrack],
+    pub classes: &'a [String],
+    pub trajectory: &'a [StampedPose],
+    pub times: &'a [KeyframeTimes],
+    pub policy_last: Option<(Isometry3<f64>, usize)>,
+    pub config_hash: u64,
+}
+
+impl StateView<'_> {
+    pub fn encode(&self) -> Vec<u8> {
+        let mut w = W(Vec::new());
+        w.u64(self.config_hash);
+        w.u64(self.frames_done as u64);
+        w.u64(self.frames_without_pose as u64);
+        w.u64(self.keyframes.len() as u64);
+        for k in self.keyframes {
+            w.f64(k.timestamp);
+            w.pose(&k.world_from_camera);
+            w.points(&k.points_cam);
+            w.0.extend(k.colours.iter().flatten());
+        }
+        w.u64(self.classes.len() as u64);
+        self.classes.iter().for_each(|c| w.str(c));
+        w.u64(self.tracks.len() as u64);
+        for t in self.tracks {
+            w.u64(t.id as u64);
+            w.str(&t.class);
+            t.world_box.min.iter().chain(&t.world_box.max).for_each(|c| w.f32(*c));
+            w.u64(t.observations.len() as u64);
+            for o in &t.observations {
+                w.u64(o.keyframe as u64);
+                w.f32(o.score);
+                w.0.push(o.material.index());
+                match &o.probs {
+                    Some(p) => {
+                        w.u64(p.len() as u64);
+                        p.iter().for_each(|x| w.f32(*x));
+                    }
+                    None => w.u64(u64::MAX),
+                }
+                w.points(&o.lifted.points_cam);
+            }
+        }
+        w.u64(self.trajectory.len() as u64);
+        for p in self.trajectory {
+            w.f64(p.timestamp);
+            w.pose(&p.world_from_camera);
+        }
+        w.u64(self.times.len() as u64);
+        for t in self.times {
+            for v in [t.obj, t.mcn, t.vslam, t.cloud, t.voxm, t.propagation] {
+                w.f64(v);
+            }
+        }
+        match &self.policy_last {
+            Some((p, i)) => {
+                w.u64(*i as u64);
+                w.pose(p);
+            }
+            None => w.u64(u64::MAX),
+        }
+        let mut out = MAGIC.to_vec();
+        out.extend(lz4_flex::compress_prepend_size(&w.0));
+        out
+    }
+
+    pub fn save(&self, path: &Path) -> Result<()> {
+        Ok(matmap_data::fsutil::write_atomic(path, &self.encode())?)
+    }
+}
+
+impl MapState {
+    pub fn view(&self) -> StateView<'_> {
+        StateView {
+            frames_done: self.frames_done,
+            frames_without_pose: self.frames_without_pose,
+            keyframes: &self.keyframes,
+            tracks: &self.tracks,
+            classes: &self.classes,
+            trajectory: &self.trajectory,
+            times: &self.times,
+            policy_last: self.policy_last,
+            config_hash: self.config_hash,
+        }
+    }
+
+    pub fn decode(bytes: &[u8]) -> std::result::Result<MapState, String> {
+        let body = match bytes.strip_prefix(MAGIC.as_slice()) {
+            Some(body) => body,
+            None if bytes.starts_with(b"MMAPST") => {
+                return Err(format!(
+                    "map state format {} is not this matmap's ({}): map the sequence again without --resume",
+                    String::from_utf8_lossy(&bytes[..8.min(bytes.len())]),
+                    String::from_utf8_lossy(MAGIC)
+                ));
+            }
+            None => return Err("not a matmap map state (bad magic)".into()),
+        };
+        let raw = lz4_flex::decompress_size_prepended(body).map_err(|e| format!("corrupt state: {e}"))?;
+        let mut r = R { b: &raw, at: 0 };
+        let mut s = MapState {
+            config_hash: r.u64()?,
+            frames_done: r.u64()? as usize,
+            frames_without_pose: r.u64()? as usize,
+            ..Default::default()
+        };
+        for _ in 0..r.len(8)? {
+            let timestamp = r.f64()?;
+            let pose = r.pose()?;
+            let points_cam = r.points()?;
+            let colours = r.take(points_cam.len() * 3)?.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+            s.keyframes.push(MappedKeyframe { timestamp, world_from_camera: pose, points_cam, colours });
+        }
+        for _ in 0..r.len(8)? {
+            s.classes.push(r.str()?);
+        }
+        for _ in 0..r.len(8)? {
+            let id = r.u64()? as i32;
+            let class = r.str()?;
+            let mut b = [0f32; 6];
+            for x in &mut b {
+                *x = r.f32()?;
+            }
+            let mut observations = Vec::new();
+            for _ in 0..r.len(8)? {
+                let keyframe = r.u64()? as usize;
+                if keyframe >= s.keyframes.len() {
+                    return Err("observation of an unknown keyframe".into());
+                }
+                let score = r.f32()?;
+                let material = Material::from_index(r.take(1)?[0]).ok_or("bad material index")?;
+                let n = r.u64()?;
+                let probs = if n == u64::MAX {
+                    None
+                } else {
+                    if n > 64 {
+                        return Err("corrupt probability vector".into());
+                    }
+                    Some((0..n).map(|_| r.f32()).collect::<std::result::Result<Vec<_>, _>>()?)
+                };
+                let lifted = LiftedDetection { points_cam: r.points()? };
+                observations.push(Observation { keyframe, lifted, score, material, probs });
+            }
+            let world_box = Aabb::new([b[0], b[1], b[2]], [b[3], b[4], b[5]]);
+            s.tracks.push(ObjectTrack { id, class, observations, world_box });
+        }
+        for _ in 0..r.len(64)? {
+            let t = r.f64()?;
+            s.trajectory.push(StampedPose::new(t, r.pose()?));
+        }
+        for _ in 0..r.len(48)? {
+            s.times.push(KeyframeTimes {
+                obj: r.f64()?,
+                mcn: r.f64()?,
+                vslam: r.f64()?,
+                cloud: r.f64()?,
+                voxm: r.f64()?,
+                propagation: r.f64()?,
+            });
+        }
+        let i = r.u64()?;
+        if i != u64::MAX {
+            s.policy_last = Some((r.pose()?, i as usize));
+        }
+        if r.at != raw.len() {
+            return Err("trailing bytes after the state".into());
+        }
+        Ok(s)
+    }
+
+    pub fn load(path: &Path) -> Result<MapState> {
+        let bytes = std::fs::read(path).map_err(|e| MappingError::io(path, e))?;
+        MapState::decode(&bytes).map_err(|m| MappingError::invalid(path, m))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_and_corruption() {
+        let pose = Isometry3::from_parts(
+            Translation3::new(1.0, 2.0, 3.0),
+            UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3),
+        );
+        let kf = MappedKeyframe {
+            timestamp: 5.5,
+            world_from_camera: pose,
+            points_cam: vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]],
+            colours: vec![[1, 2, 3], [4, 5, 6]],
+        };
+        let obs = Observation {
+            keyframe: 0,
+            lifted: LiftedDetection { points_cam: vec![[0.5, 0.5, 1.0]] },
+            score: 0.7,
+            material: Material::Glass,
+            probs: Some(vec![0.1; 11]),
+        };
+        let track = ObjectTrack {
+            id: 1,
+            class: "bottle".into(),
+            observations: vec![obs],
+            world_box: Aabb::new([0.0; 3], [1.0; 3]),
+        };
+        let s = MapState {
+            frames_done: 17,
+            frames_without_pose: 2,
+            keyframes: vec![kf],
+            tracks: vec![track],
+            classes: vec!["none".into(), "bottle".into()],
+            trajectory: vec![StampedPose::new(5.5, pose)],
+            times: vec![KeyframeTimes { voxm: 3.0, ..Default::default() }],
+            policy_last: Some((pose, 16)),
+            config_hash: 42,
+        };
+        let bytes = s.view().encode();
+        let back = MapState::decode(&bytes).unwrap();
+        assert_eq!(back.frames_done, 17);
+        assert_eq!(back.keyframes[0].points_cam, s.keyframes[0].points_cam);
+        assert_eq!(back.keyframes[0].colours, s.keyframes[0].colours);
+        assert!(
+            (back.keyframes[0].world_from_camera.translation.vector - pose.translation.vector).norm() < 1e-12
+        );
+        assert_eq!(back.tracks[0].observations[0].material, Material::Glass);
+        assert_eq!(back.tracks[0].observations[0].probs.as_ref().unwrap().len(), 11);
+        assert_eq!(back.classes, s.classes);
+        assert_eq!(back.policy_last.unwrap().1, 16);
+        assert_eq!(back.times[0].voxm, 3.0);
+        assert!(MapState::decode(&bytes[..bytes.len() - 3]).is_err());
+        assert!(MapState::decode(b"garbage").is_err());
+        // A state of the earlier format (no `cloud` stage) is refused by name, not misread.
+        let mut old = bytes.clone();
+        old[..8].copy_from_slice(b"MMAPST01");
+        let err = MapState::decode(&old).unwrap_err();
+        assert!(err.contains("MMAPST01") && err.contains("without --resume"), "{err}");
+    }
+}

@@ -1,0 +1,198 @@
+//! The demo's stage records, `stages/<stage>.json` (docs/formats.md): the figures each stage
+//! hands on to `summary.md`, typed, so that a resumed demo reads back exactly what a fresh one
+//! would have kept. Floats that can be undefined (an accuracy over no samples, an AP without
+//! ground truth) are `Option`s: JSON has no NaN.
+
+use std::path::PathBuf;
+
+use matmap_data::profile::Profile;
+use serde::{Deserialize, Serialize};
+
+use super::config::{DetectionsFrom, PosesFrom};
+
+/// A finite value, or `None`.
+pub fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+/// One record file: the stage's figures and its wall time.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct StageRecord<T> {
+    pub seconds: f64,
+    #[serde(flatten)]
+    pub figures: T,
+}
+
+/// Stage `world`: what the synthetic world wrote for training and for the held-out test room.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct WorldRecord {
+    pub synth_config: PathBuf,
+    pub train_seed: u64,
+    pub test_seed: u64,
+    /// Washington-layout views, object instances and categories of the training rooms.
+    pub crop_views: usize,
+    pub crop_instances: usize,
+    pub crop_categories: usize,
+    /// The YOLO set of the training rooms.
+    pub yolo_train_images: usize,
+    pub yolo_val_images: usize,
+    pub yolo_boxes: usize,
+    /// The held-out sequence.
+    pub test_frames: usize,
+    pub test_objects: usize,
+    pub test_width: u32,
+    pub test_height: u32,
+    /// Where the textures came from (`synth.json` has the file of every one).
+    pub textures_found: usize,
+    pub textures_missing: usize,
+    pub sequence_wall_s: f64,
+}
+
+/// Stage `detector`.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct DetectorRecord {
+    pub name: String,
+    pub epochs: usize,
+    pub train_images: usize,
+    pub map50: Option<f64>,
+    pub map50_95: Option<f64>,
+    pub images_per_second: Option<f64>,
+    pub checkpoint: PathBuf,
+}
+
+/// Stage `classifier`.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct ClassifierRecord {
+    pub name: String,
+    pub architecture: String,
+    pub epochs: usize,
+    pub train_samples: usize,
+    pub valid_samples: usize,
+    pub valid_accuracy: Option<f64>,
+    pub valid_macro_f1: Option<f64>,
+    pub images_per_second: Option<f64>,
+    pub checkpoint: PathBuf,
+}
+
+/// One fold of the cross-validation.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct FoldRecord {
+    pub fold: usize,
+    pub accuracy: Option<f64>,
+    pub macro_f1: Option<f64>,
+    pub samples: usize,
+}
+
+/// Stage `cv`.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct CvRecord {
+    pub method: String,
+    pub folds: Vec<FoldRecord>,
+    /// The merged report (`cv/report.md`).
+    pub report_md: String,
+}
+
+/// Stage `export`.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct ExportRecord {
+    pub onnx: PathBuf,
+    pub bytes: usize,
+    pub opset: Option<i64>,
+    pub batch: usize,
+    pub nodes: usize,
+    pub architecture: String,
+    /// The ONNX Runtime comparison, when its library was found.
+    pub check: Option<OrtCheck>,
+    /// Why the comparison was skipped.
+    pub check_skipped: Option<String>,
+}
+
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct OrtCheck {
+    pub max_abs_diff: f64,
+    pub tolerance: f64,
+}
+
+/// Trajectory errors of one map against the sequence's ground truth.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct TrajectoryRecord {
+    pub ate_rmse: Option<f64>,
+    /// `None` when the sequence is shorter than the RPE interval.
+    pub rpe_translation_rmse: Option<f64>,
+    pub rpe_rotation_rmse_deg: Option<f64>,
+}
+
+/// Per-material map scores (the paper's Table IV row).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct MaterialRecord {
+    pub material: String,
+    pub gt_objects: usize,
+    pub iou: Option<f64>,
+    pub ap25: Option<f64>,
+}
+
+/// Map scores of one map against the ground truth.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct MapScoresRecord {
+    pub detected_objects: usize,
+    pub gt_objects: usize,
+    pub mean_iou: Option<f64>,
+    pub coverage: Option<f64>,
+    pub map25_material: Option<f64>,
+    pub map50_material: Option<f64>,
+    pub per_material: Vec<MaterialRecord>,
+}
+
+/// One map of the held-out sequence.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct MapRunRecord {
+    pub name: String,
+    pub poses: PosesFrom,
+    pub detections: DetectionsFrom,
+    pub frames: usize,
+    pub frames_without_pose: usize,
+    pub keyframes: usize,
+    pub points: usize,
+    pub objects: usize,
+    pub profile: Profile,
+    pub trajectory: Option<TrajectoryRecord>,
+    pub map: Option<MapScoresRecord>,
+    /// Why the map could not be scored (SLAM lost track, too few poses to align).
+    pub eval_error: Option<String>,
+}
+
+/// The top-down picture of the demo's map.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct TopDownRecord {
+    pub metres_per_pixel: f64,
+    pub points_drawn: usize,
+    /// Materials drawn, with their point counts.
+    pub materials: Vec<(String, usize)>,
+    /// The frame it is drawn in.
+    pub frame: String,
+}
+
+/// Stage `maps`.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct MapsRecord {
+    pub runs: Vec<MapRunRecord>,
+    pub topdown: TopDownRecord,
+}
+
+/// Stage `summary`.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct SummaryRecord {
+    pub summary: PathBuf,
+}
+
+/// Every stage's record, as the summary reads them.
+#[derive(Debug, Clone, Default)]
+pub struct DemoRecords {
+    pub seconds: Vec<(&'static str, f64)>,
+    pub world: WorldRecord,
+    pub detector: DetectorRecord,
+    pub classifier: ClassifierRecord,
+    pub cv: CvRecord,
+    pub export: ExportRecord,
+    pub maps: MapsRecord,
+}

@@ -1,0 +1,143 @@
+//! The map job (paper Algorithm 1 end to end): an RGB-D sequence, camera poses from SLAM or
+//! ground truth, detections from a file, from a file re-classified by a material classifier, or
+//! from detector + classifier checkpoints, into the semantic map and its folder. `matmap map` and
+//! `matmap demo` both run it.
+
+use std::path::{Path, PathBuf};
+
+use matmap_data::RgbdSource;
+use matmap_data::detections::{DetectionSource, FileDetections, read_detections};
+use matmap_data::trajectory::StampedPose;
+use matmap_mapping::MappingConfig;
+use matmap_mapping::pipeline::{
+    GroundTruthPoses, MapRun, PoseSource, RunOptions, SlamPoses, run_mapping, write_map_folder,
+};
+use matmap_model::BackendKind;
+use matmap_perception::{CheckpointDetections, ClassifiedBoxes, DetectorOptions, MaterialClassifier};
+use matmap_slam::{Slam, SlamConfig};
+
+use crate::error::{PipelineError, Result};
+
+/// Ground-truth poses are matched to frames within this many seconds (TUM's association window).
+pub const GROUND_TRUTH_TOLERANCE_S: f64 = 0.02;
+
+/// Where the camera poses come from.
+#[derive(Debug, Clone)]
+pub enum PoseInput {
+    /// matmap's RGB-D SLAM: it also decides the keyframes and corrects their poses.
+    Slam(Box<SlamConfig>),
+    /// A ground-truth trajectory, looked up at the nearest stamp.
+    GroundTruth(Vec<StampedPose>),
+}
+
+/// Where the detections come from.
+#[derive(Debug, Clone)]
+pub enum DetectionInput {
+    /// A `detections.jsonl` (from `matmap detect`, the synthetic world, or any detector).
+    File(PathBuf),
+    /// A `detections.jsonl` whose boxes a material classifier checkpoint re-classifies.
+    FileClassified { file: PathBuf, classifier: PathBuf },
+    /// Detector + classifier checkpoints run on every keyframe (the paper's OBJ + MCN);
+    /// `conf` overrides the detector's confidence threshold.
+    Checkpoints { detector: PathBuf, classifier: PathBuf, conf: Option<f32> },
+}
+
+impl DetectionInput {
+    /// Whether networks run (and a Burn device is needed).
+    pub fn needs_networks(&self) -> bool {
+        !matches!(self, DetectionInput::File(_))
+    }
+}
+
+/// One map of one sequence.
+#[derive(Debug, Clone)]
+pub struct MapJob {
+    pub mapping: MappingConfig,
+    pub poses: PoseInput,
+    pub detections: DetectionInput,
+    /// The backend the networks run on (unused for detections read from a file).
+    pub backend: BackendKind,
+}
+
+impl MapJob {
+    /// The pose source for a sequence seen by `camera`.
+    pub fn pose_source(&self, camera: matmap_data::Camera) -> Box<dyn PoseSource> {
+        match &self.poses {
+            PoseInput::Slam(cfg) => Box::new(SlamPoses::new(Slam::new(cfg, camera))),
+            PoseInput::GroundTruth(gt) => {
+                Box::new(GroundTruthPoses::new(gt.clone(), GROUND_TRUTH_TOLERANCE_S))
+            }
+        }
+    }
+
+    /// The detection source for a sequence seen by `camera`; opens the checkpoints it names.
+    pub fn detection_source(&self, camera: matmap_data::Camera) -> Result<Box<dyn DetectionSource>> {
+        let tolerance = self.mapping.keyframes.detection_time_tolerance;
+        let file =
+            |p: &Path| -> Result<FileDetections> { Ok(FileDetections::new(read_detections(p)?, tolerance)) };
+        Ok(match &self.detections {
+            DetectionInput::File(p) => Box::new(file(p)?),
+            DetectionInput::FileClassified { file: p, classifier } => {
+                let boxes = Box::new(file(p)?);
+                let device = self.backend.device()?;
+                let classifier = MaterialClassifier::open(classifier, &device)?;
+                Box::new(ClassifiedBoxes::new(boxes, classifier, camera, &device))
+            }
+            DetectionInput::Checkpoints { detector, classifier, conf } => {
+                Box::new(open_checkpoints(detector, classifier, *conf, camera, self.backend)?)
+            }
+        })
+    }
+
+    /// Maps `source`; `progress(frames_read, frames_hint)` after every frame.
+    pub fn run(
+        &self,
+        source: &mut dyn RgbdSource,
+        options: RunOptions,
+        progress: impl FnMut(usize, Option<usize>),
+    ) -> Result<MapRun> {
+        let camera = source.camera();
+        let mut poses = self.pose_source(camera);
+        let mut detections = self.detection_source(camera)?;
+        Ok(run_mapping(source, poses.as_mut(), detections.as_mut(), self.mapping.clone(), options, progress)?)
+    }
+
+    /// [`MapJob::run`] into the map folder `out`: the folder is created once every input opened
+    /// without error (so that `map.state` checkpoints can go there), and the map folder is written
+    /// at the end.
+    pub fn run_into(
+        &self,
+        source: &mut dyn RgbdSource,
+        options: RunOptions,
+        out: &Path,
+        progress: impl FnMut(usize, Option<usize>),
+    ) -> Result<MapRun> {
+        let camera = source.camera();
+        let mut poses = self.pose_source(camera);
+        let mut detections = self.detection_source(camera)?;
+        std::fs::create_dir_all(out).map_err(|e| PipelineError::io(out, e))?;
+        let run = run_mapping(
+            source,
+            poses.as_mut(),
+            detections.as_mut(),
+            self.mapping.clone(),
+            options,
+            progress,
+        )?;
+        write_map_folder(out, &run)?;
+        Ok(run)
+    }
+}
+
+/// Detector + classifier checkpoints on the backend's device, as `matmap detect` and the map job
+/// open them.
+pub fn open_checkpoints(
+    detector: &Path,
+    classifier: &Path,
+    conf: Option<f32>,
+    camera: matmap_data::Camera,
+    backend: BackendKind,
+) -> Result<CheckpointDetections> {
+    let options = DetectorOptions { conf_threshold: conf };
+    Ok(CheckpointDetections::open(detector, classifier, &options, camera, &backend.device()?)?)
+}

@@ -1,0 +1,78 @@
+//! Opening an RGB-D sequence for the jobs: a TUM RGB-D folder or a ROS 1 bag (docs/datasets.md),
+//! with its ground-truth trajectory when it has one.
+
+use std::path::{Path, PathBuf};
+
+use matmap_data::rosbag::{BagRgbdSource, BagTopics};
+use matmap_data::trajectory::{StampedPose, read_trajectory};
+use matmap_data::tum::{TumOptions, TumSequence};
+use matmap_data::{Camera, RgbdSource};
+
+use crate::error::{PipelineError, Result};
+
+/// Where a sequence is and how to read it.
+#[derive(Debug, Clone)]
+pub struct SequenceInput {
+    /// A TUM folder (rgb.txt, depth.txt, rgb/, depth/) or a `.bag` file.
+    pub path: PathBuf,
+    /// Camera intrinsics JSON overriding the sequence's own camera.
+    pub camera: Option<PathBuf>,
+    /// A ground-truth trajectory (TUM format) overriding the folder's `groundtruth.txt`.
+    pub groundtruth: Option<PathBuf>,
+    /// Bag topics: colour images, registered depth images, the colour camera's CameraInfo.
+    pub rgb_topic: String,
+    pub depth_topic: String,
+    pub camera_info_topic: String,
+}
+
+impl SequenceInput {
+    /// A TUM folder or bag with the default topics and no overrides.
+    pub fn new(path: impl Into<PathBuf>) -> Self {
+        SequenceInput {
+            path: path.into(),
+            camera: None,
+            groundtruth: None,
+            rgb_topic: "/camera/rgb/image_color".into(),
+            depth_topic: "/camera/depth/image".into(),
+            camera_info_topic: "/camera/rgb/camera_info".into(),
+        }
+    }
+}
+
+/// An open sequence: its frames and, when known, its ground-truth poses.
+pub struct OpenedSequence {
+    pub source: Box<dyn RgbdSource>,
+    pub groundtruth: Option<Vec<StampedPose>>,
+}
+
+fn is_bag(path: &Path) -> bool {
+    path.is_file()
+}
+
+/// Opens the sequence; errors name the file and the problem.
+pub fn open_sequence(input: &SequenceInput) -> Result<OpenedSequence> {
+    let camera = input.camera.as_deref().map(Camera::load).transpose()?;
+    let path = &input.path;
+    let mut opened = if is_bag(path) {
+        let topics = BagTopics {
+            rgb: input.rgb_topic.clone(),
+            depth: input.depth_topic.clone(),
+            camera_info: camera.is_none().then(|| input.camera_info_topic.clone()),
+        };
+        let bag = BagRgbdSource::open(path, &topics, camera).map_err(|e| opening("bag", path, e.into()))?;
+        OpenedSequence { source: Box::new(bag), groundtruth: None }
+    } else {
+        let opts = TumOptions { camera, ..TumOptions::default() };
+        let seq = TumSequence::open(path, &opts).map_err(|e| opening("sequence", path, e.into()))?;
+        let groundtruth = seq.groundtruth().map(|g| g.to_vec());
+        OpenedSequence { source: Box::new(seq), groundtruth }
+    };
+    if let Some(gt) = &input.groundtruth {
+        opened.groundtruth = Some(read_trajectory(gt)?);
+    }
+    Ok(opened)
+}
+
+fn opening(what: &'static str, path: &Path, source: PipelineError) -> PipelineError {
+    PipelineError::Open { what, path: path.to_path_buf(), source: Box::new(source) }
+}
