@@ -102,6 +102,10 @@ fn detect_writes_one_line_per_frame_that_predict_and_map_agree_with() {
         );
     }
     assert_eq!(predicted["material"], d.material.name());
+    // The CAFN reads depth: without the depth crop it would classify zeros, so it refuses.
+    let o = matmap(&[&"predict", &"--checkpoint", &cls, &"--rgb", &crop_rgb]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && stderr.contains("--depth"), "{stderr}");
 
     // The file drives the mapper, and so do the checkpoints themselves.
     let by_file: Vec<Arg> = vec![&"--detections", &out];

@@ -237,6 +237,11 @@ impl MaterialModel {
         }
     }
 
+    /// Whether the network reads its depth input (every architecture but `rgb_only`).
+    pub fn uses_depth(&self) -> bool {
+        !matches!(self, MaterialModel::RgbOnly(_))
+    }
+
     /// Softmax decisions with the `other` rule over `classes`, one per batch item: the one
     /// inference path of the material classifier (`matmap predict`, the mapper's MCN stage).
     pub fn predict(

@@ -143,7 +143,8 @@ pub struct PredictReport {
 }
 
 /// Classifies one crop. `depth` is a 16-bit PNG in the units of the training dataset
-/// (millimetres for Washington-layout data); without it the depth input is zeros.
+/// (millimetres for Washington-layout data); only an `rgb_only` checkpoint may go without it
+/// (the others would classify zeros as depth).
 pub fn predict(
     checkpoint_dir: &Path,
     rgb: &Path,
@@ -151,6 +152,12 @@ pub fn predict(
     device: &Device,
 ) -> Result<PredictReport> {
     let (model, meta, crops) = load_checkpoint(checkpoint_dir, device)?;
+    if depth.is_none() && model.uses_depth() {
+        return Err(TrainError::invalid(
+            checkpoint_dir,
+            "this checkpoint's network reads depth: give the crop's depth image (--depth)",
+        ));
+    }
     let format = meta.training.get("data_format").and_then(|v| v.as_str()).unwrap_or("washington");
     let rgb_img = read_rgb(rgb)?;
     let depth_map = match depth {
