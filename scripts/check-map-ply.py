@@ -3,6 +3,7 @@
 properties docs/formats.md lists. Usage: scripts/check-map-ply.py MAP_DIR  (pip install plyfile [open3d])."""
 import json
 import sys
+import urllib.parse
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,8 @@ assert names == expected, names
 assert ply.text is False and ply.byte_order == "<", (ply.text, ply.byte_order)
 comments = {c.split(":")[0]: c.split(":", 1)[1].strip() for c in ply.comments}
 materials = comments["materials"].split(" ")[0].split(",")
-classes = comments["classes"].split(",")
+# Class names are %XX-encoded where they hold `%`, `,` or a control character (docs/formats.md).
+classes = [urllib.parse.unquote(c) for c in comments["classes"].split(",")]
 assert materials[:3] == ["cardboard", "ceramic", "cloth"] and len(materials) == 11, materials
 assert v["material"].max() <= 10 or 255 in set(v["material"].tolist())
 assert v["class"].max() < len(classes), (v["class"].max(), classes)

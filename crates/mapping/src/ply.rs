@@ -27,12 +27,54 @@ pub const LAYOUT: VertexLayout = VertexLayout(&[
 
 const CLASSES_COMMENT: &str = "classes: ";
 
+/// A class name as it stands in the `comment classes:` list: `%`, `,` and every control
+/// character (a line break would end the header line) as `%XX`, so that any name a detector
+/// gives round-trips and the header stays one line per comment.
+fn encode_class(name: &str) -> String {
+    let mut out = String::with_capacity(name.len());
+    for c in name.chars() {
+        if c == '%' || c == ',' || c.is_control() {
+            let mut buf = [0u8; 4];
+            for b in c.encode_utf8(&mut buf).bytes() {
+                out.push_str(&format!("%{b:02X}"));
+            }
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// The inverse of [`encode_class`]; a `%` not followed by two hex digits is kept as it is.
+fn decode_class(text: &str) -> String {
+    let bytes = text.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        let hex = bytes.get(i + 1..i + 3).and_then(|h| std::str::from_utf8(h).ok());
+        match (bytes[i], hex.and_then(|h| u8::from_str_radix(h, 16).ok())) {
+            (b'%', Some(b)) => {
+                out.push(b);
+                i += 3;
+            }
+            (b, _) => {
+                out.push(b);
+                i += 1;
+            }
+        }
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
 /// Serialises the cloud; red/green/blue are the material colour map (unlabelled points keep
 /// their camera colour, so the room stays recognisable around the labelled objects).
 pub fn encode_ply(cloud: &LabelledCloud) -> Vec<u8> {
     let comments = [
         format!("materials: {} (255 = unlabeled)", Material::header_list()),
-        format!("{CLASSES_COMMENT}{}", cloud.classes.join(",")),
+        format!(
+            "{CLASSES_COMMENT}{}",
+            cloud.classes.iter().map(|c| encode_class(c)).collect::<Vec<_>>().join(",")
+        ),
     ];
     ply::encode(&comments, cloud.points.len(), &LAYOUT, |i, out| {
         for c in cloud.points[i] {
@@ -92,7 +134,7 @@ pub fn read_ply(path: &Path) -> Result<LabelledCloud> {
         .iter()
         .rev()
         .find_map(|c| c.strip_prefix(CLASSES_COMMENT))
-        .map(|rest| rest.split(',').map(str::to_string).collect())
+        .map(|rest| rest.split(',').map(decode_class).collect())
         .unwrap_or_default();
     let (n, record) = (header.vertices, LAYOUT.record_size());
     let mut body = Vec::new();
@@ -145,5 +187,33 @@ mod tests {
         std::fs::write(&p, &bytes[..bytes.len() - 5]).unwrap();
         let e = read_ply(&p).unwrap_err().to_string();
         assert!(e.contains("map.ply") && e.contains("truncated"), "{e}");
+    }
+
+    #[test]
+    fn any_class_name_round_trips_and_keeps_the_header_one_line_per_comment() {
+        let names = ["none", "desk, wooden", "line\nbreak", "50% cotton", "tab\there", "mug ☕", "%2C"];
+        let cloud = LabelledCloud {
+            points: vec![[0.0, 0.0, 0.0]],
+            colours: vec![[1, 2, 3]],
+            material: vec![255],
+            instance: vec![0],
+            class: vec![1],
+            classes: names.iter().map(|s| s.to_string()).collect(),
+            objects: vec![],
+        };
+        let bytes = encode_ply(&cloud);
+        let end = bytes.windows(11).position(|w| w == b"end_header\n").unwrap();
+        let header = std::str::from_utf8(&bytes[..end]).unwrap();
+        assert_eq!(header.lines().filter(|l| l.starts_with("comment classes: ")).count(), 1, "{header}");
+        assert!(
+            header.lines().all(|l| ["ply", "format", "comment", "element", "property"]
+                .iter()
+                .any(|k| l.starts_with(k))),
+            "{header}"
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("map.ply");
+        write_ply(&p, &cloud).unwrap();
+        assert_eq!(read_ply(&p).unwrap().classes, cloud.classes);
     }
 }
