@@ -19,7 +19,8 @@ pub struct InspectArgs {
     /// Dataset format: auto, minc, fmd, washington, tum or rosbag.
     #[arg(long, default_value = "auto")]
     pub format: String,
-    /// Category → material table for MINC, FMD or Washington. Default: configs/materials/<format>.toml
+    /// Category → material table for MINC, FMD or Washington. Default: the dataset's own
+    /// materials.toml, else configs/materials/<format>.toml
     /// inside the dataset folder, beside it, or under the current folder; else the built-in copy.
     #[arg(long, value_name = "FILE")]
     pub materials: Option<PathBuf>,

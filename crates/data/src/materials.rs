@@ -53,11 +53,17 @@ impl fmt::Display for MapSource {
     }
 }
 
-/// The files tried, in order, when no `--materials FILE` is given: `configs/materials/<name>.toml`
-/// inside the data root, next to it (in its parent), then under the current directory.
+/// The file a dataset may carry as its own material map (`matmap synth` writes one beside its
+/// crops).
+pub const DATASET_MAP: &str = "materials.toml";
+
+/// The files tried, in order, when no `--materials FILE` is given: the dataset's own
+/// `materials.toml`, then `configs/materials/<name>.toml` inside the data root, next to it (in its
+/// parent), then under the current directory. Training and `matmap data inspect` both resolve
+/// through this list.
 pub fn candidate_paths(name: &str, data_root: &Path) -> Vec<PathBuf> {
     let rel = Path::new("configs").join("materials").join(format!("{name}.toml"));
-    let mut out = vec![data_root.join(&rel)];
+    let mut out = vec![data_root.join(DATASET_MAP), data_root.join(&rel)];
     if let Some(parent) = data_root.parent() {
         out.push(parent.join(&rel));
     }

@@ -31,10 +31,7 @@ pub fn load_dataset(root: &Path, config: &DataConfig) -> Result<LoadedData> {
     if !root.exists() {
         return Err(TrainError::invalid(root, "dataset folder does not exist"));
     }
-    // A dataset may carry its own map (`matmap synth` writes `materials.toml` beside its crops).
-    let own = root.join("materials.toml");
-    let explicit = config.materials.clone().or_else(|| own.is_file().then_some(own));
-    let (map, _) = materials::resolve(explicit.as_deref(), &config.format, root)?;
+    let (map, _) = materials::resolve(config.materials.as_deref(), &config.format, root)?;
     let loaded = match config.format.as_str() {
         "washington" => {
             let opts =

@@ -266,6 +266,17 @@ fn inspect_reports_trials_sizes_and_depth_statistics() {
     assert!((d.invalid_fraction - 1.0 / 12.0).abs() < 1e-12);
     assert_eq!(d.frames_read, 24);
     assert!(json["materials_source"].as_str().unwrap().ends_with("high.toml"));
+
+    // Without --materials the dataset's own materials.toml applies, as it does for training.
+    std::fs::rename(dir.path().join("high.toml"), dir.path().join("materials.toml")).unwrap();
+    let own =
+        serde_json::to_value(inspect_with(dir.path(), None, &InspectOptions::default()).unwrap()).unwrap();
+    assert_eq!(own["materials"], json["materials"]);
+    assert!(
+        own["materials_source"].as_str().unwrap().ends_with("materials.toml"),
+        "{}",
+        own["materials_source"]
+    );
 }
 
 #[test]
