@@ -50,9 +50,8 @@ pub fn run(a: DetectArgs, backend: BackendKind) -> anyhow::Result<()> {
     let c = &a.checkpoints;
     let mut provider = open_checkpoints(&c.detector, &c.classifier, c.conf, opened.source.camera(), backend)?;
     let progress = Terminal::new();
-    let hint = opened.source.len_hint();
     let run = run_detection(opened.source.as_mut(), &mut provider, a.every, |i, n| {
-        progress.update("detect", i, n.or(hint), "")
+        progress.update("detect", i, n, "")
     })?;
     progress.finish("detect");
     write_detections(&a.out, &run.frames).with_context(|| format!("writing {}", a.out.display()))?;

@@ -121,10 +121,8 @@ pub fn run(a: MapArgs, backend: BackendKind) -> anyhow::Result<()> {
     let job = MapJob { mapping, poses, detections, backend };
     let options = RunOptions { resume, checkpoint: Some((state_path, a.checkpoint_every)) };
     let progress = Terminal::new();
-    let hint = opened.source.len_hint();
-    let run = job.run_into(opened.source.as_mut(), options, &a.out, |i, n| {
-        progress.update("map", i, n.or(hint), "")
-    })?;
+    let run =
+        job.run_into(opened.source.as_mut(), options, &a.out, |i, n| progress.update("map", i, n, ""))?;
     progress.finish("map");
     let summary = serde_json::json!({
         "frames": run.frames,

@@ -54,12 +54,10 @@ impl KeyframeCloud {
     /// The cloud of saved keyframes (a resumed map).
     pub fn restore(point_voxel: f32, keyframes: Vec<MappedKeyframe>) -> Self {
         let mut cloud = KeyframeCloud::new(point_voxel);
-        for k in &keyframes {
-            for (p, c) in transform_points(&k.points_cam, &k.world_from_camera).into_iter().zip(&k.colours) {
-                cloud.grid.insert(p, *c);
-            }
+        let mut changed = Vec::new();
+        for k in keyframes {
+            cloud.add(k, &mut changed);
         }
-        cloud.keyframes = keyframes;
         cloud
     }
 

@@ -92,15 +92,9 @@ pub fn encode_ply(cloud: &LabelledCloud) -> Vec<u8> {
     })
 }
 
-/// The vertex record of an unlabelled cloud (`matmap slam --cloud`): position and camera colour.
-pub const COLOURED_LAYOUT: VertexLayout = VertexLayout(&[
-    (Scalar::Float, "x"),
-    (Scalar::Float, "y"),
-    (Scalar::Float, "z"),
-    (Scalar::Uchar, "red"),
-    (Scalar::Uchar, "green"),
-    (Scalar::Uchar, "blue"),
-]);
+/// The vertex record of an unlabelled cloud (`matmap slam --cloud`): position and camera colour,
+/// the first six properties of [`LAYOUT`].
+pub const COLOURED_LAYOUT: VertexLayout = VertexLayout(LAYOUT.0.split_at(6).0);
 
 /// Writes the dense cloud without labels, atomically: one vertex per cell (mean position and
 /// colour of the points in it).

@@ -42,13 +42,6 @@ pub enum DetectionInput {
     Checkpoints { detector: PathBuf, classifier: PathBuf, conf: Option<f32> },
 }
 
-impl DetectionInput {
-    /// Whether networks run (and a Burn device is needed).
-    pub fn needs_networks(&self) -> bool {
-        !matches!(self, DetectionInput::File(_))
-    }
-}
-
 /// One map of one sequence.
 #[derive(Debug, Clone)]
 pub struct MapJob {
@@ -89,22 +82,9 @@ impl MapJob {
         })
     }
 
-    /// Maps `source`; `progress(frames_read, frames_hint)` after every frame.
-    pub fn run(
-        &self,
-        source: &mut dyn RgbdSource,
-        options: RunOptions,
-        progress: impl FnMut(usize, Option<usize>),
-    ) -> Result<MapRun> {
-        let camera = source.camera();
-        let mut poses = self.pose_source(camera);
-        let mut detections = self.detection_source(camera)?;
-        Ok(run_mapping(source, poses.as_mut(), detections.as_mut(), self.mapping.clone(), options, progress)?)
-    }
-
-    /// [`MapJob::run`] into the map folder `out`: the folder is created once every input opened
-    /// without error (so that `map.state` checkpoints can go there), and the map folder is written
-    /// at the end.
+    /// Maps `source` into the map folder `out`; `progress(frames_read, frames_hint)` after every
+    /// frame. The folder is created once every input opened without error (so that `map.state`
+    /// checkpoints can go there), and the map folder is written at the end.
     pub fn run_into(
         &self,
         source: &mut dyn RgbdSource,

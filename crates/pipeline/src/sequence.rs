@@ -73,6 +73,7 @@ pub fn open_sequence(input: &SequenceInput) -> Result<OpenedSequence> {
     Ok(opened)
 }
 
-fn opening(what: &'static str, path: &Path, source: PipelineError) -> PipelineError {
+/// The error of a sequence that could not be opened (`what` is `bag` or `sequence`).
+pub(crate) fn opening(what: &'static str, path: &Path, source: PipelineError) -> PipelineError {
     PipelineError::Open { what, path: path.to_path_buf(), source: Box::new(source) }
 }

@@ -28,12 +28,9 @@ pub fn run_slam(
     let camera = source.camera();
     // (frame index, keyframe points without a pose yet)
     let mut keyframes: Vec<(usize, MappedKeyframe)> = Vec::new();
-    while let Some(frame) = source.next_frame() {
-        let frame = frame?;
-        let out = slam.process(&frame)?;
-        let index = slam.frames_processed() - 1;
+    let summary = slam.run(source, |index, frame, out| {
         if let (Some(cfg), Some(_)) = (cloud, out.new_keyframe) {
-            let (points_cam, colours) = sample_frame(&frame, &camera, cfg);
+            let (points_cam, colours) = sample_frame(frame, &camera, cfg);
             let pending = MappedKeyframe {
                 timestamp: frame.timestamp,
                 world_from_camera: nalgebra::Isometry3::identity(),
@@ -42,9 +39,8 @@ pub fn run_slam(
             };
             keyframes.push((index, pending));
         }
-        on_frame(index, &out);
-    }
-    slam.flush()?;
+        on_frame(index, out);
+    })?;
     let cloud = cloud.map(|cfg| {
         let mut c = KeyframeCloud::new(cfg.point_voxel);
         let mut changed = Vec::new();
@@ -58,5 +54,5 @@ pub fn run_slam(
         }
         c
     });
-    Ok(SlamRun { summary: slam.summary(), trajectory: slam.trajectory(), cloud })
+    Ok(SlamRun { summary, trajectory: slam.trajectory(), cloud })
 }

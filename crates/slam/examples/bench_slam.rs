@@ -73,7 +73,7 @@ fn main() {
     let mut times = Vec::new();
     let mut last = Instant::now();
     let summary = slam
-        .run(&mut seq, |_, _| {
+        .run(&mut seq, |_, _, _| {
             times.push(last.elapsed().as_secs_f64() * 1e3);
             last = Instant::now();
         })

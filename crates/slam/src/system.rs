@@ -193,17 +193,17 @@ impl Slam {
         Ok(())
     }
 
-    /// Runs over a whole source; `progress(frame index, outcome)` is called after each frame.
-    /// Returns once local mapping has caught up.
+    /// Runs over a whole source; `on_frame(frame index, frame, outcome)` is called after each
+    /// frame. Returns once local mapping has caught up.
     pub fn run(
         &mut self,
         source: &mut dyn RgbdSource,
-        mut progress: impl FnMut(usize, &FrameOutcome),
+        mut on_frame: impl FnMut(usize, &RgbdFrame, &FrameOutcome),
     ) -> Result<SlamSummary, SlamError> {
         while let Some(frame) = source.next_frame() {
             let frame = frame?;
             let out = self.process(&frame)?;
-            progress(self.records.len() - 1, &out);
+            on_frame(self.records.len() - 1, &frame, &out);
         }
         self.flush()?;
         Ok(self.summary())

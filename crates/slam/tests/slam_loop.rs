@@ -35,7 +35,7 @@ fn verified_loop_corrects_a_drifted_map() {
     cfg.loop_closing.min_ransac_inliers = 8;
     cfg.loop_closing.min_total_inliers = 20;
     let mut slam = Slam::new(&cfg, seq.camera);
-    slam.run(&mut seq, |_, _| {}).unwrap();
+    slam.run(&mut seq, |_, _, _| {}).unwrap();
     let mut map = slam.tracker.map.clone();
     let good: Vec<usize> = (0..map.keyframes.len()).filter(|&k| !map.keyframes[k].bad).collect();
     assert!(good.len() >= 2, "{} keyframes", good.len());

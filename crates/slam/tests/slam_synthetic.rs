@@ -25,7 +25,7 @@ fn tracks_the_room_sequence_with_small_ate() {
     let truth = seq.truth.clone();
     let mut slam = Slam::new(&small_config(), seq.camera);
     let t0 = std::time::Instant::now();
-    let summary = slam.run(&mut seq, |_, _| {}).unwrap();
+    let summary = slam.run(&mut seq, |_, _, _| {}).unwrap();
     eprintln!("{summary:?} in {:?}", t0.elapsed());
     assert_eq!(summary.frames, 30);
     assert_eq!(summary.lost_frames, 0, "{summary:?}");

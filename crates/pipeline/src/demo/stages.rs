@@ -3,7 +3,6 @@
 
 use std::path::Path;
 
-use matmap_data::RgbdSource;
 use matmap_data::trajectory::read_trajectory;
 use matmap_data::tum::{TumOptions, TumSequence};
 use matmap_eval::map_folder::{MapEvalOptions, MapEvaluation, evaluate_map_folder};
@@ -24,6 +23,7 @@ use super::config::{DemoConfig, DetectionsFrom, MapRunConfig, PosesFrom};
 use super::records::*;
 use crate::error::{PipelineError, Result};
 use crate::map_job::{DetectionInput, MapJob, PoseInput};
+use crate::sequence::opening;
 
 /// Where the stages find each other's outputs, relative to the demo folder.
 pub const TRAIN_WORLD: &str = "world/train";
@@ -254,14 +254,12 @@ pub fn maps(config: &DemoConfig, demo: &Demo, dir: &Path) -> Result<MapsRecord> 
         demo.progress
             .note(&format!("  map `{}`: poses {:?}, detections {:?}", m.name, m.poses, m.detections));
         let out = dir.join(&m.name);
-        let mut source = TumSequence::open(&sequence, &TumOptions::default()).map_err(|e| {
-            PipelineError::Open { what: "sequence", path: sequence.clone(), source: Box::new(e.into()) }
-        })?;
+        let mut source = TumSequence::open(&sequence, &TumOptions::default())
+            .map_err(|e| opening("sequence", &sequence, e.into()))?;
         let job = map_job(config, demo, m, &mapping, &sequence)?;
         let task = format!("map {}", m.name);
-        let hint = source.len_hint();
         let run = job.run_into(&mut source, RunOptions::default(), &out, |i, n| {
-            demo.progress.update(&task, i, n.or(hint), "")
+            demo.progress.update(&task, i, n, "")
         })?;
         demo.progress.finish(&task);
         let mut record = MapRunRecord {
