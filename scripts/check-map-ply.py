@@ -13,7 +13,7 @@ d = Path(sys.argv[1])
 ply = PlyData.read(str(d / "map.ply"))
 v = ply["vertex"].data
 names = v.dtype.names
-expected = ("x", "y", "z", "red", "green", "blue", "material", "instance", "class")
+expected = ("x", "y", "z", "red", "green", "blue", "material", "instance", "class", "confidence")
 assert names == expected, names
 assert ply.text is False and ply.byte_order == "<", (ply.text, ply.byte_order)
 comments = {c.split(":")[0]: c.split(":", 1)[1].strip() for c in ply.comments}
@@ -23,6 +23,7 @@ classes = [urllib.parse.unquote(c) for c in comments["classes"].split(",")]
 assert materials[:3] == ["cardboard", "ceramic", "cloth"] and len(materials) == 11, materials
 assert v["material"].max() <= 10 or 255 in set(v["material"].tolist())
 assert v["class"].max() < len(classes), (v["class"].max(), classes)
+assert ((v["confidence"] >= 0) & (v["confidence"] <= 1)).all(), "confidence outside [0, 1]"
 objects = json.loads((d / "objects.json").read_text())
 ids = set(v["instance"].tolist()) - {0}
 assert ids <= {o["id"] for o in objects}, (ids, [o["id"] for o in objects])

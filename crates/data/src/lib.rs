@@ -15,6 +15,7 @@ pub mod fsutil;
 pub mod image_inspect;
 pub mod image_io;
 pub mod inspect;
+pub mod labelled_ply;
 pub mod materials;
 pub mod minc;
 pub mod ply;

@@ -1,7 +1,12 @@
-//! Ground truth for map evaluation from a synthetic sequence (docs/formats.md): per-pixel material labels
-//! (`labels.txt` + `labels/<ts>.png`, 8-bit, 255 = none) and object ids (`instances.txt` +
-//! `instances/<ts>.png`, 16-bit, 0 = none), back-projected with the sequence's depth and
-//! ground-truth poses, plus the world-frame object boxes of `objects.json`.
+//! Ground truth for map evaluation (docs/evaluation.md), from one of:
+//!
+//! * a **labelled PLY** in `map.ply`'s layout (docs/formats.md): per vertex a material and an
+//!   instance; every vertex is a surface sample (background: instance 0), objects are the
+//!   instances' point sets. `matmap synth` writes one from the exact geometry
+//!   (`ground_truth.ply`), and a scanned, annotated room can be given in the same format;
+//! * a synthetic sequence's per-pixel labels (`labels.txt` + `labels/<ts>.png`, 8-bit, 255 = none)
+//!   and object ids (`instances.txt` + `instances/<ts>.png`, 16-bit, 0 = none), back-projected with
+//!   the sequence's measured depth and ground-truth poses, plus the object boxes of `objects.json`.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -26,10 +31,112 @@ struct GtObjectJson {
 }
 
 pub struct GroundTruthMap {
+    /// Surface samples: object points with their material, background points with
+    /// [`Material::Unlabeled`].
     pub points: Vec<LabelledPoint>,
     pub objects: Vec<EvalObject>,
     pub trajectory: Vec<matmap_data::trajectory::StampedPose>,
     pub frames_used: usize,
+    /// Where the points came from, for the report.
+    pub source: GroundTruthSource,
+}
+
+/// Which ground truth a map was scored against.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GroundTruthSource {
+    /// A labelled PLY (a sequence's `ground_truth.ply` or a file given directly).
+    LabelledPly,
+    /// The sequence's label images back-projected with its measured depth.
+    BackProjected,
+}
+
+/// The name a sequence folder's exact-geometry ground truth has.
+pub const GROUND_TRUTH_PLY: &str = "ground_truth.ply";
+
+/// Ground truth from a labelled PLY: objects are the instances' point sets (class from the
+/// `class` property, material the majority of its points).
+pub fn load_ground_truth_ply(path: &Path) -> Result<(Vec<LabelledPoint>, Vec<EvalObject>)> {
+    let cloud = matmap_mapping::ply::read_ply(path)?;
+    let mut points = Vec::with_capacity(cloud.points.len());
+    // Per instance: its points, its material votes and its class index.
+    type Instance = (Vec<[f32; 3]>, [usize; 11], u16);
+    let mut by_instance: std::collections::BTreeMap<i32, Instance> = Default::default();
+    for i in 0..cloud.points.len() {
+        let (m, inst) = (cloud.material[i], cloud.instance[i]);
+        if inst > 0 && m > 10 {
+            return Err(EvalError::invalid(
+                path,
+                format!("vertex {i}: instance {inst} has no material (255); object points need one"),
+            ));
+        }
+        let material = if inst > 0 { m } else { Material::Unlabeled.index() };
+        points.push(LabelledPoint { p: cloud.points[i], material });
+        if inst > 0 {
+            let e = by_instance.entry(inst).or_insert_with(|| (Vec::new(), [0; 11], cloud.class[i]));
+            e.0.push(cloud.points[i]);
+            e.1[m as usize] += 1;
+        }
+    }
+    if points.is_empty() {
+        return Err(EvalError::invalid(path, "the ground-truth cloud has no vertices"));
+    }
+    let objects = by_instance
+        .into_values()
+        .filter_map(|(pts, votes, class)| {
+            let m = (0..11).max_by_key(|&i| (votes[i], std::cmp::Reverse(i)))?;
+            Some(EvalObject {
+                class: cloud.classes.get(class as usize).cloned().unwrap_or_else(|| format!("class{class}")),
+                material: Material::from_index(m as u8)?,
+                aabb: Aabb::from_percentiles(&pts, 0.0, 1.0)?,
+                score: 1.0,
+                points: Vec::new(),
+            })
+        })
+        .collect();
+    Ok((points, objects))
+}
+
+/// The ground truth of `path`: a labelled PLY file; or a sequence folder, whose
+/// [`GROUND_TRUTH_PLY`] is used when present (`back_project` false) and its label images
+/// otherwise. A sequence's `groundtruth.txt` is the trajectory the map is aligned with; a PLY
+/// given alone has none (the map must then already be in its frame).
+pub fn load_ground_truth(
+    path: &Path,
+    frame_stride: usize,
+    pixel_stride: u32,
+    back_project: bool,
+) -> Result<GroundTruthMap> {
+    if path.is_file() {
+        let (points, objects) = load_ground_truth_ply(path)?;
+        return Ok(GroundTruthMap {
+            points,
+            objects,
+            trajectory: Vec::new(),
+            frames_used: 0,
+            source: GroundTruthSource::LabelledPly,
+        });
+    }
+    let ply = path.join(GROUND_TRUTH_PLY);
+    if !back_project && ply.is_file() {
+        let (points, objects) = load_ground_truth_ply(&ply)?;
+        let sequence = TumSequence::open(path, &TumOptions::default())?;
+        let trajectory = sequence
+            .groundtruth()
+            .filter(|g| !g.is_empty())
+            .ok_or_else(|| {
+                EvalError::invalid(path, "no groundtruth.txt: cannot align the map to the ground truth")
+            })?
+            .to_vec();
+        return Ok(GroundTruthMap {
+            points,
+            objects,
+            trajectory,
+            frames_used: 0,
+            source: GroundTruthSource::LabelledPly,
+        });
+    }
+    back_projected(path, frame_stride, pixel_stride)
 }
 
 fn list_by_stamp(path: &Path) -> Result<HashMap<i64, std::path::PathBuf>> {
@@ -62,8 +169,9 @@ fn read_instances(path: &Path) -> Result<ImageBuffer<Luma<u16>, Vec<u16>>> {
     }
 }
 
-/// Loads every `frame_stride`-th frame's labelled object pixels (pixel stride `pixel_stride`).
-pub fn load_ground_truth(seq: &Path, frame_stride: usize, pixel_stride: u32) -> Result<GroundTruthMap> {
+/// Every `frame_stride`-th frame's labelled pixels (pixel stride `pixel_stride`), back-projected
+/// with the measured depth.
+fn back_projected(seq: &Path, frame_stride: usize, pixel_stride: u32) -> Result<GroundTruthMap> {
     let sequence = TumSequence::open(seq, &TumOptions::default())?;
     let cam = matmap_data::RgbdSource::camera(&sequence);
     let gt = sequence
@@ -108,13 +216,13 @@ pub fn load_ground_truth(seq: &Path, frame_stride: usize, pixel_stride: u32) -> 
             for u in (0..frame.width()).step_by(pixel_stride as usize) {
                 let (inst, m) = (ins.get_pixel(u, v)[0], lab.get_pixel(u, v)[0]);
                 let Some(z) = frame.depth_at(u, v) else { continue };
-                if inst == 0 || m > 10 {
-                    continue;
+                let material = if inst == 0 || m > 10 { Material::Unlabeled.index() } else { m };
+                if inst != 0 {
+                    seen.insert(inst as u32);
                 }
-                seen.insert(inst as u32);
                 let c = cam.back_project(u as f64, v as f64, z as f64);
                 let w = pose.world_from_camera * Point3::new(c[0], c[1], c[2]);
-                points.push(LabelledPoint { p: [w.x as f32, w.y as f32, w.z as f32], material: m });
+                points.push(LabelledPoint { p: [w.x as f32, w.y as f32, w.z as f32], material });
             }
         }
     }
@@ -133,5 +241,11 @@ pub fn load_ground_truth(seq: &Path, frame_stride: usize, pixel_stride: u32) -> 
             points: Vec::new(),
         })
         .collect();
-    Ok(GroundTruthMap { points, objects, trajectory: gt, frames_used })
+    Ok(GroundTruthMap {
+        points,
+        objects,
+        trajectory: gt,
+        frames_used,
+        source: GroundTruthSource::BackProjected,
+    })
 }

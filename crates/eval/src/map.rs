@@ -69,35 +69,71 @@ pub struct MapScores {
     pub map50_class: f64,
     pub gt_objects: usize,
     pub detected_objects: usize,
+    /// Of the ground-truth object voxels the map labels with a material, the share labelled with
+    /// the right one.
+    pub material_accuracy: f64,
+    /// Voxels holding any map point (labelled or not).
+    pub map_voxels: usize,
+    /// Share of those that hold ground-truth surface (object or background): how much of the map's
+    /// geometry is where the surfaces are.
+    pub geometric_agreement: f64,
+    /// The mean IoU of the same map points labelled perfectly: each point takes the ground-truth
+    /// label of its voxel, or of the nearest surface voxel among its 26 neighbours, or none. The
+    /// best any labelling of this geometry can score.
+    pub ceiling_mean_iou: f64,
 }
 
-fn voxel_labels(
-    points: &[LabelledPoint],
-    voxel: f32,
-    transform: Option<&Isometry3<f64>>,
-) -> HashMap<VoxelKey, u8> {
-    let mut votes: HashMap<VoxelKey, [u32; 11]> = HashMap::new();
-    for lp in points {
-        let m = lp.material as usize;
-        if m > 10 {
-            continue;
-        }
-        let p = match transform {
-            Some(t) => {
-                let q = t * Point3::new(lp.p[0] as f64, lp.p[1] as f64, lp.p[2] as f64);
-                [q.x as f32, q.y as f32, q.z as f32]
-            }
-            None => lp.p,
-        };
-        votes.entry(key_of(p, voxel)).or_insert([0; 11])[m] += 1;
+/// Label votes per voxel: the eleven labels, and slot [`SURFACE`] for points without one.
+type Votes = [u32; 12];
+const SURFACE: usize = 11;
+
+fn voxel_votes(points: impl Iterator<Item = ([f32; 3], u8)>, voxel: f32) -> HashMap<VoxelKey, Votes> {
+    let mut votes: HashMap<VoxelKey, Votes> = HashMap::new();
+    for (p, m) in points {
+        let slot = if (m as usize) <= 10 { m as usize } else { SURFACE };
+        votes.entry(key_of(p, voxel)).or_insert([0; 12])[slot] += 1;
     }
     votes
-        .into_iter()
-        .map(|(k, v)| {
-            let best = (0..11).max_by_key(|&i| (v[i], std::cmp::Reverse(i))).unwrap_or(10);
-            (k, best as u8)
-        })
-        .collect()
+}
+
+/// A voxel's label: the majority of its labelled points (ties: the lower index); `None` when it
+/// holds none.
+fn majority(v: &Votes) -> Option<u8> {
+    let best = (0..11).max_by_key(|&i| (v[i], std::cmp::Reverse(i)))?;
+    (v[best] > 0).then_some(best as u8)
+}
+
+fn labels_of(votes: &HashMap<VoxelKey, Votes>) -> HashMap<VoxelKey, u8> {
+    votes.iter().filter_map(|(k, v)| Some((*k, majority(v)?))).collect()
+}
+
+fn transform_point(t: &Isometry3<f64>, p: [f32; 3]) -> [f32; 3] {
+    let q = t * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+    [q.x as f32, q.y as f32, q.z as f32]
+}
+
+/// The perfect label of a map point at `p` (see [`MapScores::ceiling_mean_iou`]).
+fn perfect_label(p: [f32; 3], voxel: f32, gt: &HashMap<VoxelKey, Votes>) -> u8 {
+    let none = Material::Unlabeled.index();
+    let key = key_of(p, voxel);
+    if let Some(v) = gt.get(&key) {
+        return majority(v).unwrap_or(none);
+    }
+    let mut best: Option<(f32, u8)> = None;
+    for dz in -1..=1 {
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let k = [key[0] + dx, key[1] + dy, key[2] + dz];
+                let Some(v) = gt.get(&k) else { continue };
+                let c = matmap_mapping::voxel::centre_of(k, voxel);
+                let d2: f32 = (0..3).map(|a| (c[a] - p[a]).powi(2)).sum();
+                if best.is_none_or(|(bd, _)| d2 < bd) {
+                    best = Some((d2, majority(v).unwrap_or(none)));
+                }
+            }
+        }
+    }
+    best.map_or(none, |b| b.1)
 }
 
 /// Moves an AABB by a rigid transform (the box of its transformed corners).
@@ -188,8 +224,14 @@ pub fn evaluate_map(
     alignment: &Isometry3<f64>,
     voxel: f32,
 ) -> MapScores {
-    let pred = voxel_labels(estimated, voxel, Some(alignment));
-    let gt = voxel_labels(ground_truth, voxel, None);
+    let aligned: Vec<[f32; 3]> = estimated.iter().map(|lp| transform_point(alignment, lp.p)).collect();
+    let pred_votes = voxel_votes(aligned.iter().zip(estimated).map(|(p, lp)| (*p, lp.material)), voxel);
+    let gt_votes = voxel_votes(ground_truth.iter().map(|lp| (lp.p, lp.material)), voxel);
+    let pred = labels_of(&pred_votes);
+    let gt = labels_of(&gt_votes);
+    let perfect =
+        labels_of(&voxel_votes(aligned.iter().map(|p| (*p, perfect_label(*p, voxel, &gt_votes))), voxel));
+    let in_surface = pred_votes.keys().filter(|k| gt_votes.contains_key(*k)).count();
     let preds: Vec<EvalObject> = estimated_objects
         .iter()
         .map(|o| {
@@ -213,6 +255,41 @@ pub fn evaluate_map(
     let (map50_material, ap50) = mean_ap(&preds, gt_objects, |o| o.material, 0.5);
     let (map25_class, _) = mean_ap(&preds, gt_objects, |o| o.class.clone(), 0.25);
     let (map50_class, _) = mean_ap(&preds, gt_objects, |o| o.class.clone(), 0.5);
+    let (per_material, mean_iou) = material_ious(&pred, &gt, gt_objects, &ap25, &ap50);
+    let (_, ceiling_mean_iou) = material_ious(&perfect, &gt, gt_objects, &ap25, &ap50);
+    let covered = gt.keys().filter(|k| pred.contains_key(*k)).count();
+    let right = gt.iter().filter(|(k, l)| pred.get(*k) == Some(l)).count();
+    MapScores {
+        material_accuracy: if covered == 0 { 0.0 } else { right as f64 / covered as f64 },
+        voxel,
+        per_material,
+        mean_iou,
+        coverage: if gt.is_empty() { 0.0 } else { covered as f64 / gt.len() as f64 },
+        map25_material,
+        map50_material,
+        map25_class,
+        map50_class,
+        gt_objects: gt_objects.len(),
+        detected_objects: estimated_objects.len(),
+        map_voxels: pred_votes.len(),
+        geometric_agreement: if pred_votes.is_empty() {
+            0.0
+        } else {
+            in_surface as f64 / pred_votes.len() as f64
+        },
+        ceiling_mean_iou,
+    }
+}
+
+/// Per-material voxel IoU of `pred` against `gt` and their mean over the materials present in
+/// the ground truth.
+fn material_ious(
+    pred: &HashMap<VoxelKey, u8>,
+    gt: &HashMap<VoxelKey, u8>,
+    gt_objects: &[EvalObject],
+    ap25: &BTreeMap<Material, f64>,
+    ap50: &BTreeMap<Material, f64>,
+) -> (Vec<MaterialScore>, f64) {
     let mut per_material = Vec::new();
     for m in Material::WITH_OTHER {
         let idx = m.index();
@@ -236,19 +313,7 @@ pub fn evaluate_map(
     }
     let present: Vec<f64> = per_material.iter().filter(|s| s.gt_voxels > 0).map(|s| s.iou).collect();
     let mean_iou = if present.is_empty() { 0.0 } else { present.iter().sum::<f64>() / present.len() as f64 };
-    let covered = gt.keys().filter(|k| pred.contains_key(*k)).count();
-    MapScores {
-        voxel,
-        per_material,
-        mean_iou,
-        coverage: if gt.is_empty() { 0.0 } else { covered as f64 / gt.len() as f64 },
-        map25_material,
-        map50_material,
-        map25_class,
-        map50_class,
-        gt_objects: gt_objects.len(),
-        detected_objects: estimated_objects.len(),
-    }
+    (per_material, mean_iou)
 }
 
 #[cfg(test)]

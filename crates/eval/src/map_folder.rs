@@ -15,7 +15,7 @@ use matmap_data::Material;
 use matmap_data::trajectory::read_trajectory;
 use serde::{Deserialize, Serialize};
 
-use super::ground_truth::load_ground_truth;
+use super::ground_truth::{GroundTruthSource, load_ground_truth};
 use super::map::{EvalObject, LabelledPoint, MapScores, evaluate_map};
 use super::{AteOptions, RigidAlignment, ate, horn_align};
 use crate::error::{EvalError, Result};
@@ -42,6 +42,7 @@ pub struct MapEvaluation {
     pub ate_rmse: f64,
     pub ate_pairs: usize,
     pub gt_frames_used: usize,
+    pub ground_truth: GroundTruthSource,
     pub alignment: MapAlignment,
     /// The transform applied to the map (estimate frame → ground-truth frame).
     #[serde(skip)]
@@ -57,6 +58,9 @@ pub enum MapAlignment {
     Positions,
     /// Horn on the camera centres and their axis tips: positions and orientations.
     Poses,
+    /// None: the map is already in the ground truth's frame (a labelled PLY given without a
+    /// trajectory).
+    None,
 }
 
 /// Length of the camera axes [`MapAlignment::Poses`] adds per pose (metres): about a room
@@ -71,11 +75,20 @@ pub struct MapEvalOptions {
     pub frame_stride: usize,
     pub pixel_stride: u32,
     pub align: MapAlignment,
+    /// Score against the sequence's back-projected label images even when it has a
+    /// `ground_truth.ply`.
+    pub back_project: bool,
 }
 
 impl Default for MapEvalOptions {
     fn default() -> Self {
-        MapEvalOptions { voxel: 0.05, frame_stride: 5, pixel_stride: 4, align: MapAlignment::Positions }
+        MapEvalOptions {
+            voxel: 0.05,
+            frame_stride: 5,
+            pixel_stride: 4,
+            align: MapAlignment::Positions,
+            back_project: false,
+        }
     }
 }
 
@@ -112,14 +125,25 @@ pub fn evaluate_map_folder(dir: &Path, sequence: &Path, opts: &MapEvalOptions) -
     let objs: Vec<ObjectJson> =
         serde_json::from_str(&text).map_err(|e| EvalError::invalid(&objects_path, e.to_string()))?;
     let est_traj = read_trajectory(&dir.join("trajectory.txt"))?;
-    let gt = load_ground_truth(sequence, opts.frame_stride, opts.pixel_stride)?;
-    let a = ate(&gt.trajectory, &est_traj, &AteOptions::default())
-        .map_err(|e| EvalError::invalid(dir.join("trajectory.txt"), e.to_string()))?;
-    let alignment = match opts.align {
-        MapAlignment::Positions => a.alignment,
-        MapAlignment::Poses => pose_alignment(&gt.trajectory, &est_traj, &a.matches).ok_or_else(|| {
-            EvalError::invalid(dir.join("trajectory.txt"), "the pose alignment's SVD did not converge")
-        })?,
+    let gt = load_ground_truth(sequence, opts.frame_stride, opts.pixel_stride, opts.back_project)?;
+    let align = if gt.trajectory.is_empty() { MapAlignment::None } else { opts.align };
+    let (alignment, ate_rmse, ate_pairs) = if align == MapAlignment::None {
+        (nalgebra::Isometry3::identity(), f64::NAN, 0)
+    } else {
+        let a = ate(&gt.trajectory, &est_traj, &AteOptions::default())
+            .map_err(|e| EvalError::invalid(dir.join("trajectory.txt"), e.to_string()))?;
+        let alignment = match align {
+            MapAlignment::Poses => {
+                pose_alignment(&gt.trajectory, &est_traj, &a.matches).ok_or_else(|| {
+                    EvalError::invalid(
+                        dir.join("trajectory.txt"),
+                        "the pose alignment's SVD did not converge",
+                    )
+                })?
+            }
+            _ => a.alignment,
+        };
+        (alignment.isometry(), a.stats.rmse, a.pairs)
     };
     let estimated: Vec<LabelledPoint> = cloud
         .points
@@ -144,15 +168,15 @@ pub fn evaluate_map_folder(dir: &Path, sequence: &Path, opts: &MapEvalOptions) -
             score: o.material_confidence,
         })
         .collect();
-    let scores =
-        evaluate_map(&estimated, &est_objects, &gt.points, &gt.objects, &alignment.isometry(), opts.voxel);
+    let scores = evaluate_map(&estimated, &est_objects, &gt.points, &gt.objects, &alignment, opts.voxel);
     Ok(MapEvaluation {
         scores,
-        ate_rmse: a.stats.rmse,
-        ate_pairs: a.pairs,
+        ate_rmse,
+        ate_pairs,
         gt_frames_used: gt.frames_used,
-        alignment: opts.align,
-        transform: alignment.isometry(),
+        ground_truth: gt.source,
+        alignment: align,
+        transform: alignment,
     })
 }
 

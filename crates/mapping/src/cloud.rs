@@ -10,9 +10,10 @@ use std::collections::HashSet;
 use matmap_data::{Camera, RgbdFrame};
 use nalgebra::Isometry3;
 
-use super::config::CloudConfig;
+use super::config::{CloudConfig, Geometry, TsdfConfig};
 use super::lift::transform_points;
-use super::voxel::{PointGrid, VoxelKey};
+use super::tsdf::{SurfacePoint, Tsdf};
+use super::voxel::{FastMap, PointGrid, VoxelKey};
 
 /// One keyframe's points, in its camera frame, and its pose.
 #[derive(Debug, Clone)]
@@ -21,6 +22,89 @@ pub struct MappedKeyframe {
     pub world_from_camera: Isometry3<f64>,
     pub points_cam: Vec<[f32; 3]>,
     pub colours: Vec<[u8; 3]>,
+    /// Per point, what this keyframe saw there: [`BACKGROUND`] or an object (track index + 1).
+    /// Empty: the keyframe gives no evidence (`matmap slam --cloud`).
+    pub labels: Vec<u32>,
+}
+
+/// The label of a point seen outside every object's segmented box.
+pub const BACKGROUND: u32 = 0;
+
+/// The votes of one dense-map cell: how often a keyframe saw it as background and as each object.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CellVotes {
+    pub background: u32,
+    /// (track index + 1, votes), sorted by track.
+    pub objects: Vec<(u32, u32)>,
+}
+
+impl CellVotes {
+    pub(crate) fn add(&mut self, label: u32) {
+        if label == BACKGROUND {
+            self.background += 1;
+            return;
+        }
+        match self.objects.binary_search_by_key(&label, |o| o.0) {
+            Ok(at) => self.objects[at].1 += 1,
+            Err(at) => self.objects.insert(at, (label, 1)),
+        }
+    }
+    pub(crate) fn remove(&mut self, label: u32) {
+        if label == BACKGROUND {
+            self.background = self.background.saturating_sub(1);
+        } else if let Ok(at) = self.objects.binary_search_by_key(&label, |o| o.0) {
+            self.objects[at].1 -= 1;
+            if self.objects[at].1 == 0 {
+                self.objects.remove(at);
+            }
+        }
+    }
+    pub fn is_empty(&self) -> bool {
+        self.background == 0 && self.objects.is_empty()
+    }
+    fn add_all(&mut self, o: &CellVotes) {
+        self.background += o.background;
+        for &(l, n) in &o.objects {
+            match self.objects.binary_search_by_key(&l, |x| x.0) {
+                Ok(at) => self.objects[at].1 += n,
+                Err(at) => self.objects.insert(at, (l, n)),
+            }
+        }
+    }
+    fn remove_all(&mut self, o: &CellVotes) {
+        self.background = self.background.saturating_sub(o.background);
+        for &(l, n) in &o.objects {
+            if let Ok(at) = self.objects.binary_search_by_key(&l, |x| x.0) {
+                self.objects[at].1 = self.objects[at].1.saturating_sub(n);
+                if self.objects[at].1 == 0 {
+                    self.objects.remove(at);
+                }
+            }
+        }
+    }
+    /// The object (track index) with the most votes among those `live` says count (ties: the
+    /// lower index) when its votes reach `background_weight` × the background votes.
+    pub fn winner(&self, background_weight: f32, live: impl Fn(usize) -> bool) -> Option<usize> {
+        let (label, votes) = self.objects.iter().filter(|(l, _)| live(*l as usize - 1)).fold(
+            None::<(u32, u32)>,
+            |best, &(l, v)| match best {
+                Some((_, bv)) if bv >= v => best,
+                _ => Some((l, v)),
+            },
+        )?;
+        (votes as f32 >= background_weight * self.background as f32).then(|| label as usize - 1)
+    }
+    /// Share of all votes that went to background.
+    pub fn background_share(&self) -> f32 {
+        let total = self.background + self.objects.iter().map(|o| o.1).sum::<u32>();
+        self.background as f32 / total.max(1) as f32
+    }
+    /// Share of all votes that went to `track`.
+    pub fn share(&self, track: usize) -> f32 {
+        let total = self.background + self.objects.iter().map(|o| o.1).sum::<u32>();
+        let mine = self.objects.iter().find(|o| o.0 as usize == track + 1).map_or(0, |o| o.1);
+        mine as f32 / total.max(1) as f32
+    }
 }
 
 /// The keyframes' points and the cell grid they are averaged into.
@@ -28,51 +112,175 @@ pub struct MappedKeyframe {
 pub struct KeyframeCloud {
     pub keyframes: Vec<MappedKeyframe>,
     pub grid: PointGrid,
+    /// The keyframes' votes per cell of `grid` (cells without votes are absent).
+    pub votes: FastMap<VoxelKey, CellVotes>,
+    /// `[cloud] geometry = "tsdf"`: the keyframes' points are fused into this field and `grid`
+    /// holds its extracted surface instead of the points themselves.
+    tsdf: Option<Tsdf>,
+    /// The surface points each TSDF block put into `grid`, so they can be taken out again.
+    extracted: FastMap<VoxelKey, Vec<SurfacePoint>>,
+}
+
+/// Points of a frame: camera-frame positions, colours and the pixels they came from.
+#[derive(Debug, Clone, Default)]
+pub struct FrameSamples {
+    pub points: Vec<[f32; 3]>,
+    pub colours: Vec<[u8; 3]>,
+    pub pixels: Vec<[u32; 2]>,
 }
 
 /// Every `pixel_stride`-th pixel (in both directions) with depth in `[min_depth, max_depth]`,
 /// back-projected into the camera frame, with its colour.
-pub fn sample_frame(frame: &RgbdFrame, camera: &Camera, cfg: &CloudConfig) -> (Vec<[f32; 3]>, Vec<[u8; 3]>) {
-    let (mut pts, mut cols) = (Vec::new(), Vec::new());
+pub fn sample_frame(frame: &RgbdFrame, camera: &Camera, cfg: &CloudConfig) -> FrameSamples {
+    let mut out = FrameSamples::default();
     for v in (0..frame.height()).step_by(cfg.pixel_stride as usize) {
         for u in (0..frame.width()).step_by(cfg.pixel_stride as usize) {
             if let Some(z) = frame.depth_at(u, v).filter(|z| *z >= cfg.min_depth && *z <= cfg.max_depth) {
                 let p = camera.back_project(u as f64, v as f64, z as f64);
-                pts.push([p[0] as f32, p[1] as f32, p[2] as f32]);
-                cols.push(frame.rgb.get_pixel(u, v).0);
+                out.points.push([p[0] as f32, p[1] as f32, p[2] as f32]);
+                out.colours.push(frame.rgb.get_pixel(u, v).0);
+                out.pixels.push([u, v]);
             }
         }
     }
-    (pts, cols)
+    out
 }
 
 impl KeyframeCloud {
     pub fn new(point_voxel: f32) -> Self {
-        KeyframeCloud { keyframes: Vec::new(), grid: PointGrid::new(point_voxel) }
+        KeyframeCloud {
+            keyframes: Vec::new(),
+            grid: PointGrid::new(point_voxel),
+            votes: FastMap::default(),
+            tsdf: None,
+            extracted: FastMap::default(),
+        }
+    }
+
+    /// The cloud `[cloud] geometry` asks for: raw points, or the surface of a TSDF.
+    pub fn with_config(cloud: &CloudConfig, tsdf: &TsdfConfig) -> Self {
+        let mut c = KeyframeCloud::new(cloud.point_voxel);
+        if cloud.geometry == Geometry::Tsdf {
+            c.tsdf = Some(Tsdf::new(tsdf));
+        }
+        c
     }
 
     /// The cloud of saved keyframes (a resumed map).
-    pub fn restore(point_voxel: f32, keyframes: Vec<MappedKeyframe>) -> Self {
-        let mut cloud = KeyframeCloud::new(point_voxel);
+    pub fn restore(cloud: &CloudConfig, tsdf: &TsdfConfig, keyframes: Vec<MappedKeyframe>) -> Self {
+        let mut c = KeyframeCloud::with_config(cloud, tsdf);
         let mut changed = Vec::new();
         for k in keyframes {
-            cloud.add(k, &mut changed);
+            c.add(k, &mut changed);
         }
-        cloud
+        c
+    }
+
+    /// The votes of the cells within `radius` cells (Chebyshev distance) of `cell`, summed: a
+    /// keyframe samples a surface more sparsely than the cells are small, so one cell alone holds
+    /// the votes of only some of the keyframes that saw its surface.
+    pub fn votes_near(&self, cell: &VoxelKey, radius: u32) -> CellVotes {
+        let r = radius as i32;
+        let mut out = CellVotes::default();
+        for dz in -r..=r {
+            for dy in -r..=r {
+                for dx in -r..=r {
+                    if let Some(v) = self.votes.get(&[cell[0] + dx, cell[1] + dy, cell[2] + dz]) {
+                        out.add_all(v);
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The fused field, when the geometry is a TSDF.
+    pub fn tsdf(&self) -> Option<&Tsdf> {
+        self.tsdf.as_ref()
+    }
+
+    fn put(&mut self, p: [f32; 3], c: [u8; 3], label: Option<u32>, changed: &mut Vec<VoxelKey>) {
+        let key = self.grid.insert(p, c);
+        if let Some(l) = label {
+            self.votes.entry(key).or_default().add(l);
+        }
+        changed.push(key);
+    }
+
+    fn take(&mut self, p: [f32; 3], c: [u8; 3], label: Option<u32>, changed: &mut Vec<VoxelKey>) {
+        let key = self.grid.remove(p, c);
+        if let Some(l) = label
+            && let Some(v) = self.votes.get_mut(&key)
+        {
+            v.remove(l);
+            if v.is_empty() {
+                self.votes.remove(&key);
+            }
+        }
+        changed.push(key);
+    }
+
+    /// Puts keyframe `i`'s points into the map at its current pose (`sign` 1) or takes them out
+    /// (`sign` −1): into the cells directly, or into the TSDF.
+    fn place(&mut self, i: usize, sign: f32, changed: &mut Vec<VoxelKey>) {
+        let k = &self.keyframes[i];
+        let world = transform_points(&k.points_cam, &k.world_from_camera);
+        if let Some(tsdf) = &mut self.tsdf {
+            let t = k.world_from_camera.translation.vector;
+            tsdf.integrate([t.x as f32, t.y as f32, t.z as f32], &world, &k.colours, &k.labels, sign);
+            return;
+        }
+        let (colours, labels) = (k.colours.clone(), k.labels.clone());
+        for (j, (p, c)) in world.into_iter().zip(colours).enumerate() {
+            if sign > 0.0 {
+                self.put(p, c, labels.get(j).copied(), changed);
+            } else {
+                self.take(p, c, labels.get(j).copied(), changed);
+            }
+        }
+    }
+
+    /// Re-extracts the TSDF surface where the field changed; the cells it leaves and enters are
+    /// appended to `changed`.
+    fn refresh_surface(&mut self, changed: &mut Vec<VoxelKey>) {
+        let Some(tsdf) = &mut self.tsdf else { return };
+        let dirty = tsdf.take_dirty();
+        let fresh = tsdf.extract_blocks(&dirty);
+        for (b, points) in dirty.into_iter().zip(fresh) {
+            for s in self.extracted.remove(&b).unwrap_or_default() {
+                let key = self.grid.remove(s.p, s.colour);
+                if !s.votes.is_empty()
+                    && let Some(v) = self.votes.get_mut(&key)
+                {
+                    v.remove_all(&s.votes);
+                    if v.is_empty() {
+                        self.votes.remove(&key);
+                    }
+                }
+                changed.push(key);
+            }
+            for s in &points {
+                let key = self.grid.insert(s.p, s.colour);
+                if !s.votes.is_empty() {
+                    self.votes.entry(key).or_default().add_all(&s.votes);
+                }
+                changed.push(key);
+            }
+            if !points.is_empty() {
+                self.extracted.insert(b, points);
+            }
+        }
     }
 
     /// Adds a keyframe; the cells its points fall into are appended to `changed`. Returns its
     /// index.
     pub fn add(&mut self, keyframe: MappedKeyframe, changed: &mut Vec<VoxelKey>) -> usize {
         changed.reserve(keyframe.points_cam.len());
-        for (p, c) in transform_points(&keyframe.points_cam, &keyframe.world_from_camera)
-            .into_iter()
-            .zip(&keyframe.colours)
-        {
-            changed.push(self.grid.insert(p, *c));
-        }
         self.keyframes.push(keyframe);
-        self.keyframes.len() - 1
+        let i = self.keyframes.len() - 1;
+        self.place(i, 1.0, changed);
+        self.refresh_surface(changed);
+        i
     }
 
     /// Gives the keyframes the poses `poses` (one per keyframe, in order): the points of every
@@ -87,22 +295,19 @@ impl KeyframeCloud {
         changed: &mut Vec<VoxelKey>,
     ) -> HashSet<usize> {
         let mut moved = HashSet::new();
-        for (i, (k, p)) in self.keyframes.iter_mut().zip(poses).enumerate() {
-            let d = k.world_from_camera.inverse() * p;
+        for (i, p) in poses.iter().enumerate().take(self.keyframes.len()) {
+            let d = self.keyframes[i].world_from_camera.inverse() * p;
             if d.translation.vector.norm() < min_translation
                 && d.rotation.angle().to_degrees() < min_rotation_deg
             {
                 continue;
             }
-            for (q, c) in transform_points(&k.points_cam, &k.world_from_camera).into_iter().zip(&k.colours) {
-                changed.push(self.grid.remove(q, *c));
-            }
-            k.world_from_camera = *p;
-            for (q, c) in transform_points(&k.points_cam, &k.world_from_camera).into_iter().zip(&k.colours) {
-                changed.push(self.grid.insert(q, *c));
-            }
+            self.place(i, -1.0, changed);
+            self.keyframes[i].world_from_camera = *p;
+            self.place(i, 1.0, changed);
             moved.insert(i);
         }
+        self.refresh_surface(changed);
         moved
     }
 

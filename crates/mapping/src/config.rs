@@ -14,7 +14,9 @@ const DEFAULT_TOML: &str = include_str!("../../../configs/mapping/default.toml")
 #[serde(deny_unknown_fields)]
 pub struct MappingConfig {
     pub cloud: CloudConfig,
+    pub tsdf: TsdfConfig,
     pub lift: LiftConfig,
+    pub support: SupportConfig,
     pub voxm: VoxmConfig,
     pub mscc: MsccConfig,
     pub fusion: LabelFusionConfig,
@@ -30,12 +32,76 @@ pub enum PropagationMode {
     Mscc,
     /// Plain per-box propagation: a point inside a 3D box takes its label (the smallest box wins).
     PerBox,
+    /// Per-point evidence over views: every keyframe votes, in each dense-map cell it sees, for
+    /// the object whose segmented box covers the pixel or for background (docs/mapping.md).
+    Evidence,
+}
+
+/// The map's geometry (`cloud.rs`, `tsdf.rs`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Geometry {
+    /// The keyframes' back-projected points, averaged into `point_voxel` cells.
+    Points,
+    /// The zero-level surface of a truncated signed distance field fused from them.
+    Tsdf,
+}
+
+/// The TSDF (`tsdf.rs`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TsdfConfig {
+    /// Voxel size (m).
+    pub voxel: f32,
+    /// Truncation distance τ (m): points update the voxels within τ of them along their ray.
+    pub truncation: f32,
+    /// Surface is extracted only between voxels seen by at least this many keyframes.
+    pub min_weight: f32,
+    /// Each ray also reaches this far (m) in front of the truncation band, carving free space.
+    pub free_space: f32,
+}
+
+/// Which of a box's pixels are its object (`lift.rs`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LiftMethod {
+    /// The depth-histogram mode at the box's centre.
+    DepthMode,
+    /// Support-plane removal and depth-discontinuity segmentation (`segment.rs`).
+    Segment,
+}
+
+/// Support planes (`planes.rs`) and how a box is separated from them (`segment.rs`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SupportConfig {
+    /// RANSAC inlier distance `distance + distance_z2 · z²` (metres, z in metres).
+    pub distance: f32,
+    pub distance_z2: f32,
+    pub max_planes: usize,
+    pub iterations: usize,
+    /// Hypotheses are scored on at most this many evenly spread samples.
+    pub score_samples: usize,
+    /// A plane needs at least this share of the keyframe's samples.
+    pub min_fraction: f32,
+    /// Image-connected pieces of a plane smaller than this (samples) are no segment.
+    pub min_segment: usize,
+    /// A segment with at least this share of its samples outside a box supports that box.
+    pub outside_min: f32,
+    /// When support removal leaves less than this share of a box, the object is the planar
+    /// segment itself.
+    pub planar_keep: f32,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PropagationConfig {
     pub mode: PropagationMode,
+    /// `evidence`: a cell takes the object with the most votes when they reach this multiple of
+    /// its background votes.
+    pub background_weight: f32,
+    /// `evidence`: a cell's votes are those of the cells within this many cells of it.
+    pub evidence_radius: u32,
     /// A pose correction moves a keyframe's points only when it moves the camera at least this
     /// far (metres) or turns it at least `pose_rotation_deg`; smaller corrections leave them.
     pub pose_translation: f64,
@@ -58,6 +124,9 @@ pub struct KeyframeConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CloudConfig {
+    /// What the map's geometry is: the keyframes' points averaged into cells, or the surface of a
+    /// TSDF they are fused into (`[tsdf]`).
+    pub geometry: Geometry,
     pub pixel_stride: u32,
     pub min_depth: f32,
     pub max_depth: f32,
@@ -67,6 +136,14 @@ pub struct CloudConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LiftConfig {
+    pub method: LiftMethod,
+    /// `segment`: neighbouring samples belong together when their depths differ by at most
+    /// `depth_jump + depth_jump_rel · z` metres.
+    pub depth_jump: f32,
+    pub depth_jump_rel: f32,
+    /// `segment`: a further component joins the object when it has this share of its samples and
+    /// lies within its depth range.
+    pub join_fraction: f32,
     pub depth_bin: f32,
     pub mode_keep: f32,
     pub percentile_low: f32,
@@ -183,6 +260,49 @@ impl MappingConfig {
             || self.lift.percentile_low >= self.lift.percentile_high
         {
             return bad("lift percentiles must satisfy 0 <= low < high <= 1");
+        }
+        let positive = [
+            ("lift.depth_bin", self.lift.depth_bin),
+            ("support.distance", self.support.distance),
+            ("cloud.max_depth", self.cloud.max_depth),
+            ("tsdf.voxel", self.tsdf.voxel),
+        ];
+        for (key, v) in positive {
+            if !(v > 0.0 && v.is_finite()) {
+                return bad(&format!("{key} = {v} must be a positive number"));
+            }
+        }
+        let non_negative = [
+            ("lift.depth_jump", self.lift.depth_jump),
+            ("lift.depth_jump_rel", self.lift.depth_jump_rel),
+            ("support.distance_z2", self.support.distance_z2),
+            ("propagation.background_weight", self.propagation.background_weight),
+            ("cloud.min_depth", self.cloud.min_depth),
+            ("tsdf.min_weight", self.tsdf.min_weight),
+            ("tsdf.free_space", self.tsdf.free_space),
+        ];
+        for (key, v) in non_negative {
+            if !(v >= 0.0 && v.is_finite()) {
+                return bad(&format!("{key} = {v} must be a non-negative number"));
+            }
+        }
+        let fractions = [
+            ("lift.join_fraction", self.lift.join_fraction),
+            ("lift.shrink", self.lift.shrink * 2.0),
+            ("support.min_fraction", self.support.min_fraction),
+            ("support.outside_min", self.support.outside_min),
+            ("support.planar_keep", self.support.planar_keep),
+        ];
+        for (key, v) in fractions {
+            if !(0.0..=1.0).contains(&v) {
+                return bad(&format!("{key} is outside its range (a share: 0 to 1; lift.shrink: 0 to 0.5)"));
+            }
+        }
+        if !(self.tsdf.truncation >= self.tsdf.voxel && self.tsdf.truncation.is_finite()) {
+            return bad("tsdf.truncation must be at least tsdf.voxel");
+        }
+        if self.cloud.min_depth >= self.cloud.max_depth {
+            return bad("cloud.min_depth must be below cloud.max_depth");
         }
         Ok(())
     }

@@ -188,6 +188,7 @@ pub fn associate(tracks: &[ObjectTrack], class: &str, b: &Aabb, cfg: &LabelFusio
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::MappingConfig;
     use crate::lift::transform_points;
 
     fn obs(m: Material, probs: Option<Vec<f32>>) -> Observation {
@@ -260,16 +261,8 @@ mod tests {
 
     #[test]
     fn object_box_is_the_percentiles_of_all_points_cached_or_not() {
-        let lift = LiftConfig {
-            depth_bin: 0.05,
-            mode_keep: 0.3,
-            percentile_low: 0.03,
-            percentile_high: 0.97,
-            stride: 2,
-            max_points: 600,
-            shrink: 0.05,
-            min_points: 20,
-        };
+        let lift =
+            LiftConfig { percentile_low: 0.03, percentile_high: 0.97, ..MappingConfig::default().lift };
         let mut poses = vec![
             Isometry3::identity(),
             Isometry3::translation(1.0, 0.0, 0.0),

@@ -12,9 +12,12 @@ pub mod lift;
 pub mod map;
 pub mod mscc;
 pub mod pipeline;
+pub mod planes;
 pub mod ply;
+pub mod segment;
 pub mod state;
 pub mod topdown;
+pub mod tsdf;
 pub mod voxel;
 pub mod voxm;
 

@@ -1,16 +1,21 @@
 //! Lifting a 2D detection to 3D (paper §III-D: "uses the depth information ... to estimate the 3D
 //! coordinates of the bounding boxes").
 //!
-//! A 2D box also covers background. Interpretation: the object is the depth-histogram mode (bins of
-//! `depth_bin`) holding the median depth of the box's central half, grown over neighbouring bins
-//! holding at least `mode_keep` of that bin; those pixels, back-projected and moved to the map frame, are the
-//! observation's inlier points, and their robust per-axis percentiles give the 3D box.
+//! A 2D box also covers background. The keyframe's pixels on the `[lift] stride` grid inside the box
+//! (shrunk by `shrink` per side) are the candidates; `[lift] method` says which are the object:
+//! `segment` separates it from its support planes and by depth discontinuities
+//! ([`super::segment`]); `depth-mode` (the earlier interpretation, kept as an ablation) takes the
+//! depth-histogram mode (bins of `depth_bin`) holding the median depth of the box's central half,
+//! grown over neighbouring bins holding at least `mode_keep` of that bin. The object's samples,
+//! back-projected, are the observation's inlier points, and their robust per-axis percentiles give
+//! the 3D box.
 
-use matmap_data::{Camera, RgbdFrame};
 use nalgebra::{Isometry3, Point3};
 
 use super::aabb::Aabb;
-use super::config::LiftConfig;
+use super::config::{LiftConfig, LiftMethod, SupportConfig};
+use super::planes::KeyframePlanes;
+use super::segment::{box_samples, segment_object};
 
 /// Inlier points of one detection, in the camera frame (kept so the box follows pose corrections).
 #[derive(Debug, Clone)]
@@ -35,51 +40,69 @@ pub fn transform_point(p: &[f32; 3], pose: &Isometry3<f64>) -> [f32; 3] {
     [w.x as f32, w.y as f32, w.z as f32]
 }
 
-/// Lifts `bbox` (`[x_min, y_min, x_max, y_max]`, pixels) of `frame`; `None` when the box has too
-/// little valid depth to say where the object is.
+/// A lifted detection and the keyframe grid samples it covers (its evidence mask).
+#[derive(Debug, Clone)]
+pub struct Lift {
+    pub detection: LiftedDetection,
+    /// Indices into the keyframe's [`KeyframePlanes::points`] of the samples that are the object.
+    pub samples: Vec<usize>,
+}
+
+/// Lifts `bbox` (`[x_min, y_min, x_max, y_max]`, pixels) of the keyframe sampled in `grid`;
+/// `None` when the box has too little valid depth to say where the object is.
 pub fn lift_detection(
-    frame: &RgbdFrame,
-    cam: &Camera,
+    grid: &KeyframePlanes,
     bbox: [f32; 4],
     cfg: &LiftConfig,
-) -> Option<LiftedDetection> {
-    let (w, h) = (frame.width() as f32, frame.height() as f32);
-    let (bw, bh) = (bbox[2] - bbox[0], bbox[3] - bbox[1]);
-    let x0 = (bbox[0] + cfg.shrink * bw).max(0.0) as u32;
-    let y0 = (bbox[1] + cfg.shrink * bh).max(0.0) as u32;
-    let x1 = ((bbox[2] - cfg.shrink * bw).min(w - 1.0)).max(0.0) as u32;
-    let y1 = ((bbox[3] - cfg.shrink * bh).min(h - 1.0)).max(0.0) as u32;
-    let mut samples: Vec<(u32, u32, f32)> = Vec::new();
-    let mut v = y0;
-    while v <= y1 {
-        let mut u = x0;
-        while u <= x1 {
-            if let Some(z) = frame.depth_at(u, v) {
-                samples.push((u, v, z));
-            }
-            u += cfg.stride;
-        }
-        v += cfg.stride;
+    support: &SupportConfig,
+) -> Option<Lift> {
+    let inside = box_samples(grid, bbox, cfg);
+    if inside.len() < cfg.min_points {
+        return None;
     }
+    let samples = match cfg.method {
+        LiftMethod::DepthMode => depth_mode(grid, &inside, cfg)?,
+        LiftMethod::Segment => segment_object(grid, &inside, cfg, support),
+    };
     if samples.len() < cfg.min_points {
         return None;
     }
-    let zmin = samples.iter().map(|s| s.2).fold(f32::INFINITY, f32::min);
-    let zmax = samples.iter().map(|s| s.2).fold(0.0f32, f32::max);
+    let mut points_cam: Vec<[f32; 3]> = samples.iter().map(|&i| grid.points[i].expect("valid")).collect();
+    if points_cam.len() > cfg.max_points {
+        let step = points_cam.len() as f32 / cfg.max_points as f32;
+        points_cam = (0..cfg.max_points).map(|i| points_cam[(i as f32 * step) as usize]).collect();
+    }
+    Some(Lift { detection: LiftedDetection { points_cam }, samples })
+}
+
+/// The depth-histogram mode holding the median depth of the box's central half, grown over
+/// neighbouring bins holding at least `mode_keep` of its count.
+fn depth_mode(grid: &KeyframePlanes, inside: &[usize], cfg: &LiftConfig) -> Option<Vec<usize>> {
+    let z = |i: usize| grid.points[i].expect("valid")[2];
+    let cols = grid.cols as usize;
+    let zmin = inside.iter().map(|&i| z(i)).fold(f32::INFINITY, f32::min);
+    let zmax = inside.iter().map(|&i| z(i)).fold(0.0f32, f32::max);
     let nbins = (((zmax - zmin) / cfg.depth_bin) as usize + 1).min(4096);
     let bin = |z: f32| (((z - zmin) / cfg.depth_bin) as usize).min(nbins - 1);
     let mut hist = vec![0usize; nbins];
-    for s in &samples {
-        hist[bin(s.2)] += 1;
+    for &i in inside {
+        hist[bin(z(i))] += 1;
     }
     // Seed: the median depth of the box's central half, where the object is most likely to be
     // (a mug in front of a wall, a desk top seen from above); fall back to the fullest bin.
-    let (cx0, cx1) = (x0 + (x1 - x0) / 4, x1 - (x1 - x0) / 4);
-    let (cy0, cy1) = (y0 + (y1 - y0) / 4, y1 - (y1 - y0) / 4);
-    let mut central: Vec<f32> = samples
+    let (mut cmin, mut cmax, mut rmin, mut rmax) = (usize::MAX, 0, usize::MAX, 0);
+    for &i in inside {
+        let (c, r) = (i % cols, i / cols);
+        (cmin, cmax, rmin, rmax) = (cmin.min(c), cmax.max(c), rmin.min(r), rmax.max(r));
+    }
+    let (qc, qr) = ((cmax - cmin) / 4, (rmax - rmin) / 4);
+    let mut central: Vec<f32> = inside
         .iter()
-        .filter(|s| (cx0..=cx1).contains(&s.0) && (cy0..=cy1).contains(&s.1))
-        .map(|s| s.2)
+        .filter(|&&i| {
+            let (c, r) = (i % cols, i / cols);
+            (cmin + qc..=cmax - qc).contains(&c) && (rmin + qr..=rmax - qr).contains(&r)
+        })
+        .map(|&i| z(i))
         .collect();
     let peak = if central.len() >= cfg.min_points / 2 {
         // The median by selection: the value a full sort puts there.
@@ -96,20 +119,5 @@ pub fn lift_detection(
     while hi + 1 < nbins && hist[hi + 1] >= keep {
         hi += 1;
     }
-    let mut points_cam: Vec<[f32; 3]> = samples
-        .iter()
-        .filter(|s| (lo..=hi).contains(&bin(s.2)))
-        .map(|&(u, v, z)| {
-            let p = cam.back_project(u as f64, v as f64, z as f64);
-            [p[0] as f32, p[1] as f32, p[2] as f32]
-        })
-        .collect();
-    if points_cam.len() < cfg.min_points {
-        return None;
-    }
-    if points_cam.len() > cfg.max_points {
-        let step = points_cam.len() as f32 / cfg.max_points as f32;
-        points_cam = (0..cfg.max_points).map(|i| points_cam[(i as f32 * step) as usize]).collect();
-    }
-    Some(LiftedDetection { points_cam })
+    Some(inside.iter().copied().filter(|&i| (lo..=hi).contains(&bin(z(i)))).collect())
 }

@@ -24,11 +24,12 @@ use serde::Serialize;
 
 use super::aabb::Aabb;
 pub use super::cloud::MappedKeyframe;
-use super::cloud::{KeyframeCloud, sample_frame};
-use super::config::{MappingConfig, PropagationMode};
+use super::cloud::{BACKGROUND, KeyframeCloud, sample_frame};
+use super::config::{LiftMethod, MappingConfig, PropagationMode};
 use super::fusion::{BoxCache, FusedMaterial, ObjectTrack, Observation, associate};
-use super::lift::{LiftedDetection, lift_detection};
+use super::lift::{Lift, lift_detection};
 use super::mscc::Mscc;
+use super::planes::{find_planes, sample_grid};
 use super::voxel::{VoxelKey, centre_of, key_of};
 use super::voxm::VoxelMap;
 
@@ -62,6 +63,10 @@ pub struct LabelledCloud {
     /// Index into `classes` per point (0 = none).
     pub class: Vec<u16>,
     pub classes: Vec<String>,
+    /// Probability of each point's label: with `evidence` propagation the share of the votes
+    /// around it that went to its object (to background when it has none); 1 otherwise, where no
+    /// per-point evidence is kept.
+    pub confidence: Vec<f32>,
     pub objects: Vec<MapObject>,
 }
 
@@ -101,7 +106,7 @@ pub struct SemanticMap {
 impl SemanticMap {
     pub fn new(config: MappingConfig, camera: Camera) -> Self {
         SemanticMap {
-            cloud: KeyframeCloud::new(config.cloud.point_voxel),
+            cloud: KeyframeCloud::with_config(&config.cloud, &config.tsdf),
             voxels: VoxelMap::new(config.voxm.voxel),
             mscc: Mscc::new(&config.mscc),
             config,
@@ -126,7 +131,7 @@ impl SemanticMap {
         classes: Vec<String>,
     ) -> Self {
         let mut map = SemanticMap::new(config, camera);
-        map.cloud = KeyframeCloud::restore(map.config.cloud.point_voxel, keyframes);
+        map.cloud = KeyframeCloud::restore(&map.config.cloud, &map.config.tsdf, keyframes);
         map.tracks = tracks;
         if !classes.is_empty() {
             map.classes = classes;
@@ -160,41 +165,50 @@ impl SemanticMap {
     /// association with the map's objects as `propagation`.
     pub fn add_keyframe(&mut self, frame: &RgbdFrame, pose: Isometry3<f64>, detections: &[Detection]) {
         let t0 = Instant::now();
-        let (points_cam, colours) = sample_frame(frame, &self.camera, &self.config.cloud);
-        let keyframe =
-            MappedKeyframe { timestamp: frame.timestamp, world_from_camera: pose, points_cam, colours };
-        let kf = self.cloud.add(keyframe, &mut self.changed_cells);
+        let samples = sample_frame(frame, &self.camera, &self.config.cloud);
         self.pending.cloud_ms += ms(t0.elapsed());
-        let poses = self.cloud.poses();
-        // Lifting reads only the frame: all boxes at once (rayon); association is sequential.
+        let kf = self.cloud.keyframes.len();
+        let poses: Vec<Isometry3<f64>> = self.cloud.poses().into_iter().chain([pose]).collect();
+        // Support planes and lifting read only the frame: all boxes at once (rayon); association
+        // is sequential.
         let t1 = Instant::now();
-        let lifted: Vec<Option<(LiftedDetection, Aabb)>> = detections
+        let depth_range = (self.config.cloud.min_depth, self.config.cloud.max_depth);
+        let planes = match self.config.lift.method {
+            LiftMethod::Segment => {
+                find_planes(frame, &self.camera, self.config.lift.stride, depth_range, &self.config.support)
+            }
+            LiftMethod::DepthMode => sample_grid(frame, &self.camera, self.config.lift.stride, depth_range),
+        };
+        let lifted: Vec<Option<(Lift, Aabb)>> = detections
             .par_iter()
             .map(|d| {
-                let lifted = lift_detection(frame, &self.camera, d.bbox, &self.config.lift)?;
-                let world_box = lifted.world_box(&pose, &self.config.lift)?;
-                Some((lifted, world_box))
+                let lift = lift_detection(&planes, d.bbox, &self.config.lift, &self.config.support)?;
+                let world_box = lift.detection.world_box(&pose, &self.config.lift)?;
+                Some((lift, world_box))
             })
             .collect();
         self.pending.voxm_ms += ms(t1.elapsed());
         let t2 = Instant::now();
+        // (box area, track, samples) of every lifted box, for the evidence mask.
+        let mut masks: Vec<(f32, usize, Vec<usize>)> = Vec::new();
         for (d, lifted) in detections.iter().zip(lifted) {
-            let Some((lifted, b)) = lifted else { continue };
+            let Some((lift, b)) = lifted else { continue };
             if !self.classes.contains(&d.class) {
                 self.classes.push(d.class.clone());
             }
             let obs = Observation {
                 keyframe: kf,
-                lifted,
+                lifted: lift.detection,
                 score: d.score,
                 material: d.material,
                 probs: d.material_probs.clone(),
             };
-            match associate(&self.tracks, &d.class, &b, &self.config.fusion) {
+            let track = match associate(&self.tracks, &d.class, &b, &self.config.fusion) {
                 Some(i) => {
                     self.tracks[i].observations.push(obs);
                     self.box_caches.resize_with(self.tracks.len(), BoxCache::default);
                     self.tracks[i].recompute_box(&poses, &self.config.lift, &mut self.box_caches[i]);
+                    i
                 }
                 None => {
                     let id = self.tracks.len() as i32 + 1;
@@ -204,10 +218,33 @@ impl SemanticMap {
                         observations: vec![obs],
                         world_box: b,
                     });
+                    self.tracks.len() - 1
                 }
+            };
+            let area = (d.bbox[2] - d.bbox[0]) * (d.bbox[3] - d.bbox[1]);
+            masks.push((area, track, lift.samples));
+        }
+        // Larger boxes first, so a box nested in another (a mug on a desk) paints over it.
+        masks.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        let mut mask = vec![BACKGROUND; planes.points.len()];
+        for (_, track, samples) in &masks {
+            for &i in samples {
+                mask[i] = *track as u32 + 1;
             }
         }
+        let labels =
+            samples.pixels.iter().map(|&[u, v]| planes.index(u, v).map_or(BACKGROUND, |i| mask[i])).collect();
         self.pending.propagation_ms += ms(t2.elapsed());
+        let t3 = Instant::now();
+        let keyframe = MappedKeyframe {
+            timestamp: frame.timestamp,
+            world_from_camera: pose,
+            points_cam: samples.points,
+            colours: samples.colours,
+            labels,
+        };
+        self.cloud.add(keyframe, &mut self.changed_cells);
+        self.pending.cloud_ms += ms(t3.elapsed());
     }
 
     /// Replaces keyframe poses after SLAM optimised them: the points of every keyframe whose pose
@@ -296,6 +333,15 @@ impl SemanticMap {
                     propagation_ms: pending.propagation_ms + ms(t2 - t1),
                 }
             }
+            PropagationMode::Evidence => {
+                // The votes are kept up to date by the cloud; a cell's label is read from them
+                // when the map is written.
+                StageTimes {
+                    cloud_ms: pending.cloud_ms,
+                    voxm_ms: pending.voxm_ms,
+                    propagation_ms: pending.propagation_ms + ms(t0.elapsed()),
+                }
+            }
             PropagationMode::PerBox => {
                 // No voxels and no clusters: every point inside a box takes the smallest such box.
                 self.per_box = self
@@ -321,15 +367,32 @@ impl SemanticMap {
         }
     }
 
-    /// The object (track index) the last update gave to the dense-map cell `cell`.
-    fn object_of_cell(&self, cell: &VoxelKey) -> Option<usize> {
+    /// The object (track index) the last update gave to the dense-map cell `cell`, and the
+    /// probability of that label (of background when there is no object).
+    fn object_of_cell(&self, cell: &VoxelKey) -> (Option<usize>, f32) {
         match self.config.propagation.mode {
             PropagationMode::Mscc => {
                 let key = key_of(centre_of(*cell, self.cloud.grid.size), self.voxels.size);
-                let vi = *self.voxels.index.get(&key)?;
-                self.mscc.voxel_object.get(vi).copied().flatten()
+                let object = self
+                    .voxels
+                    .index
+                    .get(&key)
+                    .and_then(|&vi| self.mscc.voxel_object.get(vi).copied().flatten());
+                (object, 1.0)
             }
-            PropagationMode::PerBox => self.per_box.get(cell).copied(),
+            PropagationMode::PerBox => (self.per_box.get(cell).copied(), 1.0),
+            PropagationMode::Evidence => {
+                let votes = self.cloud.votes_near(cell, self.config.propagation.evidence_radius);
+                let object = votes.winner(self.config.propagation.background_weight, |t| {
+                    self.tracks.get(t).is_some_and(|t| self.is_live(t))
+                });
+                let p = match object {
+                    Some(o) => votes.share(o),
+                    None if votes.is_empty() => 1.0,
+                    None => votes.background_share(),
+                };
+                (object, p)
+            }
         }
     }
 
@@ -361,6 +424,7 @@ impl SemanticMap {
             instance: vec![0; n],
             class: vec![0; n],
             classes: self.classes.clone(),
+            confidence: vec![1.0; n],
             objects: Vec::new(),
         };
         let mut members: Vec<Vec<usize>> = vec![Vec::new(); self.tracks.len()];
@@ -368,7 +432,9 @@ impl SemanticMap {
             let cell = &self.cloud.grid.cells[k];
             cloud.points.push(cell.mean());
             cloud.colours.push(cell.colour());
-            if let Some(o) = self.object_of_cell(k)
+            let (object, p) = self.object_of_cell(k);
+            cloud.confidence[i] = p;
+            if let Some(o) = object
                 && let Some(f) = &fused[o]
             {
                 cloud.material[i] = f.material.index();

@@ -2,94 +2,32 @@
 //! material index, instance id and class index; header comments name the indices so that
 //! CloudCompare/Open3D users (and `matmap eval map`) can read them back.
 
-use std::io::{BufReader, Read};
 use std::path::Path;
 
-use matmap_data::Material;
-use matmap_data::ply::{self, Scalar, VertexLayout};
+use matmap_data::labelled_ply::{self, LabelledView};
+use matmap_data::ply::{self, VertexLayout};
 
 use super::cloud::KeyframeCloud;
 use super::map::LabelledCloud;
-use crate::error::{MappingError, Result};
+use crate::error::Result;
 
-/// The vertex record of `map.ply`.
-pub const LAYOUT: VertexLayout = VertexLayout(&[
-    (Scalar::Float, "x"),
-    (Scalar::Float, "y"),
-    (Scalar::Float, "z"),
-    (Scalar::Uchar, "red"),
-    (Scalar::Uchar, "green"),
-    (Scalar::Uchar, "blue"),
-    (Scalar::Uchar, "material"),
-    (Scalar::Int, "instance"),
-    (Scalar::Ushort, "class"),
-]);
+pub use matmap_data::labelled_ply::LAYOUT;
 
-const CLASSES_COMMENT: &str = "classes: ";
-
-/// A class name as it stands in the `comment classes:` list: `%`, `,` and every control
-/// character (a line break would end the header line) as `%XX`, so that any name a detector
-/// gives round-trips and the header stays one line per comment.
-fn encode_class(name: &str) -> String {
-    let mut out = String::with_capacity(name.len());
-    for c in name.chars() {
-        if c == '%' || c == ',' || c.is_control() {
-            let mut buf = [0u8; 4];
-            for b in c.encode_utf8(&mut buf).bytes() {
-                out.push_str(&format!("%{b:02X}"));
-            }
-        } else {
-            out.push(c);
-        }
+fn view(cloud: &LabelledCloud) -> LabelledView<'_> {
+    LabelledView {
+        points: &cloud.points,
+        colours: &cloud.colours,
+        material: &cloud.material,
+        instance: &cloud.instance,
+        class: &cloud.class,
+        classes: &cloud.classes,
+        confidence: &cloud.confidence,
     }
-    out
 }
 
-/// The inverse of [`encode_class`]; a `%` not followed by two hex digits is kept as it is.
-fn decode_class(text: &str) -> String {
-    let bytes = text.as_bytes();
-    let mut out = Vec::with_capacity(bytes.len());
-    let mut i = 0;
-    while i < bytes.len() {
-        let hex = bytes.get(i + 1..i + 3).and_then(|h| std::str::from_utf8(h).ok());
-        match (bytes[i], hex.and_then(|h| u8::from_str_radix(h, 16).ok())) {
-            (b'%', Some(b)) => {
-                out.push(b);
-                i += 3;
-            }
-            (b, _) => {
-                out.push(b);
-                i += 1;
-            }
-        }
-    }
-    String::from_utf8_lossy(&out).into_owned()
-}
-
-/// Serialises the cloud; red/green/blue are the material colour map (unlabelled points keep
-/// their camera colour, so the room stays recognisable around the labelled objects).
+/// Serialises the cloud (see [`matmap_data::labelled_ply::encode`]).
 pub fn encode_ply(cloud: &LabelledCloud) -> Vec<u8> {
-    let comments = [
-        format!("materials: {} (255 = unlabeled)", Material::header_list()),
-        format!(
-            "{CLASSES_COMMENT}{}",
-            cloud.classes.iter().map(|c| encode_class(c)).collect::<Vec<_>>().join(",")
-        ),
-    ];
-    ply::encode(&comments, cloud.points.len(), &LAYOUT, |i, out| {
-        for c in cloud.points[i] {
-            out.extend_from_slice(&c.to_le_bytes());
-        }
-        let m = cloud.material[i];
-        let rgb = match Material::from_index(m) {
-            Some(Material::Unlabeled) | None => cloud.colours[i],
-            Some(mat) => mat.colour(),
-        };
-        out.extend_from_slice(&rgb);
-        out.push(m);
-        out.extend_from_slice(&cloud.instance[i].to_le_bytes());
-        out.extend_from_slice(&cloud.class[i].to_le_bytes());
-    })
+    labelled_ply::encode(&view(cloud))
 }
 
 /// The vertex record of an unlabelled cloud (`matmap slam --cloud`): position and camera colour,
@@ -111,50 +49,28 @@ pub fn write_cloud_ply(path: &Path, cloud: &KeyframeCloud) -> Result<()> {
 }
 
 pub fn write_ply(path: &Path, cloud: &LabelledCloud) -> Result<()> {
-    Ok(matmap_data::fsutil::write_atomic(path, &encode_ply(cloud))?)
+    Ok(labelled_ply::write(path, &view(cloud))?)
 }
 
 /// Reads a `map.ply` written by matmap (colours come back as written, i.e. the colour map).
 pub fn read_ply(path: &Path) -> Result<LabelledCloud> {
-    let f = std::fs::File::open(path).map_err(|e| MappingError::io(path, e))?;
-    let mut r = BufReader::new(f);
-    let bad = |m: String| MappingError::invalid(path, m);
-    let header = ply::read_header(&mut r, path)?;
-    if header.properties != LAYOUT.property_lines() {
-        return Err(bad(format!("unexpected vertex properties {:?} (not a matmap map)", header.properties)));
-    }
-    let classes = header
-        .comments
-        .iter()
-        .rev()
-        .find_map(|c| c.strip_prefix(CLASSES_COMMENT))
-        .map(|rest| rest.split(',').map(decode_class).collect())
-        .unwrap_or_default();
-    let (n, record) = (header.vertices, LAYOUT.record_size());
-    let mut body = Vec::new();
-    r.read_to_end(&mut body).map_err(|e| MappingError::io(path, e))?;
-    if body.len() != n * record {
-        return Err(bad(format!(
-            "expected {} bytes of vertex data, found {} (truncated?)",
-            n * record,
-            body.len()
-        )));
-    }
-    let mut cloud = LabelledCloud { classes, ..Default::default() };
-    for rec in body.chunks_exact(record) {
-        let f = |o: usize| f32::from_le_bytes(rec[o..o + 4].try_into().expect("4 bytes"));
-        cloud.points.push([f(0), f(4), f(8)]);
-        cloud.colours.push([rec[12], rec[13], rec[14]]);
-        cloud.material.push(rec[15]);
-        cloud.instance.push(i32::from_le_bytes(rec[16..20].try_into().expect("4 bytes")));
-        cloud.class.push(u16::from_le_bytes(rec[20..22].try_into().expect("2 bytes")));
-    }
-    Ok(cloud)
+    let v = labelled_ply::read(path)?;
+    Ok(LabelledCloud {
+        points: v.points,
+        colours: v.colours,
+        material: v.material,
+        instance: v.instance,
+        class: v.class,
+        classes: v.classes,
+        confidence: v.confidence,
+        objects: Vec::new(),
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use matmap_data::Material;
 
     #[test]
     fn round_trip_and_truncation() {
@@ -165,6 +81,7 @@ mod tests {
             instance: vec![3, 0],
             class: vec![1, 0],
             classes: vec!["none".into(), "chair".into()],
+            confidence: vec![0.75, 1.0],
             objects: vec![],
         };
         let dir = tempfile::tempdir().unwrap();
@@ -175,6 +92,7 @@ mod tests {
         assert_eq!(back.material, cloud.material);
         assert_eq!(back.instance, cloud.instance);
         assert_eq!(back.classes, cloud.classes);
+        assert_eq!(back.confidence, cloud.confidence);
         assert_eq!(back.colours[0], Material::Wood.colour());
         assert_eq!(back.colours[1], [4, 5, 6]);
         let bytes = std::fs::read(&p).unwrap();
@@ -193,6 +111,7 @@ mod tests {
             instance: vec![0],
             class: vec![1],
             classes: names.iter().map(|s| s.to_string()).collect(),
+            confidence: vec![1.0],
             objects: vec![],
         };
         let bytes = encode_ply(&cloud);

@@ -17,7 +17,7 @@ use crate::error::{MappingError, Result};
 use matmap_data::profile::KeyframeTimes;
 
 /// Format 02 added the `cloud` stage time; 01 states are refused with a clear message.
-const MAGIC: &[u8; 8] = b"MMAPST02";
+const MAGIC: &[u8; 8] = b"MMAPST03";
 
 /// The resumable part of a mapping run.
 #[derive(Debug, Clone, Default)]
@@ -139,6 +139,8 @@ impl StateView<'_> {
             w.pose(&k.world_from_camera);
             w.points(&k.points_cam);
             w.0.extend(k.colours.iter().flatten());
+            w.u64(k.labels.len() as u64);
+            k.labels.iter().for_each(|l| w.0.extend(l.to_le_bytes()));
         }
         w.u64(self.classes.len() as u64);
         self.classes.iter().for_each(|c| w.str(c));
@@ -230,7 +232,22 @@ impl MapState {
             let pose = r.pose()?;
             let points_cam = r.points()?;
             let colours = r.take(points_cam.len() * 3)?.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-            s.keyframes.push(MappedKeyframe { timestamp, world_from_camera: pose, points_cam, colours });
+            let n = r.len(4)?;
+            if n != 0 && n != points_cam.len() {
+                return Err("keyframe labels do not match its points".into());
+            }
+            let labels = r
+                .take(n * 4)?
+                .chunks_exact(4)
+                .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect();
+            s.keyframes.push(MappedKeyframe {
+                timestamp,
+                world_from_camera: pose,
+                points_cam,
+                colours,
+                labels,
+            });
         }
         for _ in 0..r.len(8)? {
             s.classes.push(r.str()?);
@@ -264,6 +281,9 @@ impl MapState {
             }
             let world_box = Aabb::new([b[0], b[1], b[2]], [b[3], b[4], b[5]]);
             s.tracks.push(ObjectTrack { id, class, observations, world_box });
+        }
+        if s.keyframes.iter().flat_map(|k| &k.labels).any(|&l| l as usize > s.tracks.len()) {
+            return Err("a keyframe label names an unknown object".into());
         }
         for _ in 0..r.len(64)? {
             let t = r.f64()?;
@@ -310,6 +330,7 @@ mod tests {
             world_from_camera: pose,
             points_cam: vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]],
             colours: vec![[1, 2, 3], [4, 5, 6]],
+            labels: vec![0, 1],
         };
         let obs = Observation {
             keyframe: 0,
@@ -340,6 +361,7 @@ mod tests {
         assert_eq!(back.frames_done, 17);
         assert_eq!(back.keyframes[0].points_cam, s.keyframes[0].points_cam);
         assert_eq!(back.keyframes[0].colours, s.keyframes[0].colours);
+        assert_eq!(back.keyframes[0].labels, s.keyframes[0].labels);
         assert!(
             (back.keyframes[0].world_from_camera.translation.vector - pose.translation.vector).norm() < 1e-12
         );

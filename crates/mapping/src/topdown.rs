@@ -200,6 +200,7 @@ mod tests {
             instance: vec![0; n],
             class: vec![0; n],
             classes: vec![],
+            confidence: vec![1.0; n],
             objects: vec![],
         }
     }

@@ -525,7 +525,7 @@ fn pca_normal(m: &Moments) -> [f32; 3] {
 /// of `a − λI`, which spans its null space. When the smallest eigenvalue is (nearly) double, every
 /// direction of that eigenspace is a valid answer: the one orthogonal to the largest eigenvalue's
 /// eigenvector and to a fixed axis is returned.
-fn smallest_eigenvector(a: &[[f64; 3]; 3]) -> Option<[f64; 3]> {
+pub(crate) fn smallest_eigenvector(a: &[[f64; 3]; 3]) -> Option<[f64; 3]> {
     if a.iter().flatten().any(|x| !x.is_finite()) {
         return None;
     }

@@ -336,52 +336,68 @@ fn incremental_labels_equal_a_full_recompute() {
         Cuboid { min: [0.35, 0.2, 0.0], max: [0.5, 0.35, 0.3], colour: [190, 190, 60] },
     ];
     let labels = [("box", Material::Wood), ("tray", Material::Plastic), ("bin", Material::Metal)];
-    let mut map = SemanticMap::new(MappingConfig::default(), cam);
-    let check = |map: &SemanticMap, when: &str| {
-        let mut full = map.clone();
-        full.reset_labels();
-        full.update();
-        assert_eq!(map.voxel_objects(), full.voxel_objects(), "{when}: per-voxel objects differ");
-        let (a, b) = (map.cloud(), full.cloud());
-        assert_eq!(a.instance, b.instance, "{when}");
-        assert_eq!(a.objects, b.objects, "{when}");
-    };
-    let mut poses = Vec::new();
-    for k in 0..6 {
-        let pose = pose_at([-0.3 + 0.12 * k as f64, 0.04 * (k % 3) as f64, 1.1 + 0.03 * k as f64]);
-        let frame = render(&cam, &pose, &scene, k as f64);
-        let dets: Vec<Detection> = scene
-            .iter()
-            .zip(labels)
-            .map(|(b, (class, m))| Detection {
-                bbox: project_box(&cam, &pose, b),
-                class: class.into(),
-                score: 0.9,
-                material: m,
-                material_probs: None,
-            })
-            .collect();
-        map.add_keyframe(&frame, pose, &dets);
+    use matmap_mapping::config::{Geometry, PropagationMode};
+    for (mode, geometry) in [
+        (PropagationMode::Mscc, Geometry::Points),
+        (PropagationMode::Evidence, Geometry::Points),
+        (PropagationMode::Evidence, Geometry::Tsdf),
+    ] {
+        let mut config = MappingConfig::default();
+        config.propagation.mode = mode;
+        config.cloud.geometry = geometry;
+        config.tsdf.min_weight = 1.0;
+        let mut map = SemanticMap::new(config, cam);
+        let check = |map: &SemanticMap, when: &str| {
+            let mut full = map.clone();
+            full.reset_labels();
+            full.update();
+            assert_eq!(map.voxel_objects(), full.voxel_objects(), "{when}: per-voxel objects differ");
+            let (a, b) = (map.cloud(), full.cloud());
+            assert_eq!(a.instance, b.instance, "{when}");
+            assert_eq!(a.objects, b.objects, "{when}");
+        };
+        let mut poses = Vec::new();
+        for k in 0..6 {
+            let pose = pose_at([-0.3 + 0.12 * k as f64, 0.04 * (k % 3) as f64, 1.1 + 0.03 * k as f64]);
+            let frame = render(&cam, &pose, &scene, k as f64);
+            let dets: Vec<Detection> = scene
+                .iter()
+                .zip(labels)
+                .map(|(b, (class, m))| Detection {
+                    bbox: project_box(&cam, &pose, b),
+                    class: class.into(),
+                    score: 0.9,
+                    material: m,
+                    material_probs: None,
+                })
+                .collect();
+            map.add_keyframe(&frame, pose, &dets);
+            map.update();
+            check(&map, &format!("keyframe {k}"));
+            poses.push(pose);
+        }
+        let labelled: std::collections::HashSet<i32> =
+            map.cloud().instance.into_iter().filter(|&i| i != 0).collect();
+        assert_eq!(labelled.len(), 3, "{mode:?} {geometry:?}: every object keeps points");
+        if mode == PropagationMode::Mscc {
+            assert!(map.voxel_objects().values().collect::<std::collections::HashSet<_>>().len() >= 3);
+        }
+        // SLAM corrects one keyframe by 3 cm; a second correction below the threshold is ignored.
+        poses[2].translation.vector.x += 0.03;
+        map.update_poses(&poses);
         map.update();
-        check(&map, &format!("keyframe {k}"));
-        poses.push(pose);
+        check(&map, "after a pose correction");
+        let before = map.cloud();
+        poses[4].translation.vector.y += 0.001;
+        map.update_poses(&poses);
+        assert!(!map.has_pending_changes());
+        assert_eq!(
+            map.keyframes()[4].world_from_camera.translation.vector.y + 0.001,
+            poses[4].translation.vector.y
+        );
+        map.update();
+        assert_eq!(map.cloud().points, before.points);
     }
-    assert!(map.voxel_objects().values().collect::<std::collections::HashSet<_>>().len() >= 3);
-    // SLAM corrects one keyframe by 3 cm; a second correction below the threshold is ignored.
-    poses[2].translation.vector.x += 0.03;
-    map.update_poses(&poses);
-    map.update();
-    check(&map, "after a pose correction");
-    let before = map.cloud();
-    poses[4].translation.vector.y += 0.001;
-    map.update_poses(&poses);
-    assert!(!map.has_pending_changes());
-    assert_eq!(
-        map.keyframes()[4].world_from_camera.translation.vector.y + 0.001,
-        poses[4].translation.vector.y
-    );
-    map.update();
-    assert_eq!(map.cloud().points, before.points);
 }
 
 /// The `per-box` ablation labels exactly the points inside the lifted 3D boxes, without MSCC.
@@ -392,6 +408,8 @@ fn per_box_propagation_labels_the_points_inside_each_box() {
     let scene = [Cuboid { min: [-0.1, -0.1, 0.0], max: [0.1, 0.1, 0.2], colour: [200, 40, 40] }];
     let mut config = MappingConfig::default();
     config.propagation.mode = PropagationMode::PerBox;
+    // The raw points: their cells lie exactly on the noise-free surfaces the box was lifted from.
+    config.cloud.geometry = matmap_mapping::config::Geometry::Points;
     let mut map = SemanticMap::new(config, cam);
     let pose = pose_at([0.02, 0.0, 1.2]);
     let frame = render(&cam, &pose, &scene, 0.0);
@@ -411,4 +429,99 @@ fn per_box_propagation_labels_the_points_inside_each_box() {
         assert_eq!(*id == 1, b.contains(*p), "{p:?}");
     }
     assert_eq!(cloud.objects[0].material, Material::Paper);
+}
+
+/// Per-point evidence: a wrong box seen in one keyframe (a "ghost" on the bare floor) is outvoted
+/// by the two keyframes that saw the same floor as background, while the real object, inside its
+/// box in every view, keeps its points. The per-box ablation, which has no background votes,
+/// keeps the ghost.
+#[test]
+fn evidence_outvotes_a_box_seen_in_one_view_only() {
+    use matmap_mapping::config::{Geometry, PropagationMode};
+    let cam = camera();
+    let scene = [Cuboid { min: [-0.25, -0.1, 0.0], max: [-0.05, 0.1, 0.2], colour: [200, 40, 40] }];
+    let ghost_region = Cuboid { min: [0.1, -0.15, 0.0], max: [0.3, 0.1, 0.0], colour: [0, 0, 0] };
+    let run = |mode: PropagationMode| {
+        let mut config = MappingConfig::default();
+        config.propagation.mode = mode;
+        config.cloud.geometry = Geometry::Points;
+        let mut map = SemanticMap::new(config, cam);
+        for (k, c) in [[0.0, 0.0, 1.2], [0.05, 0.04, 1.22], [-0.04, 0.03, 1.18]].iter().enumerate() {
+            let pose = pose_at(*c);
+            let frame = render(&cam, &pose, &scene, k as f64);
+            let mut dets = vec![Detection {
+                bbox: project_box(&cam, &pose, &scene[0]),
+                class: "box".into(),
+                score: 0.9,
+                material: Material::Wood,
+                material_probs: None,
+            }];
+            if k == 2 {
+                dets.push(Detection {
+                    bbox: project_box(&cam, &pose, &ghost_region),
+                    class: "ghost".into(),
+                    score: 0.9,
+                    material: Material::Metal,
+                    material_probs: None,
+                });
+            }
+            map.add_keyframe(&frame, pose, &dets);
+        }
+        map.label().0
+    };
+    let evidence = run(PropagationMode::Evidence);
+    let points_of = |cloud: &matmap_mapping::LabelledCloud, class: &str| {
+        cloud.objects.iter().find(|o| o.class == class).map_or(0, |o| o.points)
+    };
+    // Cells seen by the ghost's view and by only one other (at a tie the object wins) may keep
+    // it; the floor seen by all three views does not.
+    let per_box = run(PropagationMode::PerBox);
+    assert!(points_of(&per_box, "ghost") > 30, "{:?}", per_box.objects);
+    assert!(points_of(&evidence, "ghost") * 10 < points_of(&per_box, "ghost"), "{:?}", evidence.objects);
+    assert!(points_of(&evidence, "box") > 20, "{:?}", evidence.objects);
+    let b = &scene[0];
+    let on_box =
+        |p: &[f32; 3]| (0..3).all(|k| p[k] as f64 >= b.min[k] - 0.03 && p[k] as f64 <= b.max[k] + 0.03);
+    let labelled: Vec<usize> = (0..evidence.points.len()).filter(|&i| evidence.instance[i] == 1).collect();
+    let precision =
+        labelled.iter().filter(|&&i| on_box(&evidence.points[i])).count() as f32 / labelled.len() as f32;
+    assert!(precision > 0.95, "precision {precision}");
+}
+
+/// The fused geometry follows a pose correction: the keyframe is taken out of the TSDF at its old
+/// pose and put back at the new one, and the surface equals that of a map built at the corrected
+/// poses from the start (up to the rounding of adding and subtracting).
+#[test]
+fn fused_surface_after_a_pose_correction_equals_a_rebuild() {
+    use matmap_mapping::config::Geometry;
+    let cam = camera();
+    let scene = [Cuboid { min: [-0.2, -0.1, 0.0], max: [0.05, 0.12, 0.18], colour: [200, 40, 40] }];
+    let mut config = MappingConfig::default();
+    config.cloud.geometry = Geometry::Tsdf;
+    config.tsdf.min_weight = 1.0;
+    let poses: Vec<Isometry3<f64>> =
+        (0..4).map(|k| pose_at([-0.1 + 0.07 * k as f64, 0.03 * (k % 2) as f64, 1.15])).collect();
+    let mut corrected = poses.clone();
+    corrected[1].translation.vector.x += 0.03;
+    let build = |placed: &[Isometry3<f64>]| {
+        let mut map = SemanticMap::new(config.clone(), cam);
+        for (k, pose) in placed.iter().enumerate() {
+            // The frame is what the camera saw at its true pose.
+            let frame = render(&cam, &poses[k], &scene, k as f64);
+            map.add_keyframe(&frame, *pose, &[]);
+        }
+        map
+    };
+    let mut moved = build(&poses);
+    let before = moved.cloud().points.len();
+    moved.update_poses(&corrected);
+    let a = moved.cloud().points;
+    let b = build(&corrected).cloud().points;
+    assert!(before > 300 && a.len() > 300, "{before} / {} surface points", a.len());
+    assert!((a.len() as f64 - b.len() as f64).abs() <= 0.01 * b.len() as f64, "{} vs {}", a.len(), b.len());
+    let near = a
+        .iter()
+        .filter(|p| b.iter().any(|q| (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f32>() < 1e-6))
+        .count();
+    assert!(near as f64 >= 0.99 * a.len() as f64, "{near} of {} points match the rebuild", a.len());
 }

@@ -1,8 +1,10 @@
 //! The synthetic sequence in TUM RGB-D layout (docs/formats.md): `rgb/`, `depth/` (16-bit, ×depth_scale),
 //! `rgb.txt`, `depth.txt`, `groundtruth.txt`, `camera.json`, plus the ground truth TUM lacks:
 //! `labels/` (8-bit material index, 255 none), `instances/` (16-bit object id, 0 none), `labels.txt`,
-//! `instances.txt`, `objects.json` (world-frame bounds) and `detections.jsonl` (boxes from the
-//! instance masks).
+//! `instances.txt`, `objects.json` (world-frame bounds), `detections.jsonl` (boxes from the
+//! instance masks) and `ground_truth.ply`: every surface the camera saw, from the renderer's
+//! noise-free depth, as a labelled cloud in map.ply's layout (one vertex per
+//! [`GROUND_TRUTH_CELL`] cell).
 
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -68,6 +70,93 @@ pub fn instance_boxes(r: &Rendered, min_pixels: usize) -> Vec<(u16, [u32; 4], us
     boxes.into_iter().filter(|(_, (_, n))| *n >= min_pixels).map(|(id, (b, n))| (id, b, n)).collect()
 }
 
+/// Cell size (m) of `ground_truth.ply`: a fifth of the evaluation's default 5 cm voxel.
+pub const GROUND_TRUTH_CELL: f64 = 0.01;
+
+/// Pixel stride of the ground-truth sampling (at 640×480 and 1-4 m, 2 px is 3-13 mm).
+const GROUND_TRUTH_PIXEL_STRIDE: u32 = 2;
+
+/// The exact surface cells seen so far: cell → (instance, material). A cell seen as several
+/// surfaces keeps an object over the room, then the lower instance id, so the result does not
+/// depend on the order frames arrive in.
+#[derive(Default)]
+struct SurfaceCells(std::collections::HashMap<[i32; 3], (u16, u8)>);
+
+impl SurfaceCells {
+    fn insert(&mut self, key: [i32; 3], label: (u16, u8)) {
+        let rank = |l: &(u16, u8)| if l.0 == 0 { u32::MAX } else { l.0 as u32 };
+        self.0
+            .entry(key)
+            .and_modify(|e| {
+                if rank(&label) < rank(e) {
+                    *e = label
+                }
+            })
+            .or_insert(label);
+    }
+}
+
+/// The noise-free surface samples of one rendered frame within the sensor's range.
+fn surface_samples(
+    r: &Rendered,
+    cam: &Camera,
+    pose: &nalgebra::Isometry3<f64>,
+    range: (f64, f64),
+) -> Vec<([i32; 3], (u16, u8))> {
+    let mut out = Vec::new();
+    for v in (0..cam.height).step_by(GROUND_TRUTH_PIXEL_STRIDE as usize) {
+        for u in (0..cam.width).step_by(GROUND_TRUTH_PIXEL_STRIDE as usize) {
+            let p = r.at(u, v);
+            let z = p.depth as f64;
+            if !(z >= range.0 && z <= range.1) {
+                continue;
+            }
+            let c = cam.back_project(u as f64, v as f64, z);
+            let w = pose * nalgebra::Point3::new(c[0], c[1], c[2]);
+            let key = [w.x, w.y, w.z].map(|x| (x / GROUND_TRUTH_CELL).floor() as i32);
+            let material = if p.instance == 0 { Material::Unlabeled.index() } else { p.material };
+            out.push((key, (p.instance, material)));
+        }
+    }
+    out
+}
+
+/// Writes the surface cells as a labelled cloud (cell centres, sorted by cell).
+fn write_ground_truth_ply(path: &Path, cells: SurfaceCells, scene: &Scene) -> Result<()> {
+    let mut classes: Vec<String> = vec!["none".into()];
+    for o in &scene.objects {
+        if !classes.contains(&o.class) {
+            classes.push(o.class.clone());
+        }
+    }
+    let mut cells: Vec<([i32; 3], (u16, u8))> = cells.0.into_iter().collect();
+    cells.sort_unstable_by_key(|c| c.0);
+    let points: Vec<[f32; 3]> =
+        cells.iter().map(|(k, _)| k.map(|i| ((i as f64 + 0.5) * GROUND_TRUTH_CELL) as f32)).collect();
+    let colours = vec![[128u8, 128, 128]; cells.len()];
+    let material: Vec<u8> = cells.iter().map(|c| c.1.1).collect();
+    let instance: Vec<i32> = cells.iter().map(|c| c.1.0 as i32).collect();
+    let class: Vec<u16> = cells
+        .iter()
+        .map(|c| match c.1.0 {
+            0 => 0,
+            id => classes.iter().position(|n| *n == scene.objects[id as usize - 1].class).unwrap_or(0) as u16,
+        })
+        .collect();
+    matmap_data::labelled_ply::write(
+        path,
+        &matmap_data::labelled_ply::LabelledView {
+            points: &points,
+            colours: &colours,
+            material: &material,
+            instance: &instance,
+            class: &class,
+            classes: &classes,
+            confidence: &vec![1.0; cells.len()],
+        },
+    )
+}
+
 /// `{:.6}` timestamp, as TUM names its files.
 pub fn stamp(t: f64) -> String {
     format!("{t:.6}")
@@ -113,6 +202,8 @@ pub fn write_sequence(
     let scene = &world.scene;
     let done = AtomicUsize::new(0);
     let total = world.poses.len();
+    let surfaces = std::sync::Mutex::new(SurfaceCells::default());
+    let range = (cfg.sensor.min_range_m, cfg.sensor.max_range_m);
     let frames: Vec<FrameDetections> = world
         .poses
         .par_iter()
@@ -124,6 +215,13 @@ pub fn write_sequence(
                 &sp.world_from_camera,
                 noise_seed ^ (k as u64).wrapping_mul(0xD6E8_FEB8_6659_FD93),
             );
+            let samples = surface_samples(&r, &cam, &sp.world_from_camera, range);
+            {
+                let mut cells = surfaces.lock().expect("no panic while holding the lock");
+                for (key, label) in samples {
+                    cells.insert(key, label);
+                }
+            }
             let ts = stamp(sp.timestamp);
             write_png(&dir.join(format!("rgb/{ts}.png")), &DynamicImage::ImageRgb8(m.rgb))?;
             let d = depth_image(&m.depth, cam.width, cam.height, cam.depth_scale);
@@ -171,6 +269,8 @@ pub fn write_sequence(
         serde_json::to_string_pretty(&objects).map_err(|e| DataError::parse(dir, e.to_string()))?;
     write_atomic(&dir.join("objects.json"), obj_json.as_bytes())?;
     write_detections(&dir.join("detections.jsonl"), &frames)?;
+    let cells = surfaces.into_inner().expect("no panic while holding the lock");
+    write_ground_truth_ply(&dir.join("ground_truth.ply"), cells, scene)?;
     Ok(SequenceStats {
         frames: frames.len(),
         objects: objects.len(),

@@ -175,6 +175,27 @@ fn noise_free_depth_back_projects_onto_object_surfaces() {
         }
     }
     assert!(checked > 500, "only {checked} object pixels");
+    // ground_truth.ply: every object vertex (a 1 cm cell centre) lies on its object's surface
+    // (within the cell's half diagonal), carries its material and class, and the room is there
+    // as background.
+    let gt_cloud = matmap_data::labelled_ply::read(&seq.join("ground_truth.ply")).unwrap();
+    let (mut on_objects, mut background) = (0, 0);
+    for i in 0..gt_cloud.points.len() {
+        let id = gt_cloud.instance[i];
+        if id == 0 {
+            assert_eq!(gt_cloud.material[i], 255);
+            background += 1;
+            continue;
+        }
+        let p = gt_cloud.points[i];
+        let o = &w.scene.objects[id as usize - 1];
+        let d = o.surface_distance(&V3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+        assert!(d <= 0.0087, "vertex {i} is {d} m off object {id}");
+        assert_eq!(gt_cloud.material[i], o.material.index());
+        assert_eq!(gt_cloud.classes[gt_cloud.class[i] as usize], o.class);
+        on_objects += 1;
+    }
+    assert!(on_objects > 200 && background > 200, "{on_objects} object and {background} room vertices");
     noisy_err.sort_by(f64::total_cmp);
     let median = noisy_err[noisy_err.len() / 2];
     assert!(median > 1e-4 && median < 0.02, "median |measured − true| depth = {median} m");

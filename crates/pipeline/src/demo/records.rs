@@ -140,6 +140,14 @@ pub struct MapScoresRecord {
     pub coverage: Option<f64>,
     pub map25_material: Option<f64>,
     pub map50_material: Option<f64>,
+    /// Material accuracy on covered object voxels, the same points labelled perfectly, and the
+    /// share of map voxels on ground-truth surface (docs/evaluation.md).
+    #[serde(default)]
+    pub material_accuracy: Option<f64>,
+    #[serde(default)]
+    pub ceiling_mean_iou: Option<f64>,
+    #[serde(default)]
+    pub geometric_agreement: Option<f64>,
     pub per_material: Vec<MaterialRecord>,
 }
 

@@ -366,6 +366,9 @@ fn map_scores(e: &MapEvaluation) -> MapScoresRecord {
         coverage: finite(s.coverage),
         map25_material: finite(s.map25_material),
         map50_material: finite(s.map50_material),
+        material_accuracy: finite(s.material_accuracy),
+        ceiling_mean_iou: finite(s.ceiling_mean_iou),
+        geometric_agreement: finite(s.geometric_agreement),
         per_material: s
             .per_material
             .iter()

@@ -194,19 +194,22 @@ fn write_page(
     )?;
     writeln!(
         w,
-        "| map | points | objects (gt) | mean IoU | coverage | mAP@0.25 | mAP@0.5 |\n|---|---|---|---|---|---|---|"
+        "| map | points | objects (gt) | mean IoU | ceiling | coverage | material accuracy | geometric agreement | mAP@0.25 | mAP@0.5 |\n|---|---|---|---|---|---|---|---|---|---|"
     )?;
     for run in runs {
         let m = run.map.as_ref();
         writeln!(
             w,
-            "| {} | {} | {} ({}) | {} | {} | {} | {} |",
+            "| {} | {} | {} ({}) | {} | {} | {} | {} | {} | {} | {} |",
             run.name,
             run.points,
             f(m.and_then(|m| n(m.detected_objects)), 0),
             f(m.and_then(|m| n(m.gt_objects)), 0),
             f(m.and_then(|m| m.mean_iou), 3),
+            f(m.and_then(|m| m.ceiling_mean_iou), 3),
             f(m.and_then(|m| m.coverage), 3),
+            f(m.and_then(|m| m.material_accuracy), 3),
+            f(m.and_then(|m| m.geometric_agreement), 3),
             f(m.and_then(|m| m.map25_material), 3),
             f(m.and_then(|m| m.map50_material), 3),
         )?;
