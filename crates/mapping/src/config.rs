@@ -241,8 +241,15 @@ impl MappingConfig {
         if self.cloud.pixel_stride == 0 || self.lift.stride == 0 {
             return bad("pixel strides must be at least 1");
         }
-        if !(self.cloud.point_voxel > 0.0 && self.voxm.voxel > 0.0) {
-            return bad("voxel sizes must be positive");
+        // Below a millimetre the hashed grids would hold billions of cells for one room.
+        for (key, v) in [
+            ("cloud.point_voxel", self.cloud.point_voxel),
+            ("voxm.voxel", self.voxm.voxel),
+            ("tsdf.voxel", self.tsdf.voxel),
+        ] {
+            if !(0.001..=1.0).contains(&v) {
+                return bad(&format!("{key} = {v} must be between 0.001 and 1 (metres)"));
+            }
         }
         if self.mscc.scales.is_empty() || self.mscc.scales.windows(2).any(|w| w[0] <= w[1]) {
             return bad("mscc.scales must be non-empty and strictly decreasing (coarse to fine)");
@@ -265,7 +272,6 @@ impl MappingConfig {
             ("lift.depth_bin", self.lift.depth_bin),
             ("support.distance", self.support.distance),
             ("cloud.max_depth", self.cloud.max_depth),
-            ("tsdf.voxel", self.tsdf.voxel),
         ];
         for (key, v) in positive {
             if !(v > 0.0 && v.is_finite()) {
@@ -298,8 +304,11 @@ impl MappingConfig {
                 return bad(&format!("{key} is outside its range (a share: 0 to 1; lift.shrink: 0 to 0.5)"));
             }
         }
-        if !(self.tsdf.truncation >= self.tsdf.voxel && self.tsdf.truncation.is_finite()) {
-            return bad("tsdf.truncation must be at least tsdf.voxel");
+        if !(self.tsdf.truncation >= self.tsdf.voxel && self.tsdf.truncation <= 1.0) {
+            return bad("tsdf.truncation must be at least tsdf.voxel and at most 1 (metres)");
+        }
+        if self.tsdf.free_space > 2.0 {
+            return bad("tsdf.free_space must be at most 2 (metres)");
         }
         if self.cloud.min_depth >= self.cloud.max_depth {
             return bad("cloud.min_depth must be below cloud.max_depth");
@@ -321,5 +330,15 @@ mod tests {
         assert!(e.contains("decreasing"), "{e}");
         let text = DEFAULT_TOML.replace("connectivity = 26", "connectivity = 8");
         assert!(MappingConfig::from_toml_str(&text).is_err());
+        for (from, to, key) in [
+            ("depth_bin = 0.05", "depth_bin = 0.0", "lift.depth_bin"),
+            ("point_voxel = 0.02", "point_voxel = 0.000001", "cloud.point_voxel"),
+            ("truncation = 0.06", "truncation = 0.01", "tsdf.truncation"),
+            ("outside_min = 0.25", "outside_min = 1.5", "support.outside_min"),
+        ] {
+            assert!(DEFAULT_TOML.contains(from), "{from}");
+            let e = MappingConfig::from_toml_str(&DEFAULT_TOML.replace(from, to)).unwrap_err().to_string();
+            assert!(e.contains(key), "{to}: {e}");
+        }
     }
 }
