@@ -119,6 +119,12 @@ impl Frame {
                 camera.width, camera.height
             )));
         }
+        let min = super::orb::extractor::MIN_IMAGE_SIDE as u32;
+        if w < min || h < min {
+            return Err(fail(format!(
+                "image is {w}×{h}: ORB features need at least {min}×{min} pixels (use a larger camera resolution)"
+            )));
+        }
         if rgbd.depth.len() != (w * h) as usize {
             return Err(fail(format!("depth has {} values for a {w}×{h} image", rgbd.depth.len())));
         }

@@ -15,6 +15,10 @@ use super::quadtree::{self, Candidate};
 /// enough for the rotated BRIEF pattern (≤ 13·√2 ≈ 18.4 px) around a keypoint.
 pub const EDGE_THRESHOLD: usize = 19;
 
+/// The smallest image side (pixels) with any room for a keypoint: FAST's search area, which keeps
+/// `EDGE_THRESHOLD − 3` from each border, must be wider than 6 pixels.
+pub const MIN_IMAGE_SIDE: usize = 2 * EDGE_THRESHOLD + 1;
+
 /// ORB extractor settings (`[orb]` in `configs/slam.toml`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -167,6 +171,9 @@ impl OrbExtractor {
     /// 3×3 and distributed by the quadtree to about `target`.
     fn detect_level(&self, img: &GrayImage, target: usize) -> Vec<Candidate> {
         // Detection area: EDGE_THRESHOLD − 3 from the border (FAST's own radius is 3).
+        if img.width < MIN_IMAGE_SIDE || img.height < MIN_IMAGE_SIDE {
+            return Vec::new();
+        }
         let (x0, y0) = (EDGE_THRESHOLD - 3, EDGE_THRESHOLD - 3);
         let (x1, y1) = (img.width + 3 - EDGE_THRESHOLD, img.height + 3 - EDGE_THRESHOLD);
         if x1 <= x0 + 6 || y1 <= y0 + 6 || target == 0 {
@@ -213,5 +220,41 @@ impl OrbExtractor {
             cy = cy1;
         }
         quadtree::distribute(cands, x0 as f32, y0 as f32, x1 as f32, y1 as f32, target)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every image size, down to one pixel, gives features or none, never a panic.
+    #[test]
+    fn tiny_images_give_no_features_and_no_panic() {
+        let extractor = OrbConfig {
+            n_features: 500,
+            scale_factor: 1.2,
+            n_levels: 8,
+            ini_th_fast: 20,
+            min_th_fast: 7,
+            cell_size: 30,
+            blur_ksize: 7,
+            blur_sigma: 2.0,
+        }
+        .init();
+        for (w, h) in [(1, 1), (16, 12), (30, 30), (38, 38), (39, 39), (40, 30), (64, 48), (80, 60)] {
+            let mut state = 7u32;
+            let pixels: Vec<u8> = (0..w * h)
+                .map(|_| {
+                    state = state.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+                    (state >> 24) as u8
+                })
+                .collect();
+            let img = GrayImage::from_pixels(w, h, &pixels, EDGE_THRESHOLD);
+            let (kps, descs) = extractor.extract(&img);
+            assert_eq!(kps.len(), descs.len(), "{w}×{h}");
+            if w < MIN_IMAGE_SIDE || h < MIN_IMAGE_SIDE {
+                assert!(kps.is_empty(), "{w}×{h}: {} features", kps.len());
+            }
+        }
     }
 }
