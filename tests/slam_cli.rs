@@ -1,6 +1,7 @@
-//! End to end: `matmap slam` reports loops in its JSON summary, loads `--vocabulary` files and
-//! names a bad one; `matmap vocab` refuses input without features (training and the file format
-//! are tested in `crates/slam/src/bow/vocabulary.rs`).
+//! End to end: `matmap slam` fails, with its JSON summary, when it tracked no frame (the 64×48
+//! fixture has no ORB features), loads `--vocabulary` files and names a bad one; `matmap vocab`
+//! refuses input without features (training and the file format are tested in
+//! `crates/slam/src/bow/vocabulary.rs`).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -14,7 +15,7 @@ fn fixture() -> PathBuf {
 }
 
 #[test]
-fn slam_json_has_loops_and_bad_vocabulary_is_named() {
+fn slam_that_tracked_nothing_fails_and_bad_vocabulary_is_named() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("traj.txt");
     let o = matmap(&[
@@ -25,9 +26,13 @@ fn slam_json_has_loops_and_bad_vocabulary_is_named() {
         out.as_os_str(),
         "--json".as_ref(),
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("tracked 0 of 4 frames") && err.contains("tum_mini"), "{err}");
+    assert!(!out.exists(), "no trajectory is written when nothing was tracked");
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(j["frames"], 4);
+    assert_eq!(j["tracked_frames"], 0);
     assert_eq!(j["loops"], 0);
 
     let bad = dir.path().join("words.bin");
@@ -79,5 +84,9 @@ fn vocab_refuses_featureless_input_and_slam_loads_vocabulary_files() {
         shipped.as_os_str(),
         "--json".as_ref(),
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // It loads and runs: the run then fails only because the fixture has nothing to track.
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("tracked 0 of 4 frames") && !err.contains("vocab"), "{err}");
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["frames"], 4);
 }

@@ -78,6 +78,18 @@ pub fn run(a: SlamArgs) -> anyhow::Result<()> {
     })?;
     progress.finish("slam");
     let (summary, trajectory) = (run.summary, run.trajectory);
+    if summary.tracked_frames == 0 || trajectory.is_empty() {
+        if a.json {
+            super::print_json(&summary)?;
+        }
+        anyhow::bail!(
+            "{}: tracked 0 of {} frames, so no trajectory was written to {} (too few ORB features: \
+             too little texture, too small images or no valid depth; docs/slam.md)",
+            a.sequence.sequence.display(),
+            summary.frames,
+            a.out.display()
+        );
+    }
     write_trajectory(&a.out, &trajectory)?;
     if let (Some(path), Some(cloud)) = (&a.cloud, &run.cloud) {
         write_cloud_ply(path, cloud)?;
