@@ -41,13 +41,72 @@ impl SlamConfig {
 
     /// The shipped defaults with `--set` overrides.
     pub fn default_with(overrides: &Overrides) -> Result<SlamConfig, SlamError> {
-        config_file::from_text(DEFAULT_TOML, Path::new("configs/slam.toml"), overrides)
-            .map_err(|e| SlamError::Config(e.path, e.message))
+        let origin = Path::new("configs/slam.toml");
+        let c: SlamConfig = config_file::from_text(DEFAULT_TOML, origin, overrides)
+            .map_err(|e| SlamError::Config(e.path, e.message))?;
+        c.validate(origin)?;
+        Ok(c)
     }
 
     /// [`SlamConfig::load`] with its `extends` chain and `--set` overrides.
     pub fn load_with(path: &Path, overrides: &Overrides) -> Result<SlamConfig, SlamError> {
-        config_file::load(path, overrides).map_err(|e| SlamError::Config(e.path, e.message))
+        let c: SlamConfig =
+            config_file::load(path, overrides).map_err(|e| SlamError::Config(e.path, e.message))?;
+        c.validate(path)?;
+        Ok(c)
+    }
+
+    /// The numeric ranges every module relies on (a division, a loop bound or a pyramid level);
+    /// the error names `origin`, the key, the value and the range.
+    pub fn validate(&self, origin: &Path) -> Result<(), SlamError> {
+        let (o, t, m) = (&self.orb, &self.tracking, &self.mapping);
+        let real: [(&str, f64, f64, f64); 10] = [
+            ("orb.scale_factor", o.scale_factor as f64, 1.01, 2.0),
+            ("orb.blur_sigma", o.blur_sigma as f64, 0.1, 10.0),
+            ("tracking.baseline", t.baseline, 1e-3, 10.0),
+            ("tracking.th_depth", t.th_depth, 1.0, 1000.0),
+            ("tracking.search_radius_motion", t.search_radius_motion as f64, 0.5, 1000.0),
+            ("tracking.search_th_local", t.search_th_local as f64, 0.5, 1000.0),
+            ("tracking.kf_ref_ratio", t.kf_ref_ratio as f64, 0.0, 1.0),
+            ("tracking.reloc_ratio", t.reloc_ratio as f64, 0.01, 1.0),
+            ("mapping.culling_found_ratio", m.culling_found_ratio as f64, 0.0, 1.0),
+            ("mapping.kf_redundancy", m.kf_redundancy as f64, 0.0, 1.0),
+        ];
+        for (key, v, lo, hi) in real {
+            if !(lo..=hi).contains(&v) {
+                return Err(SlamError::Config(
+                    origin.to_path_buf(),
+                    format!("{key} = {v} is outside its range [{lo}, {hi}]"),
+                ));
+            }
+        }
+        let whole: [(&str, usize, usize, usize); 4] = [
+            ("orb.n_features", o.n_features, 1, 100_000),
+            ("orb.n_levels", o.n_levels, 1, 16),
+            ("orb.blur_ksize", o.blur_ksize, 1, 31),
+            ("tracking.max_frames_between_kf", t.max_frames_between_kf, 1, 100_000),
+        ];
+        for (key, v, lo, hi) in whole {
+            if !(lo..=hi).contains(&v) {
+                return Err(SlamError::Config(
+                    origin.to_path_buf(),
+                    format!("{key} = {v} is outside its range [{lo}, {hi}]"),
+                ));
+            }
+        }
+        if o.blur_ksize % 2 == 0 {
+            return Err(SlamError::Config(
+                origin.to_path_buf(),
+                format!("orb.blur_ksize = {} must be odd", o.blur_ksize),
+            ));
+        }
+        if o.min_th_fast > o.ini_th_fast {
+            return Err(SlamError::Config(
+                origin.to_path_buf(),
+                "orb.min_th_fast must not exceed orb.ini_th_fast".to_string(),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -67,6 +126,23 @@ mod tests {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/slam-160x120.toml");
         let c = SlamConfig::load(&path).unwrap();
         assert_eq!((c.orb.n_features, c.orb.n_levels, c.tracking.min_init_points), (400, 5, 150));
+    }
+
+    #[test]
+    fn out_of_range_values_name_the_key_and_the_range() {
+        for (kv, key) in [
+            ("orb.scale_factor=0", "orb.scale_factor"),
+            ("orb.n_levels=0", "orb.n_levels"),
+            ("orb.blur_ksize=4", "orb.blur_ksize"),
+            ("tracking.baseline=-1", "tracking.baseline"),
+        ] {
+            let overrides = Overrides::parse(&[kv.to_string()]).unwrap();
+            let e = SlamConfig::default_with(&overrides).unwrap_err().to_string();
+            assert!(e.contains(key) && e.contains("slam.toml"), "{kv}: {e}");
+        }
+        SlamConfig::default().validate(Path::new("configs/slam.toml")).unwrap();
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/slam-160x120.toml");
+        SlamConfig::load(&path).unwrap();
     }
 
     #[test]
