@@ -107,19 +107,10 @@ pub fn load_ground_truth(
     pixel_stride: u32,
     back_project: bool,
 ) -> Result<GroundTruthMap> {
-    if path.is_file() {
-        let (points, objects) = load_ground_truth_ply(path)?;
-        return Ok(GroundTruthMap {
-            points,
-            objects,
-            trajectory: Vec::new(),
-            frames_used: 0,
-            source: GroundTruthSource::LabelledPly,
-        });
-    }
     let ply = path.join(GROUND_TRUTH_PLY);
-    if !back_project && ply.is_file() {
-        let (points, objects) = load_ground_truth_ply(&ply)?;
+    let (ply, trajectory) = if path.is_file() {
+        (path.to_path_buf(), Vec::new())
+    } else if !back_project && ply.is_file() {
         let sequence = TumSequence::open(path, &TumOptions::default())?;
         let trajectory = sequence
             .groundtruth()
@@ -128,15 +119,12 @@ pub fn load_ground_truth(
                 EvalError::invalid(path, "no groundtruth.txt: cannot align the map to the ground truth")
             })?
             .to_vec();
-        return Ok(GroundTruthMap {
-            points,
-            objects,
-            trajectory,
-            frames_used: 0,
-            source: GroundTruthSource::LabelledPly,
-        });
-    }
-    back_projected(path, frame_stride, pixel_stride)
+        (ply, trajectory)
+    } else {
+        return back_projected(path, frame_stride, pixel_stride);
+    };
+    let (points, objects) = load_ground_truth_ply(&ply)?;
+    Ok(GroundTruthMap { points, objects, trajectory, frames_used: 0, source: GroundTruthSource::LabelledPly })
 }
 
 fn list_by_stamp(path: &Path) -> Result<HashMap<i64, std::path::PathBuf>> {

@@ -20,6 +20,7 @@ use nalgebra::{Isometry3, Point3};
 use serde::Serialize;
 
 use matmap_mapping::aabb::Aabb;
+use matmap_mapping::lift::transform_point;
 use matmap_mapping::voxel::{VoxelKey, key_of};
 
 /// A labelled point (world frame) of either cloud.
@@ -105,11 +106,6 @@ fn majority(v: &Votes) -> Option<u8> {
 
 fn labels_of(votes: &HashMap<VoxelKey, Votes>) -> HashMap<VoxelKey, u8> {
     votes.iter().filter_map(|(k, v)| Some((*k, majority(v)?))).collect()
-}
-
-fn transform_point(t: &Isometry3<f64>, p: [f32; 3]) -> [f32; 3] {
-    let q = t * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
-    [q.x as f32, q.y as f32, q.z as f32]
 }
 
 /// The perfect label of a map point at `p` (see [`MapScores::ceiling_mean_iou`]).
@@ -224,7 +220,7 @@ pub fn evaluate_map(
     alignment: &Isometry3<f64>,
     voxel: f32,
 ) -> MapScores {
-    let aligned: Vec<[f32; 3]> = estimated.iter().map(|lp| transform_point(alignment, lp.p)).collect();
+    let aligned: Vec<[f32; 3]> = estimated.iter().map(|lp| transform_point(&lp.p, alignment)).collect();
     let pred_votes = voxel_votes(aligned.iter().zip(estimated).map(|(p, lp)| (*p, lp.material)), voxel);
     let gt_votes = voxel_votes(ground_truth.iter().map(|lp| (lp.p, lp.material)), voxel);
     let pred = labels_of(&pred_votes);
@@ -238,14 +234,7 @@ pub fn evaluate_map(
             let aabb = if o.points.is_empty() {
                 transform_aabb(&o.aabb, alignment)
             } else {
-                let aligned: Vec<[f32; 3]> = o
-                    .points
-                    .iter()
-                    .map(|p| {
-                        let q = alignment * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
-                        [q.x as f32, q.y as f32, q.z as f32]
-                    })
-                    .collect();
+                let aligned: Vec<[f32; 3]> = o.points.iter().map(|p| transform_point(p, alignment)).collect();
                 Aabb::from_percentiles(&aligned, 0.0, 1.0).unwrap_or(o.aabb)
             };
             EvalObject { aabb, ..o.clone() }

@@ -15,7 +15,7 @@ use nalgebra::{Isometry3, Point3};
 use super::aabb::Aabb;
 use super::config::{LiftConfig, LiftMethod, SupportConfig};
 use super::planes::KeyframePlanes;
-use super::segment::{box_samples, segment_object};
+use super::segment::{box_samples, central_half, segment_object};
 
 /// Inlier points of one detection, in the camera frame (kept so the box follows pose corrections).
 #[derive(Debug, Clone)]
@@ -79,7 +79,6 @@ pub fn lift_detection(
 /// neighbouring bins holding at least `mode_keep` of its count.
 fn depth_mode(grid: &KeyframePlanes, inside: &[usize], cfg: &LiftConfig) -> Option<Vec<usize>> {
     let z = |i: usize| grid.points[i].expect("valid")[2];
-    let cols = grid.cols as usize;
     let zmin = inside.iter().map(|&i| z(i)).fold(f32::INFINITY, f32::min);
     let zmax = inside.iter().map(|&i| z(i)).fold(0.0f32, f32::max);
     let nbins = (((zmax - zmin) / cfg.depth_bin) as usize + 1).min(4096);
@@ -90,20 +89,8 @@ fn depth_mode(grid: &KeyframePlanes, inside: &[usize], cfg: &LiftConfig) -> Opti
     }
     // Seed: the median depth of the box's central half, where the object is most likely to be
     // (a mug in front of a wall, a desk top seen from above); fall back to the fullest bin.
-    let (mut cmin, mut cmax, mut rmin, mut rmax) = (usize::MAX, 0, usize::MAX, 0);
-    for &i in inside {
-        let (c, r) = (i % cols, i / cols);
-        (cmin, cmax, rmin, rmax) = (cmin.min(c), cmax.max(c), rmin.min(r), rmax.max(r));
-    }
-    let (qc, qr) = ((cmax - cmin) / 4, (rmax - rmin) / 4);
-    let mut central: Vec<f32> = inside
-        .iter()
-        .filter(|&&i| {
-            let (c, r) = (i % cols, i / cols);
-            (cmin + qc..=cmax - qc).contains(&c) && (rmin + qr..=rmax - qr).contains(&r)
-        })
-        .map(|&i| z(i))
-        .collect();
+    let in_centre = central_half(grid, inside);
+    let mut central: Vec<f32> = inside.iter().filter(|&&i| in_centre(i)).map(|&i| z(i)).collect();
     let peak = if central.len() >= cfg.min_points / 2 {
         // The median by selection: the value a full sort puts there.
         let mid = central.len() / 2;

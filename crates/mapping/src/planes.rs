@@ -11,7 +11,7 @@
 use matmap_data::{Camera, RgbdFrame};
 
 use super::config::SupportConfig;
-use super::voxm::smallest_eigenvector;
+use super::voxm::Moments;
 
 /// No segment.
 pub const NO_SEGMENT: u32 = u32::MAX;
@@ -43,21 +43,10 @@ impl Plane {
 
     /// The least-squares plane of `points` (the covariance's smallest eigenvector).
     fn fit(points: &[[f32; 3]]) -> Option<Plane> {
-        if points.len() < 3 {
-            return None;
-        }
-        let n = points.len() as f64;
-        let mean: [f64; 3] = std::array::from_fn(|k| points.iter().map(|p| p[k] as f64).sum::<f64>() / n);
-        let mut cov = [[0f64; 3]; 3];
-        for p in points {
-            let q: [f64; 3] = std::array::from_fn(|k| p[k] as f64 - mean[k]);
-            for i in 0..3 {
-                for j in 0..3 {
-                    cov[i][j] += q[i] * q[j] / n;
-                }
-            }
-        }
-        let normal = smallest_eigenvector(&cov)?.map(|x| x as f32);
+        let mut m = Moments::default();
+        points.iter().for_each(|p| m.add_point(*p));
+        let normal = m.normal()?;
+        let mean = m.mean();
         let d = -(normal[0] * mean[0] as f32 + normal[1] * mean[1] as f32 + normal[2] * mean[2] as f32);
         Some(Plane { normal, d })
     }

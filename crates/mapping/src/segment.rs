@@ -86,6 +86,23 @@ pub fn segment_object(
     foreground(grid, &candidates, inside, cfg)
 }
 
+/// Whether a grid sample lies in the central half (in each direction) of the samples `inside`:
+/// where an object is most likely to be in its box.
+pub(crate) fn central_half(grid: &KeyframePlanes, inside: &[usize]) -> impl Fn(usize) -> bool {
+    let cols = grid.cols as usize;
+    let (mut cmin, mut cmax, mut rmin, mut rmax) = (usize::MAX, 0, usize::MAX, 0);
+    for &i in inside {
+        let (c, r) = (i % cols, i / cols);
+        (cmin, cmax, rmin, rmax) = (cmin.min(c), cmax.max(c), rmin.min(r), rmax.max(r));
+    }
+    let (qc, qr) = ((cmax.saturating_sub(cmin)) / 4, (rmax.saturating_sub(rmin)) / 4);
+    move |i: usize| {
+        let (c, r) = (i % cols, i / cols);
+        (cmin + qc..=cmax.saturating_sub(qc)).contains(&c)
+            && (rmin + qr..=rmax.saturating_sub(qr)).contains(&r)
+    }
+}
+
 /// Step 2: the depth-connected component that is the object, and the pieces that join it.
 fn foreground(grid: &KeyframePlanes, candidates: &[usize], inside: &[usize], cfg: &LiftConfig) -> Vec<usize> {
     if candidates.is_empty() {
@@ -130,17 +147,7 @@ fn foreground(grid: &KeyframePlanes, candidates: &[usize], inside: &[usize], cfg
             }
         }
     }
-    // The central half of the box's samples.
-    let (mut cmin, mut cmax, mut rmin, mut rmax) = (usize::MAX, 0, usize::MAX, 0);
-    for &i in inside {
-        let (c, r) = (i % cols, i / cols);
-        (cmin, cmax, rmin, rmax) = (cmin.min(c), cmax.max(c), rmin.min(r), rmax.max(r));
-    }
-    let (qc, qr) = ((cmax - cmin) / 4, (rmax - rmin) / 4);
-    let central = |i: usize| {
-        let (c, r) = (i % cols, i / cols);
-        (cmin + qc..=cmax - qc).contains(&c) && (rmin + qr..=rmax - qr).contains(&r)
-    };
+    let central = central_half(grid, inside);
     let mut score = sizes.clone();
     for (k, &i) in candidates.iter().enumerate() {
         if central(i) {

@@ -95,15 +95,16 @@ pub struct CellSample {
     pub colour: [u8; 3],
 }
 
+/// Running first and second moments of a point set (for its least-squares plane normal).
 #[derive(Debug, Clone, Copy, Default)]
-struct Moments {
+pub(crate) struct Moments {
     n: f64,
     s: [f64; 3],
     ss: [f64; 6],
 }
 
 impl Moments {
-    fn add_point(&mut self, p: [f32; 3]) {
+    pub(crate) fn add_point(&mut self, p: [f32; 3]) {
         let p = p.map(|x| x as f64);
         self.n += 1.0;
         for (s, x) in self.s.iter_mut().zip(p) {
@@ -500,20 +501,30 @@ impl BoxIndex {
 /// covariance's smallest eigenvalue, in closed form (the normal pass is ~10 000 voxels per
 /// keyframe and an iterative eigen-solver was most of its time).
 fn pca_normal(m: &Moments) -> [f32; 3] {
-    if m.n < 3.0 {
-        return [0.0, 0.0, 1.0];
+    m.normal().unwrap_or([0.0, 0.0, 1.0])
+}
+
+impl Moments {
+    pub(crate) fn mean(&self) -> [f64; 3] {
+        self.s.map(|x| x / self.n)
     }
-    let mean = m.s.map(|x| x / m.n);
-    let e = |v: f64| v / m.n;
-    let (xx, xy, xz, yy, yz, zz) = (e(m.ss[0]), e(m.ss[1]), e(m.ss[2]), e(m.ss[3]), e(m.ss[4]), e(m.ss[5]));
-    let cov = [
-        [xx - mean[0] * mean[0], xy - mean[0] * mean[1], xz - mean[0] * mean[2]],
-        [xy - mean[0] * mean[1], yy - mean[1] * mean[1], yz - mean[1] * mean[2]],
-        [xz - mean[0] * mean[2], yz - mean[1] * mean[2], zz - mean[2] * mean[2]],
-    ];
-    match smallest_eigenvector(&cov) {
-        Some(v) => v.map(|x| x as f32),
-        None => [0.0, 0.0, 1.0],
+
+    /// The unit normal of the points' least-squares plane (the covariance's smallest
+    /// eigenvector); `None` for fewer than three points or no direction of least spread.
+    pub(crate) fn normal(&self) -> Option<[f32; 3]> {
+        if self.n < 3.0 {
+            return None;
+        }
+        let mean = self.mean();
+        let e = |v: f64| v / self.n;
+        let ss = self.ss;
+        let (xx, xy, xz, yy, yz, zz) = (e(ss[0]), e(ss[1]), e(ss[2]), e(ss[3]), e(ss[4]), e(ss[5]));
+        let cov = [
+            [xx - mean[0] * mean[0], xy - mean[0] * mean[1], xz - mean[0] * mean[2]],
+            [xy - mean[0] * mean[1], yy - mean[1] * mean[1], yz - mean[1] * mean[2]],
+            [xz - mean[0] * mean[2], yz - mean[1] * mean[2], zz - mean[2] * mean[2]],
+        ];
+        smallest_eigenvector(&cov).map(|v| v.map(|x| x as f32))
     }
 }
 
@@ -525,7 +536,7 @@ fn pca_normal(m: &Moments) -> [f32; 3] {
 /// of `a − λI`, which spans its null space. When the smallest eigenvalue is (nearly) double, every
 /// direction of that eigenspace is a valid answer: the one orthogonal to the largest eigenvalue's
 /// eigenvector and to a fixed axis is returned.
-pub(crate) fn smallest_eigenvector(a: &[[f64; 3]; 3]) -> Option<[f64; 3]> {
+fn smallest_eigenvector(a: &[[f64; 3]; 3]) -> Option<[f64; 3]> {
     if a.iter().flatten().any(|x| !x.is_finite()) {
         return None;
     }

@@ -89,6 +89,27 @@ fn project_box(cam: &Camera, pose: &Isometry3<f64>, b: &Cuboid) -> [f32; 4] {
     ]
 }
 
+/// Ground-truth detections of `scene` seen from `pose`: each cuboid's projected box with its class
+/// and material.
+fn detections(
+    cam: &Camera,
+    pose: &Isometry3<f64>,
+    scene: &[Cuboid],
+    labels: &[(&str, Material)],
+) -> Vec<Detection> {
+    scene
+        .iter()
+        .zip(labels)
+        .map(|(b, (class, m))| Detection {
+            bbox: project_box(cam, pose, b),
+            class: (*class).into(),
+            score: 0.9,
+            material: *m,
+            material_probs: None,
+        })
+        .collect()
+}
+
 #[test]
 fn two_objects_are_labelled_and_the_floor_is_not() {
     let cam = camera();
@@ -101,17 +122,7 @@ fn two_objects_are_labelled_and_the_floor_is_not() {
     for (k, c) in [[0.0, 0.0, 1.2], [0.08, 0.05, 1.25]].iter().enumerate() {
         let pose = pose_at(*c);
         let frame = render(&cam, &pose, &scene, k as f64);
-        let dets: Vec<Detection> = scene
-            .iter()
-            .zip(labels)
-            .map(|(b, (class, m))| Detection {
-                bbox: project_box(&cam, &pose, b),
-                class: class.into(),
-                score: 0.9,
-                material: m,
-                material_probs: None,
-            })
-            .collect();
+        let dets = detections(&cam, &pose, &scene, &labels);
         map.add_keyframe(&frame, pose, &dets);
     }
     let (cloud, _) = map.label();
@@ -360,17 +371,7 @@ fn incremental_labels_equal_a_full_recompute() {
         for k in 0..6 {
             let pose = pose_at([-0.3 + 0.12 * k as f64, 0.04 * (k % 3) as f64, 1.1 + 0.03 * k as f64]);
             let frame = render(&cam, &pose, &scene, k as f64);
-            let dets: Vec<Detection> = scene
-                .iter()
-                .zip(labels)
-                .map(|(b, (class, m))| Detection {
-                    bbox: project_box(&cam, &pose, b),
-                    class: class.into(),
-                    score: 0.9,
-                    material: m,
-                    material_probs: None,
-                })
-                .collect();
+            let dets = detections(&cam, &pose, &scene, &labels);
             map.add_keyframe(&frame, pose, &dets);
             map.update();
             check(&map, &format!("keyframe {k}"));
@@ -449,21 +450,14 @@ fn evidence_outvotes_a_box_seen_in_one_view_only() {
         for (k, c) in [[0.0, 0.0, 1.2], [0.05, 0.04, 1.22], [-0.04, 0.03, 1.18]].iter().enumerate() {
             let pose = pose_at(*c);
             let frame = render(&cam, &pose, &scene, k as f64);
-            let mut dets = vec![Detection {
-                bbox: project_box(&cam, &pose, &scene[0]),
-                class: "box".into(),
-                score: 0.9,
-                material: Material::Wood,
-                material_probs: None,
-            }];
+            let mut dets = detections(&cam, &pose, &scene, &[("box", Material::Wood)]);
             if k == 2 {
-                dets.push(Detection {
-                    bbox: project_box(&cam, &pose, &ghost_region),
-                    class: "ghost".into(),
-                    score: 0.9,
-                    material: Material::Metal,
-                    material_probs: None,
-                });
+                dets.extend(detections(
+                    &cam,
+                    &pose,
+                    std::slice::from_ref(&ghost_region),
+                    &[("ghost", Material::Metal)],
+                ));
             }
             map.add_keyframe(&frame, pose, &dets);
         }
