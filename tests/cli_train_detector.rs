@@ -45,6 +45,10 @@ fn detection_config_trains_the_detector_and_writes_its_checkpoint() {
         .arg(&data)
         .arg("--out")
         .arg(&out_dir)
+        // A YOLOv5-layout state dict of the tiny model with 22 classes (scripts/parity_yolo.py):
+        // the dataset has 2, so the head starts fresh, as from COCO's 80.
+        .arg("--init")
+        .arg(repo.join("crates/model/src/yolo/testdata/yolo_tiny_state.pt"))
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -52,10 +56,14 @@ fn detection_config_trains_the_detector_and_writes_its_checkpoint() {
     assert_eq!((json["train_images"].as_u64(), json["val_images"].as_u64()), (Some(4), Some(2)));
     assert!(json["map50"].as_f64().is_some_and(|m| (0.0..=1.0).contains(&m)), "{json}");
     let meta: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out_dir.join("model/model.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("best/model.json")).unwrap()).unwrap();
     assert_eq!(meta["format"], "matmap-detector-checkpoint/1");
     assert_eq!(meta["input_size"], 64);
-    assert!(out_dir.join("report.md").is_file() && out_dir.join("model/model.bpk").is_file());
+    assert!(out_dir.join("report.md").is_file() && out_dir.join("best/model.bpk").is_file());
+    assert_eq!(json["init"]["reinitialised"], serde_json::json!(["detect.m"]), "{json}");
+    assert_eq!(json["init"]["layout"], "yolov5");
+    assert!(out_dir.join("init.json").is_file() && out_dir.join("last/model.json").is_file());
+    assert_eq!(json["best_epoch"], 1);
 
     // Again into the same folder without --resume: refused, naming the flag.
     let again = Command::new(env!("CARGO_BIN_EXE_matmap"))

@@ -7,7 +7,7 @@ use matmap_model::BackendKind;
 
 #[derive(Args, Debug)]
 pub struct PredictArgs {
-    /// Checkpoint folder (model.bpk + model.json, e.g. runs/cafn-tiny/model).
+    /// Checkpoint folder (model.bpk + model.json, e.g. runs/cafn-tiny/best).
     #[arg(long)]
     pub checkpoint: PathBuf,
     /// RGB crop (PNG or JPEG).

@@ -74,8 +74,16 @@ pub fn save(
     write_atomic(&dir.join(META_FILE), &json)
 }
 
-/// Reads and checks `model.json`.
+/// A training run folder stands for its kept model: when `dir` has no `model.json` but
+/// `dir/best/model.json` exists, the checkpoint folder is `dir/best`; otherwise `dir` itself.
+pub fn resolve_dir(dir: &Path) -> PathBuf {
+    let best = dir.join("best");
+    if !dir.join(META_FILE).is_file() && best.join(META_FILE).is_file() { best } else { dir.to_path_buf() }
+}
+
+/// Reads and checks `model.json` (of `dir`, or of a run folder's `best/`).
 pub fn read_meta(dir: &Path) -> Result<CheckpointMeta> {
+    let dir = &resolve_dir(dir);
     let path = dir.join(META_FILE);
     let text = std::fs::read_to_string(&path).map_err(|e| ModelError::io(&path, e))?;
     // The format is checked before the fields, so that another checkpoint kind sharing the file
@@ -106,6 +114,7 @@ pub fn read_meta(dir: &Path) -> Result<CheckpointMeta> {
 
 /// Loads the model a checkpoint folder describes.
 pub fn load(dir: &Path, device: &Device) -> Result<(MaterialModel, CheckpointMeta)> {
+    let dir = &resolve_dir(dir);
     let meta = read_meta(dir)?;
     let mut model = meta.config.init(device)?;
     let weights: PathBuf = dir.join(&meta.weights);

@@ -7,6 +7,7 @@ pub mod cafn;
 pub mod checkpoint;
 pub mod error;
 pub mod head;
+pub mod init;
 pub mod material;
 pub mod params;
 pub mod resnet;
@@ -15,4 +16,5 @@ pub mod yolo;
 
 pub use backend::BackendKind;
 pub use error::{ModelError, Result};
+pub use init::{InitReport, LoadedPart};
 pub use material::{Architecture, MaterialModel, MaterialModelConfig, MaterialOutput, Prediction};

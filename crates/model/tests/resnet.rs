@@ -161,3 +161,51 @@ fn mismatched_weights_list_missing_unexpected_and_misshaped_keys() {
     let text = model.load_torchvision(&dir.path().join("bad.pth")).unwrap_err().to_string();
     assert!(text.contains("bad.pth"), "{text}");
 }
+
+#[test]
+fn cafn_init_from_torchvision_gives_torchvision_features_in_the_rgb_branch() {
+    let device = Device::flex();
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs/model/cafn-tiny-64.toml");
+    let mut config = matmap_model::MaterialModelConfig::load_toml(&root).unwrap();
+    config.backbone = ResNetConfig::new(ResNetDepth::ResNet18).with_dilated(false);
+    assert_eq!(config.input.depth_channels, 1);
+    // The torchvision ResNet-18 state that resnet18_parity_64.safetensors was computed from.
+    let dir = tempfile::tempdir().unwrap();
+    let weights = dir.path().join("resnet18.safetensors");
+    let reference = ResNetConfig::new(ResNetDepth::ResNet18).with_dilated(false).with_fc(1000).init(&device);
+    parity::write_safetensors(&weights, &parity::generated_state(&reference));
+
+    let mut model = config.init(&device).unwrap();
+    let report = model.init_from_torchvision(&weights).unwrap();
+    assert_eq!(report.tensors_loaded(), 200);
+    assert_eq!(report.ignored, ["fc.bias", "fc.weight"]);
+    assert_eq!(report.reinitialised, ["gates", "residuals", "aux_heads", "head"]);
+    let matmap_model::MaterialModel::Cafn(cafn) = &model else { panic!("a CAFN config") };
+    let outputs = parity::read_safetensors(&fixture("resnet18_parity_64.safetensors"));
+    let features = cafn.rgb.features(parity::generated_input(64, &device)).levels;
+    for (i, f) in features.into_iter().enumerate() {
+        let name = format!("f{}", i + 1);
+        let (shape, expected) = &outputs[&name];
+        assert_eq!(&f.dims().to_vec(), shape, "{name}");
+        let err =
+            parity::relative_error(&f.into_data().convert::<f32>().try_into_vec::<f32>().unwrap(), expected);
+        eprintln!("cafn rgb branch {name}: relative error {err:.3e}");
+        assert!(err < 1e-4, "{name}: relative error {err:e} against torchvision");
+    }
+    // The depth branch's 1-channel stem is the mean of the RGB filters.
+    let stem = stem_values(&cafn.depth);
+    let rgb_stem = parity::draw("conv1.weight", &[64, 3, 7, 7]);
+    for (o, j) in [(0, 0), (17, 23), (63, 48)] {
+        let mean = (0..3).map(|c| rgb_stem[(o * 3 + c) * 49 + j]).sum::<f32>() / 3.0;
+        assert!((stem[o * 49 + j] - mean).abs() < 1e-6);
+    }
+
+    // 3-channel depth encodings (HHA, normals) take the RGB stem as it is.
+    let mut c = config.clone();
+    c.input.depth_channels = 3;
+    let mut m = c.init(&device).unwrap();
+    let r = m.init_from_torchvision(&weights).unwrap();
+    assert!(r.notes.is_empty(), "{:?}", r.notes);
+    let matmap_model::MaterialModel::Cafn(cafn) = &m else { panic!("a CAFN config") };
+    assert_eq!(stem_values(&cafn.depth), rgb_stem);
+}

@@ -54,6 +54,14 @@ pub struct TrainConfigFile {
     /// ([`crate::early_stopping`]); all `epochs` run when absent (the paper's protocol).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub early_stopping: Option<crate::early_stopping::EarlyStoppingConfig>,
+    /// The validation metric whose best epoch is kept as `best/` (`valid_accuracy` by default).
+    #[serde(default)]
+    pub best_metric: crate::early_stopping::ValidMetric,
+    /// A torchvision ResNet state dict (`.pth`, `.pt`, `.safetensors`) that initialises every
+    /// backbone before training ([`matmap_model::init`]); relative to this file. `--init`
+    /// overrides it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init: Option<PathBuf>,
 }
 
 /// How the learning rate decays from `optimizer.learning_rate` to `final_factor` times it.
@@ -185,7 +193,9 @@ impl TrainConfig {
         }
         let file: TrainConfigFile = config_file::load(path, &overrides.without_sections(&["model", "crops"]))
             .map_err(|e| TrainError::invalid(e.path, e.message))?;
+        let mut file = file;
         let dir = path.parent().unwrap_or(Path::new("."));
+        file.init = file.init.map(|p| dir.join(p));
         let model_path = dir.join(&file.model);
         let mut model = MaterialModelConfig::load_toml_with(&model_path, &overrides.section("model"))
             .map_err(|e| TrainError::invalid(&model_path, e.to_string()))?;

@@ -75,6 +75,7 @@ pub fn run_fold(
     let mut train_split = split.clone();
     train_split.test.clear();
     let opts = TrainOptions {
+        init: None,
         data: None,
         out: dir.clone(),
         resume,

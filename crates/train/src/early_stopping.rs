@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 #[serde(deny_unknown_fields)]
 pub struct EarlyStoppingConfig {
     /// Which validation metric to watch.
-    pub metric: StopMetric,
+    pub metric: ValidMetric,
     /// Epochs without improvement after which training stops (at least 1).
     pub patience: usize,
     /// Smallest change that counts as an improvement (loss: a decrease, accuracy in percent as
@@ -32,12 +32,36 @@ pub struct EarlyStoppingConfig {
     pub min_delta: f64,
 }
 
-/// The watched metric: burn-train's validation `Loss` or `Accuracy` (epoch mean).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+/// A validation metric of material training, the epoch mean of burn-train's validation `Loss`
+/// or `Accuracy`: watched by early stopping, and the `best_metric` that picks the kept epoch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum StopMetric {
+pub enum ValidMetric {
     ValidLoss,
+    #[default]
     ValidAccuracy,
+}
+
+impl ValidMetric {
+    /// Its column in `metrics.csv`.
+    pub fn column(self) -> &'static str {
+        match self {
+            ValidMetric::ValidLoss => "valid/loss",
+            ValidMetric::ValidAccuracy => "valid/accuracy",
+        }
+    }
+
+    /// The config spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            ValidMetric::ValidLoss => "valid_loss",
+            ValidMetric::ValidAccuracy => "valid_accuracy",
+        }
+    }
+
+    pub fn higher_is_better(self) -> bool {
+        matches!(self, ValidMetric::ValidAccuracy)
+    }
 }
 
 impl EarlyStoppingConfig {
@@ -55,8 +79,8 @@ impl EarlyStoppingConfig {
     /// The strategy for `SupervisedTraining::early_stopping`.
     pub fn init(&self) -> MinDeltaEarlyStopping {
         let (name, direction) = match self.metric {
-            StopMetric::ValidLoss => (LossMetric::new().name(), Better::Lower),
-            StopMetric::ValidAccuracy => (AccuracyMetric::new().name(), Better::Higher),
+            ValidMetric::ValidLoss => (LossMetric::new().name(), Better::Lower),
+            ValidMetric::ValidAccuracy => (AccuracyMetric::new().name(), Better::Higher),
         };
         MinDeltaEarlyStopping {
             metric: name,
@@ -155,9 +179,9 @@ mod tests {
         assert_eq!(c.min_delta, 0.0);
         assert!(c.validate().is_ok());
         assert_eq!(c.init().metric.as_str(), AccuracyMetric::new().name().as_str());
-        let bad = EarlyStoppingConfig { metric: StopMetric::ValidLoss, patience: 0, min_delta: 0.0 };
+        let bad = EarlyStoppingConfig { metric: ValidMetric::ValidLoss, patience: 0, min_delta: 0.0 };
         assert!(bad.validate().unwrap_err().contains("patience"));
-        let bad = EarlyStoppingConfig { metric: StopMetric::ValidLoss, patience: 1, min_delta: -1.0 };
+        let bad = EarlyStoppingConfig { metric: ValidMetric::ValidLoss, patience: 1, min_delta: -1.0 };
         assert!(bad.validate().unwrap_err().contains("min_delta"));
         assert!(toml::from_str::<EarlyStoppingConfig>("metric = \"train_loss\"\npatience = 1").is_err());
     }

@@ -7,6 +7,7 @@ pub mod data;
 pub mod detection_metrics;
 pub mod detector;
 pub mod early_stopping;
+pub mod epoch_table;
 pub mod error;
 pub mod evaluate;
 pub mod export;

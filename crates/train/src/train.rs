@@ -5,18 +5,25 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use burn::module::Module;
 use burn::optim::AdamConfig;
 use burn::optim::decay::WeightDecayConfig;
+use burn::store::ModuleRecord;
 use burn::tensor::Device;
-use burn::train::checkpoint::KeepLastNCheckpoints;
+use burn::train::checkpoint::{
+    ComposedCheckpointingStrategy, KeepLastNCheckpoints, MetricCheckpointingStrategy,
+};
+use burn::train::metric::store::{Aggregate, Direction};
 use burn::train::metric::{AccuracyMetric, LearningRateMetric, LossMetric};
 use burn::train::{ExecutionStrategy, Learner, MultiDeviceOptim, SupervisedTraining};
 use matmap_data::sample::{MaterialDataset, Split};
 use serde::Serialize;
 
-use crate::checkpointer::{AtomicFileCheckpointer, last_complete_epoch};
+use crate::checkpointer::{AtomicFileCheckpointer, last_complete_epoch, record_path};
 use crate::config::TrainConfig;
 use crate::data::{data_hash, hold_out_validation, load_dataset, loaders};
+use crate::early_stopping::ValidMetric;
+use crate::epoch_table::{EpochTable, METRICS_CSV};
 use crate::error::{Result, TrainError};
 use crate::evaluate::evaluate_loader;
 use crate::learner::MaterialLearner;
@@ -24,10 +31,14 @@ use crate::metrics::Confusion;
 use crate::progress::ProgressRenderer;
 use crate::tensorboard::TensorBoardLogger;
 
-/// Sub-folders of a run folder.
+/// Sub-folders of a run folder: the kept model (the best epoch by the config's validation
+/// metric), the last epoch's model, burn-train's epoch records and the TensorBoard files.
 pub const EPOCH_CHECKPOINTS: &str = "checkpoint";
-pub const MODEL_DIR: &str = "model";
+pub const BEST_DIR: &str = "best";
+pub const LAST_DIR: &str = "last";
 pub const TENSORBOARD_DIR: &str = "tensorboard";
+/// The pretrained initialisation's report in a run folder.
+pub const INIT_REPORT: &str = "init.json";
 
 /// What one run is asked to do beyond its config.
 #[derive(Debug, Clone)]
@@ -45,6 +56,9 @@ pub struct TrainOptions {
     pub label: String,
     /// Where progress is reported.
     pub progress: matmap_data::progress::Progress,
+    /// Pretrained weights for the backbones; the config's `init` when `None`. Ignored on
+    /// `--resume`, where the weights come from the epoch checkpoint.
+    pub init: Option<PathBuf>,
 }
 
 /// The outcome of a run, also written as `summary.json` in the run folder.
@@ -68,14 +82,28 @@ pub struct TrainSummary {
     /// Training images per second over the epochs this process ran (train split only,
     /// including validation passes in the wall time).
     pub images_per_second: f64,
+    /// The epoch kept as `best/`, by `best_metric`.
+    pub best_epoch: usize,
+    /// `valid_accuracy` or `valid_loss`.
+    pub best_metric: String,
+    /// Its value at `best_epoch` (burn-train's accuracy is in percent).
+    pub best_value: f64,
+    /// The kept model's figures on the validation split.
     pub valid_accuracy: f64,
     pub valid_macro_f1: f64,
     pub valid_confusion: Confusion,
+    /// The kept model (`best/`).
     pub checkpoint: PathBuf,
+    /// The last epoch's model (`last/`).
+    pub last_checkpoint: PathBuf,
+    /// What the pretrained initialisation loaded, when there was one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub init: Option<matmap_model::InitReport>,
 }
 
-/// Runs (or resumes) one training and writes `out/model` (the checkpoint folder),
-/// `out/tensorboard`, `out/checkpoint` (epoch records) and `out/summary.json`.
+/// Runs (or resumes) one training and writes `out/best` (the kept model's checkpoint folder),
+/// `out/last`, `out/metrics.csv`, `out/tensorboard`, `out/checkpoint` (epoch records),
+/// `out/init.json` (with pretrained initialisation) and `out/summary.json`.
 pub fn train(config: &TrainConfig, opts: &TrainOptions, device: &Device) -> Result<TrainSummary> {
     train_devices(config, opts, std::slice::from_ref(device))
 }
@@ -141,7 +169,17 @@ pub fn train_on_devices(
     std::fs::create_dir_all(&opts.out).map_err(|e| TrainError::io(&opts.out, e))?;
 
     device.seed(config.file.seed);
-    let model = config.model.init(device).map_err(|e| TrainError::invalid(&config.path, e.to_string()))?;
+    let mut model =
+        config.model.init(device).map_err(|e| TrainError::invalid(&config.path, e.to_string()))?;
+    let init_path = opts.init.clone().or_else(|| config.file.init.clone());
+    let init = match (&init_path, resume_epoch) {
+        (Some(path), None) => {
+            let report = model.init_from_torchvision(path).map_err(|e| TrainError::Config(e.to_string()))?;
+            write_json(&opts.out.join(INIT_REPORT), &report)?;
+            Some(report)
+        }
+        _ => None,
+    };
     let learner_model = MaterialLearner::new(model, config.file.aux_weight);
     let o = &config.file.optimizer;
     let optim = AdamConfig::new()
@@ -153,7 +191,9 @@ pub fn train_on_devices(
 
     let loaders = loaders(ds, &split, &config.crops, config.file.seed, device)?;
     let batch = config.crops.loader.batch_size;
-    let mut tb = TensorBoardLogger::new(opts.out.join(TENSORBOARD_DIR))?;
+    let metrics_csv = opts.out.join(METRICS_CSV);
+    let mut tb = TensorBoardLogger::new(opts.out.join(TENSORBOARD_DIR))?
+        .with_table(EpochTable::open(&metrics_csv, resume_epoch)?);
     let start_epoch = resume_epoch.unwrap_or(0);
     if start_epoch > 0 {
         loaders.set_epoch(start_epoch as u64);
@@ -172,7 +212,12 @@ pub fn train_on_devices(
             AtomicFileCheckpointer::new(&ckpt_dir, "optim"),
             AtomicFileCheckpointer::new(&ckpt_dir, "scheduler"),
         )
-        .with_checkpointing_strategy(KeepLastNCheckpoints::new(config.file.checkpoints_kept))
+        .with_checkpointing_strategy(
+            ComposedCheckpointingStrategy::builder()
+                .add(KeepLastNCheckpoints::new(config.file.checkpoints_kept))
+                .add(best_epoch_strategy(config.file.best_metric))
+                .build(),
+        )
         .with_application_logger(None)
         .renderer(Box::new(ProgressRenderer::new(opts.label.clone(), opts.progress.clone())))
         .num_epochs(config.file.epochs);
@@ -199,9 +244,36 @@ pub fn train_on_devices(
     let epochs_completed = last_complete_epoch(&ckpt_dir).unwrap_or(config.file.epochs);
     let epochs_run = epochs_completed.saturating_sub(start_epoch);
 
+    // The kept epoch: the best by `best_metric` among those whose model record survives (the
+    // composed checkpointing strategy keeps the best one besides the last few).
+    let table = EpochTable::read(&metrics_csv)?;
+    let metric = config.file.best_metric;
+    let candidates: Vec<usize> =
+        (1..=epochs_completed).filter(|&e| record_path(&ckpt_dir, "model", e).is_file()).collect();
+    let (best_epoch, best_value) =
+        table.best(metric.column(), metric.higher_is_better(), &candidates).ok_or_else(|| {
+            TrainError::invalid(
+                &metrics_csv,
+                format!("no `{}` value for any of the epochs {candidates:?}", metric.column()),
+            )
+        })?;
+    let best = if best_epoch == epochs_completed {
+        model.clone()
+    } else {
+        let path = record_path(&ckpt_dir, "model", best_epoch);
+        let record = ModuleRecord::load(&path).map_err(|e| TrainError::invalid(&path, e.to_string()))?;
+        // Into the trained model's own module tree (burn-train hands it back on the inference
+        // device), not a fresh one on the autodiff device, where the validation pass below
+        // would run BatchNorm in training mode and change its running statistics.
+        MaterialLearner::new(model.clone(), config.file.aux_weight)
+            .try_load_record(record)
+            .map_err(|e| TrainError::invalid(&path, e.to_string()))?
+            .model
+    };
+
     // Per-class accuracy on the validation split: burn-train's metrics are overall only.
     let valid_loader = crate::data::eval_loader(ds, &split.validate, &config.crops, &device.clone())?;
-    let confusion = evaluate_loader(&model, &valid_loader, &config.model.classes)?;
+    let confusion = evaluate_loader(&best, &valid_loader, &config.model.classes)?;
     let mut tb = TensorBoardLogger::new(opts.out.join(TENSORBOARD_DIR))?;
     for (i, class) in config.model.classes.iter().enumerate() {
         if let Some(acc) = confusion.class_accuracy(i) {
@@ -213,8 +285,9 @@ pub fn train_on_devices(
     drop(tb);
 
     let hash = data_hash(ds, &split.train);
-    let checkpoint = opts.out.join(MODEL_DIR);
-    let training_meta = serde_json::json!({
+    let checkpoint = opts.out.join(BEST_DIR);
+    let last_checkpoint = opts.out.join(LAST_DIR);
+    let mut training_meta = serde_json::json!({
         "config": config.file,
         "crops": config.crops,
         "data": data_root,
@@ -226,10 +299,18 @@ pub fn train_on_devices(
         "epochs": config.file.epochs,
         "epochs_completed": epochs_completed,
         "seed": config.file.seed,
-        "valid_accuracy": confusion.accuracy(),
-        "valid_macro_f1": confusion.macro_f1(),
+        "best_metric": metric.name(),
+        "init": init,
     });
-    matmap_model::checkpoint::save(&checkpoint, &model, &config.model, training_meta)
+    let mut last_meta = training_meta.clone();
+    last_meta["epoch"] = epochs_completed.into();
+    matmap_model::checkpoint::save(&last_checkpoint, &model, &config.model, last_meta)
+        .map_err(|e| TrainError::invalid(&last_checkpoint, e.to_string()))?;
+    training_meta["epoch"] = best_epoch.into();
+    training_meta["best_value"] = best_value.into();
+    training_meta["valid_accuracy"] = confusion.accuracy().into();
+    training_meta["valid_macro_f1"] = confusion.macro_f1().into();
+    matmap_model::checkpoint::save(&checkpoint, &best, &config.model, training_meta)
         .map_err(|e| TrainError::invalid(&checkpoint, e.to_string()))?;
     let summary = TrainSummary {
         name: config.file.name.clone(),
@@ -244,13 +325,34 @@ pub fn train_on_devices(
         resumed_from: start_epoch,
         train_seconds,
         images_per_second: (epochs_run * split.train.len()) as f64 / train_seconds.max(1e-9),
+        best_epoch,
+        best_metric: metric.name().to_string(),
+        best_value,
         valid_accuracy: confusion.accuracy(),
         valid_macro_f1: confusion.macro_f1(),
         valid_confusion: confusion,
         checkpoint,
+        last_checkpoint,
+        init,
     };
     write_json(&opts.out.join("summary.json"), &summary)?;
     Ok(summary)
+}
+
+/// burn-train's strategy that keeps the best epoch's records by `metric` (epoch mean).
+fn best_epoch_strategy(metric: ValidMetric) -> MetricCheckpointingStrategy {
+    let split = burn::train::metric::store::Split::Valid;
+    match metric {
+        ValidMetric::ValidLoss => {
+            MetricCheckpointingStrategy::new(&LossMetric::new(), Aggregate::Mean, Direction::Lowest, split)
+        }
+        ValidMetric::ValidAccuracy => MetricCheckpointingStrategy::new(
+            &AccuracyMetric::new(),
+            Aggregate::Mean,
+            Direction::Highest,
+            split,
+        ),
+    }
 }
 
 /// Writes pretty JSON atomically.

@@ -11,7 +11,7 @@ use image::{Rgb, RgbImage};
 use matmap_train::detector::train::last_complete_epoch;
 use matmap_train::detector::{DetectorTrainConfig, DetectorTrainOptions, train_detector};
 use matmap_train::tensorboard::{event_files, read_event_file};
-use matmap_train::train::{EPOCH_CHECKPOINTS, MODEL_DIR, TENSORBOARD_DIR};
+use matmap_train::train::{BEST_DIR, EPOCH_CHECKPOINTS, LAST_DIR, TENSORBOARD_DIR};
 
 fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -68,6 +68,7 @@ fn tiny_config(epochs: usize) -> DetectorTrainConfig {
 
 fn options(data: &Path, out: &Path, resume: bool) -> DetectorTrainOptions {
     DetectorTrainOptions {
+        init: None,
         data: Some(data.to_path_buf()),
         out: out.to_path_buf(),
         resume,
@@ -97,8 +98,8 @@ fn a_run_writes_a_loadable_detector_checkpoint_report_and_scalars() {
     assert!((0.0..=1.0).contains(&summary.map50) && summary.map50_95 <= summary.map50);
 
     let device = Device::flex();
-    assert!(matmap_model::yolo::is_detector_checkpoint(&out.join(MODEL_DIR)));
-    let (model, meta) = matmap_model::yolo::checkpoint::load(&out.join(MODEL_DIR), &device).unwrap();
+    assert!(matmap_model::yolo::is_detector_checkpoint(&out.join(BEST_DIR)));
+    let (model, meta) = matmap_model::yolo::checkpoint::load(&out.join(BEST_DIR), &device).unwrap();
     // The head follows the dataset's classes, not the model config's 22.
     assert_eq!(meta.classes, ["red", "blue"]);
     assert_eq!(meta.input_size, 64);
@@ -125,8 +126,15 @@ fn a_run_writes_a_loadable_detector_checkpoint_report_and_scalars() {
     {
         assert!(tags.iter().any(|t| t == tag), "no {tag} in {tags:?}");
     }
+    // One epoch: it is both the kept and the last; metrics.csv holds its row.
+    assert_eq!((summary.best_epoch, summary.best_metric.as_str()), (1, "map50"));
+    assert!(out.join(LAST_DIR).join("model.json").is_file());
+    let table = matmap_train::epoch_table::EpochTable::read(out.join("metrics.csv")).unwrap();
+    assert_eq!(table.epochs(), [1]);
+    assert_eq!(table.get(1, "valid/map50"), Some(summary.map50));
+    assert!(table.get(1, "train/loss").is_some() && table.get(1, "train/learning_rate").is_some());
     // A material loader refuses the folder, naming both formats.
-    let err = matmap_model::checkpoint::load(&out.join(MODEL_DIR), &device).unwrap_err().to_string();
+    let err = matmap_model::checkpoint::load(&out.join(BEST_DIR), &device).unwrap_err().to_string();
     assert!(
         err.contains("matmap-detector-checkpoint/1") && err.contains("matmap-material-checkpoint/1"),
         "{err}"
@@ -166,12 +174,12 @@ fn resumed_run_ends_with_the_weights_of_an_uninterrupted_run() {
     assert_eq!(resumed.resumed_from, 1);
 
     let eval = Device::flex();
-    let a = outputs(&full.join(MODEL_DIR), &eval);
-    let b = outputs(&parts.join(MODEL_DIR), &eval);
+    let a = outputs(&full.join(BEST_DIR), &eval);
+    let b = outputs(&parts.join(BEST_DIR), &eval);
     let diff = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
     assert_eq!(diff, 0.0, "resumed run differs from the uninterrupted one: max |Δ| = {diff}");
     // Epoch 2 moved the weights: the equality is not that of two idle runs.
-    let (model, _) = matmap_model::yolo::checkpoint::load(&full.join(MODEL_DIR), &eval).unwrap();
+    let (model, _) = matmap_model::yolo::checkpoint::load(&full.join(BEST_DIR), &eval).unwrap();
     let record = burn::store::ModuleRecord::load(full.join(EPOCH_CHECKPOINTS).join("model-1.bpk")).unwrap();
     let after_one = model.load_record(record);
     eval.seed(7);
@@ -180,7 +188,7 @@ fn resumed_run_ends_with_the_weights_of_an_uninterrupted_run() {
         after_one.forward(x).into_iter().flat_map(|t| t.into_data().try_to_vec::<f32>().unwrap()).collect();
     let moved = a.iter().zip(&c).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
     assert!(moved > 0.0, "epoch 2 changed nothing");
-    let (_, meta) = matmap_model::yolo::checkpoint::load(&parts.join(MODEL_DIR), &eval).unwrap();
+    let (_, meta) = matmap_model::yolo::checkpoint::load(&parts.join(BEST_DIR), &eval).unwrap();
     assert_eq!(meta.training["history"].as_array().map(Vec::len), Some(2));
 
     let err = train_detector(&tiny_config(1), &options(&data, &tmp.path().join("none"), true), &device)
@@ -209,4 +217,28 @@ fn detector_configs_parse_and_bad_ones_are_named() {
         matmap_train::detector::task_of(&repo_root().join("configs/train/cafn-tiny.toml")).unwrap(),
         None
     );
+}
+
+#[test]
+fn early_stopping_ends_a_detector_run_and_best_is_the_best_validated_epoch() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    write_dataset(&data, 6, 2);
+    let out = tmp.path().join("run");
+    let mut config = tiny_config(4);
+    // No epoch beats the first by 10: epoch 2 exhausts patience 1.
+    config.file.early_stopping = Some(matmap_train::detector::config::DetectorEarlyStopping {
+        metric: matmap_train::detector::config::DetectionMetric::Map50_95,
+        patience: 1,
+        min_delta: 10.0,
+    });
+    let summary = train_detector(&config, &options(&data, &out, false), &Device::flex().autodiff()).unwrap();
+    assert_eq!((summary.epochs, summary.epochs_completed, summary.stopped_early), (4, 2, true));
+    let table = matmap_train::epoch_table::EpochTable::read(out.join("metrics.csv")).unwrap();
+    assert_eq!(table.epochs(), [1, 2]);
+    let (epoch, value) = table.best("valid/map50", true, &[1, 2]).unwrap();
+    assert_eq!((summary.best_epoch, summary.best_value), (epoch, value));
+    let (_, meta) = matmap_model::yolo::checkpoint::load(&out.join(BEST_DIR), &Device::flex()).unwrap();
+    assert_eq!(meta.training["epoch"].as_u64(), Some(epoch as u64));
+    assert_eq!(meta.training["val_map50"].as_f64(), Some(summary.map50));
 }

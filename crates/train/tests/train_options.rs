@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use burn::tensor::Device;
 use matmap_data::crops::fixture::write_washington_like;
 use matmap_train::tensorboard::{event_files, read_event_file};
-use matmap_train::train::{MODEL_DIR, TENSORBOARD_DIR};
+use matmap_train::train::{BEST_DIR, TENSORBOARD_DIR};
 use matmap_train::{TrainConfig, TrainOptions, train_on};
 
 fn repo_root() -> PathBuf {
@@ -29,6 +29,7 @@ fn tiny_config(epochs: usize) -> TrainConfig {
 
 fn options(out: &Path) -> TrainOptions {
     TrainOptions {
+        init: None,
         data: None,
         out: out.to_path_buf(),
         resume: false,
@@ -45,7 +46,7 @@ fn early_stopping_with_patience_one_ends_the_run_before_its_epochs() {
     let mut config = tiny_config(5);
     // No epoch can beat the first by 1e6: epoch 1 is the best, epoch 2 exhausts patience 1.
     config.file.early_stopping = Some(matmap_train::early_stopping::EarlyStoppingConfig {
-        metric: matmap_train::early_stopping::StopMetric::ValidLoss,
+        metric: matmap_train::early_stopping::ValidMetric::ValidLoss,
         patience: 1,
         min_delta: 1e6,
     });
@@ -62,7 +63,7 @@ fn early_stopping_with_patience_one_ends_the_run_before_its_epochs() {
         .collect();
     epochs.sort_unstable();
     assert_eq!(epochs, vec![1, 2]);
-    assert!(out.join(MODEL_DIR).join("model.json").is_file());
+    assert!(out.join(BEST_DIR).join("model.json").is_file());
 }
 
 #[test]
@@ -78,7 +79,7 @@ fn early_stopping_config_section_parses_and_bad_values_name_the_file() {
     let e = c.file.early_stopping.unwrap();
     assert_eq!(
         (e.metric, e.patience, e.min_delta),
-        (matmap_train::early_stopping::StopMetric::ValidAccuracy, 2, 0.0)
+        (matmap_train::early_stopping::ValidMetric::ValidAccuracy, 2, 0.0)
     );
     let bad = tmp.path().join("bad.toml");
     std::fs::write(&bad, format!("{text}\n[early_stopping]\nmetric = \"valid_loss\"\npatience = 0\n"))
@@ -97,5 +98,86 @@ fn two_device_data_parallel_run_trains_and_writes_its_checkpoint() {
         matmap_train::train::train_on_devices(&tiny_config(1), &ds, &options(&out), &devices).unwrap();
     assert_eq!(summary.epochs_completed, 1);
     assert!(summary.valid_accuracy.is_finite());
-    assert!(out.join(MODEL_DIR).join("model.json").is_file());
+    assert!(out.join(BEST_DIR).join("model.json").is_file());
+}
+
+/// Logits of `model` on a fixed 32 px batch of two.
+fn logits_of(model: &matmap_model::MaterialModel, device: &Device) -> Vec<f32> {
+    use burn::tensor::{Tensor, TensorData};
+    let n = 2 * 32 * 32;
+    let rgb: Vec<f32> = (0..3 * n).map(|i| ((i * 7919) % 255) as f32 / 255.0 - 0.5).collect();
+    let depth: Vec<f32> = (0..n).map(|i| ((i * 104_729) % 97) as f32 / 97.0).collect();
+    let rgb = Tensor::<4>::from_data(TensorData::new(rgb, [2, 3, 32, 32]), device);
+    let depth = Tensor::<4>::from_data(TensorData::new(depth, [2, 1, 32, 32]), device);
+    model.forward(rgb, depth).logits.into_data().try_to_vec::<f32>().unwrap()
+}
+
+#[test]
+fn pretrained_init_best_and_last_checkpoints_and_metrics_csv() {
+    use burn::module::Module;
+    use matmap_model::resnet::ResNetDepth;
+    use matmap_train::epoch_table::{EpochTable, METRICS_CSV};
+    use matmap_train::train::{EPOCH_CHECKPOINTS, INIT_REPORT, LAST_DIR};
+
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = write_washington_like(&tmp.path().join("data"), 30, 16).unwrap();
+    let mut config = tiny_config(3);
+    // The backbone of the torchvision-layout fixture (written by scripts/parity_resnet.py).
+    let mut backbone = config.model.backbone.clone().with_width_multiplier(1.0 / 16.0).with_dilated(false);
+    backbone.depth = ResNetDepth::ResNet18;
+    config.model.backbone = backbone;
+    let weights = repo_root().join("crates/model/tests/fixtures/resnet18_width16th.pth");
+    let out = tmp.path().join("run");
+    let mut opts = options(&out);
+    opts.init = Some(weights.clone());
+    let summary = train_on(&config, &ds, &opts, &Device::flex().autodiff()).unwrap();
+
+    // Both CAFN branches took the file's 100 backbone tensors; its ImageNet fc was left out.
+    let init = summary.init.as_ref().unwrap();
+    let loaded: Vec<(&str, usize)> = init.loaded.iter().map(|p| (p.module.as_str(), p.tensors)).collect();
+    assert_eq!(loaded, [("rgb", 100), ("depth", 100)]);
+    assert_eq!(init.ignored, ["fc.bias", "fc.weight"]);
+    assert!(
+        init.reinitialised.iter().any(|m| m == "gates") && init.reinitialised.iter().any(|m| m == "head")
+    );
+    assert!(init.notes.iter().any(|n| n.starts_with("depth.conv1")), "{:?}", init.notes);
+    assert!(out.join(INIT_REPORT).is_file());
+
+    // metrics.csv has every epoch; the kept epoch is the best validation accuracy among them.
+    let table = EpochTable::read(out.join(METRICS_CSV)).unwrap();
+    assert_eq!(table.epochs(), [1, 2, 3]);
+    for c in ["train/loss", "train/accuracy", "valid/loss", "valid/accuracy", "valid/time_s"] {
+        assert!(table.columns().iter().any(|x| x == c), "no {c} in {:?}", table.columns());
+    }
+    let (epoch, value) = table.best("valid/accuracy", true, &[1, 2, 3]).unwrap();
+    assert_eq!((summary.best_epoch, summary.best_value), (epoch, value));
+    assert_eq!(summary.best_metric, "valid_accuracy");
+
+    // best/ holds that epoch's weights, last/ the third epoch's.
+    let device = Device::flex();
+    let (best, best_meta) = matmap_model::checkpoint::load(&out.join(BEST_DIR), &device).unwrap();
+    let (last, last_meta) = matmap_model::checkpoint::load(&out.join(LAST_DIR), &device).unwrap();
+    assert_eq!(best_meta.training["epoch"].as_u64(), Some(epoch as u64));
+    assert_eq!(last_meta.training["epoch"].as_u64(), Some(3));
+    let record_path = out.join(EPOCH_CHECKPOINTS).join(format!("model-{epoch}.bpk"));
+    let record = burn::store::ModuleRecord::load(&record_path).unwrap();
+    let fresh = config.model.init(&device).unwrap();
+    let from_record = matmap_train::learner::MaterialLearner::new(fresh, 0.5).load_record(record).model;
+    assert_eq!(logits_of(&best, &device), logits_of(&from_record, &device));
+    if epoch != 3 {
+        assert_ne!(logits_of(&best, &device), logits_of(&last, &device));
+    }
+    // A run folder stands for its best/ checkpoint.
+    let (by_run, _) = matmap_model::checkpoint::load(&out, &device).unwrap();
+    assert_eq!(logits_of(&by_run, &device), logits_of(&best, &device));
+
+    // A file of another backbone is refused, naming the tensor.
+    let mut wide = tiny_config(1);
+    let mut b = wide.model.backbone.clone().with_width_multiplier(1.0 / 8.0).with_dilated(false);
+    b.depth = ResNetDepth::ResNet18;
+    wide.model.backbone = b;
+    let mut opts = options(&tmp.path().join("wide"));
+    opts.init = Some(weights);
+    let err = train_on(&wide, &ds, &opts, &Device::flex().autodiff()).unwrap_err().to_string();
+    assert!(err.contains("resnet18_width16th.pth") && err.contains("mis-shaped: conv1.weight"), "{err}");
 }

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use burn::tensor::{Device, Tensor, TensorData};
 use matmap_data::crops::fixture::write_washington_like;
 use matmap_train::tensorboard::{event_files, read_event_file};
-use matmap_train::train::{MODEL_DIR, TENSORBOARD_DIR};
+use matmap_train::train::{BEST_DIR, TENSORBOARD_DIR};
 use matmap_train::{TrainConfig, TrainOptions, train_on};
 
 fn repo_root() -> PathBuf {
@@ -27,6 +27,7 @@ fn tiny_config(epochs: usize) -> TrainConfig {
 
 fn options(out: &Path, resume: bool) -> TrainOptions {
     TrainOptions {
+        init: None,
         data: None,
         out: out.to_path_buf(),
         resume,
@@ -62,15 +63,15 @@ fn stopped_and_resumed_run_ends_with_the_weights_of_an_uninterrupted_run() {
 
     let parts = tmp.path().join("parts");
     train_on(&tiny_config(1), &ds, &options(&parts, false), &device).unwrap();
-    let after_one = logits(&parts.join(MODEL_DIR), &eval_device);
+    let after_one = logits(&parts.join(BEST_DIR), &eval_device);
     // A second fresh run into the same folder is refused: it would mix two runs.
     let err = train_on(&tiny_config(2), &ds, &options(&parts, false), &device).unwrap_err();
     assert!(err.to_string().contains("--resume"), "{err}");
     let resumed = train_on(&tiny_config(2), &ds, &options(&parts, true), &device).unwrap();
     assert_eq!(resumed.resumed_from, 1);
 
-    let a = logits(&full.join(MODEL_DIR), &eval_device);
-    let b = logits(&parts.join(MODEL_DIR), &eval_device);
+    let a = logits(&full.join(BEST_DIR), &eval_device);
+    let b = logits(&parts.join(BEST_DIR), &eval_device);
     let diff = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
     assert_eq!(diff, 0.0, "resumed run differs from the uninterrupted one: max |Δlogit| = {diff}");
     let moved = a.iter().zip(&after_one).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);

@@ -4,9 +4,11 @@
 //! Our modules keep torchvision's parameter names, so the only renames are
 //! `downsample.0/1 → downsample.conv/bn`, dropping `num_batches_tracked` and an optional
 //! `state_dict.`/`module.` prefix (training checkpoints, DataParallel). BatchNorm
-//! `weight/bias → gamma/beta` and the Linear transpose are burn-store's [`PyTorchToBurnAdapter`]. Importing RGB weights into a
-//! 1-channel stem (the depth branch) replaces the stem filters by their mean over the three
-//! colour channels. Any other disagreement fails with a list of every missing, unexpected and
+//! `weight/bias → gamma/beta` and the Linear transpose are burn-store's [`PyTorchToBurnAdapter`].
+//! Importing RGB weights into a stem of another channel count (the depth branch: 1 channel for
+//! metric depth, 3 for HHA or normals, which take the RGB filters as they are) gives every input
+//! channel the mean of the three colour filters (the usual rule for depth stems; it keeps the
+//! filters' spatial pattern, which is what transfers). Any other disagreement fails with a list of every missing, unexpected and
 //! mis-shaped key; `fc.*` in the file is ignored (and reported) when the backbone has no `fc`,
 //! which is how ImageNet classifiers are loaded as backbones.
 
@@ -63,8 +65,9 @@ fn read_tensors(path: &Path) -> Result<BTreeMap<String, PackTensor>> {
     }
 }
 
-/// The stem weight `[C, 3, k, k]` averaged over its input channels to `[C, 1, k, k]`.
-fn average_stem(tensor: PackTensor, path: &Path) -> Result<PackTensor> {
+/// The stem weight `[C, 3, k, k]` averaged over its input channels and copied to each of
+/// `channels` inputs: `[C, channels, k, k]`.
+fn average_stem(tensor: PackTensor, channels: usize, path: &Path) -> Result<PackTensor> {
     let (name, dtype, shape, param_id, bytes) =
         tensor.into_parts().map_err(|e| ModelError::parse(path, e.to_string()))?;
     let dims = shape.to_vec();
@@ -84,8 +87,14 @@ fn average_stem(tensor: PackTensor, path: &Path) -> Result<PackTensor> {
             }
         }
     }
-    let data = TensorData::new(mean, [cout, 1, kh, kw]);
-    Ok(PackTensor::new(name, DType::F32, [cout, 1, kh, kw], param_id, data.into_bytes()))
+    let mut out = Vec::with_capacity(cout * channels * k);
+    for o in 0..cout {
+        for _ in 0..channels {
+            out.extend_from_slice(&mean[o * k..(o + 1) * k]);
+        }
+    }
+    let data = TensorData::new(out, [cout, channels, kh, kw]);
+    Ok(PackTensor::new(name, DType::F32, [cout, channels, kh, kw], param_id, data.into_bytes()))
 }
 
 impl ResNet {
@@ -128,12 +137,12 @@ impl ResNet {
             let tensor = if name == "conv1.weight"
                 && found.len() == 4
                 && shape.len() == 4
-                && shape[1] == 1
+                && shape[1] != 3
                 && found[1] == 3
                 && (found[0], found[2], found[3]) == (shape[0], shape[2], shape[3])
             {
                 stem_averaged = true;
-                average_stem(tensor, path)?
+                average_stem(tensor, shape[1], path)?
             } else if &found != shape {
                 misshaped.push(format!("  mis-shaped: {name}: model {shape:?}, file {found:?}"));
                 continue;

@@ -49,8 +49,8 @@ pub struct ResNetConfig {
     /// 3 for RGB; 1 or 3 for the depth branch, by depth encoding.
     #[config(default = 3)]
     pub in_channels: usize,
-    /// Scales every stage width (torchvision = 1.0). Below 1 gives tiny CPU models; weights
-    /// import only at 1.0.
+    /// Scales every stage width (torchvision = 1.0). Below 1 gives tiny CPU models; torchvision's
+    /// published weights exist only at 1.0.
     #[config(default = 1.0)]
     pub width_multiplier: f64,
     /// The paper's change: stages 4 and 5 at stride 1 with dilation 2 and 4 (torchvision

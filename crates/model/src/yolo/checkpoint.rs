@@ -20,7 +20,7 @@ use super::config::YoloConfig;
 use super::decode::DetectedBox;
 use super::error::YoloError;
 use super::model::Yolo;
-use crate::checkpoint::{META_FILE, WEIGHTS_FILE};
+use crate::checkpoint::{META_FILE, WEIGHTS_FILE, resolve_dir};
 
 /// The `format` of a detector's `model.json`.
 pub const DETECTOR_FORMAT: &str = "matmap-detector-checkpoint/1";
@@ -81,6 +81,7 @@ pub fn save(
 
 /// The `format` string of `<dir>/model.json`, if the file exists and is a JSON object with one.
 fn format_of(dir: &Path) -> Option<String> {
+    let dir = &resolve_dir(dir);
     let text = std::fs::read_to_string(dir.join(META_FILE)).ok()?;
     let value: serde_json::Value = serde_json::from_str(&text).ok()?;
     value.get("format")?.as_str().map(String::from)
@@ -94,6 +95,7 @@ pub fn is_detector_checkpoint(dir: &Path) -> bool {
 
 /// Reads and checks a detector's `model.json`.
 pub fn read_meta(dir: &Path) -> Result<DetectorMeta, YoloError> {
+    let dir = &resolve_dir(dir);
     let path = dir.join(META_FILE);
     let text = std::fs::read_to_string(&path).map_err(|e| YoloError::io(&path, e))?;
     let value: serde_json::Value =
@@ -129,6 +131,7 @@ pub fn read_meta(dir: &Path) -> Result<DetectorMeta, YoloError> {
 
 /// Loads the detector a checkpoint folder describes.
 pub fn load(dir: &Path, device: &Device) -> Result<(Yolo, DetectorMeta), YoloError> {
+    let dir = &resolve_dir(dir);
     let meta = read_meta(dir)?;
     let mut model = meta.config.init(device);
     let weights: PathBuf = dir.join(&meta.weights);

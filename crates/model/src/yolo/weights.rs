@@ -16,6 +16,7 @@ use burn::store::{
 };
 
 use super::anchors::AnchorSet;
+use crate::init::{InitReport, LoadedPart};
 
 use super::error::YoloError;
 use super::model::Yolo;
@@ -49,6 +50,10 @@ fn is_ignorable(key: &str) -> bool {
     key.ends_with("num_batches_tracked") || key.ends_with(".anchors") || key.ends_with("anchor_grid")
 }
 
+/// Our path of the Detect head's per-scale output convolutions, whose width is
+/// `anchors × (5 + classes)`.
+const HEAD_CONVS: &str = "detect.m.";
+
 /// What an import did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ImportReport {
@@ -76,6 +81,7 @@ where
     S::Error: std::fmt::Display,
 {
     let result = model.load_from(&mut store).map_err(|e| weights_error(path, e.to_string()))?;
+    let skipped = result.skipped.clone();
     if !result.errors.is_empty() {
         let list: Vec<String> = result.errors.iter().map(|e| e.to_string()).collect();
         return Err(weights_error(path, format!("tensors do not fit: {}", list.join("; "))));
@@ -84,8 +90,10 @@ where
         let list: Vec<&str> = result.missing.iter().map(|(p, _)| p.as_str()).collect();
         return Err(weights_error(path, format!("missing tensors: {}", list.join(", "))));
     }
-    let (ignored, unexpected): (Vec<String>, Vec<String>) =
+    let (mut ignored, unexpected): (Vec<String>, Vec<String>) =
         result.unused.into_iter().partition(|k| is_ignorable(k));
+    // Filtered out by the caller (a class head of another width): left out of the file on purpose.
+    ignored.extend(skipped);
     if !unexpected.is_empty() {
         return Err(weights_error(path, format!("unexpected tensors: {}", unexpected.join(", "))));
     }
@@ -129,6 +137,27 @@ where
     }
 }
 
+/// The output width of the file's first Detect convolution (`model.24.m.0.weight`), if it has
+/// one.
+fn head_width(path: &Path) -> Result<Option<usize>, YoloError> {
+    let key = "model.24.m.0.weight";
+    let shape =
+        |t: Option<&burn::store::burn_pack::Tensor>| t.and_then(|t| t.shape.to_vec().first().copied());
+    match path.extension().and_then(|e| e.to_str()).unwrap_or("") {
+        "safetensors" => {
+            let mut store = SafetensorsStore::from_file(path).map_indices_contiguous(false);
+            let t = store.get_tensor(key).map_err(|e| weights_error(path, e.to_string()))?;
+            Ok(shape(t))
+        }
+        "pt" | "pth" => {
+            let mut store = PytorchStore::from_file(path).map_indices_contiguous(false);
+            let t = store.get_tensor(key).map_err(|e| weights_error(path, e.to_string()))?;
+            Ok(shape(t))
+        }
+        _ => Ok(None),
+    }
+}
+
 impl Yolo {
     /// Loads a YOLOv5 state dict (`.safetensors`, `.pt` or `.pth`) into this detector built
     /// with `anchors` ([`YoloConfig::anchor_set`](super::YoloConfig::anchor_set)). Every one of
@@ -141,24 +170,68 @@ impl Yolo {
         path: impl AsRef<Path>,
         anchors: &AnchorSet,
     ) -> Result<ImportReport, YoloError> {
-        let path = path.as_ref();
+        self.load_yolov5(path.as_ref(), anchors, false)
+    }
+
+    /// Initialises this detector from a YOLOv5 state dict for training (`matmap train --init`):
+    /// as [`load_yolov5_weights`](Self::load_yolov5_weights), except that when the file's class
+    /// count differs from ours (COCO's 80 classes, say) the Detect head's three output
+    /// convolutions keep their fresh initialisation and the file's are reported as ignored.
+    /// Everything else must match: the model size (width and depth multiples), the anchors.
+    pub fn init_from_yolov5(&mut self, path: &Path, anchors: &AnchorSet) -> Result<InitReport, YoloError> {
+        let ours = self.detect.m[0].weight.val().dims()[0];
+        let theirs = head_width(path)?;
+        let per_anchor = anchors.per_level().max(1);
+        let reinit_head = theirs.is_some_and(|w| w != ours);
+        let r = self.load_yolov5(path, anchors, reinit_head)?;
+        let mut notes = Vec::new();
+        let mut reinitialised = Vec::new();
+        if let Some(w) = theirs.filter(|_| reinit_head) {
+            let file_classes = (w / per_anchor).saturating_sub(5);
+            notes.push(format!(
+                "the file's Detect head predicts {file_classes} classes, ours {}: its output convolutions                  model.24.m.0-2 are not loaded",
+                (ours / per_anchor).saturating_sub(5)
+            ));
+            reinitialised.push("detect.m".to_string());
+        }
+        Ok(InitReport {
+            file: path.to_path_buf(),
+            layout: "yolov5".into(),
+            loaded: vec![LoadedPart { module: "detector".into(), tensors: r.applied }],
+            reinitialised,
+            ignored: r.ignored,
+            notes,
+        })
+    }
+
+    fn load_yolov5(
+        &mut self,
+        path: &Path,
+        anchors: &AnchorSet,
+        skip_head: bool,
+    ) -> Result<ImportReport, YoloError> {
         if !path.is_file() {
             return Err(weights_error(path, "no such file"));
         }
+        let keep: fn(&str, &str) -> bool =
+            if skip_head { |p, _| !p.starts_with(HEAD_CONVS) } else { |_, _| true };
         match path.extension().and_then(|e| e.to_str()).unwrap_or("") {
             "safetensors" => {
                 let mut store = SafetensorsStore::from_file(path)
                     .with_from_adapter(PyTorchToBurnAdapter)
                     .map_indices_contiguous(false)
-                    .allow_partial(true);
+                    .allow_partial(true)
+                    .with_predicate(keep);
                 for (i, ours) in LAYERS {
                     store = store.with_key_remapping(format!(r"^model\.{i}\."), format!("{ours}."));
                 }
                 import(self, store, path, anchors)
             }
             "pt" | "pth" => {
-                let mut store =
-                    PytorchStore::from_file(path).map_indices_contiguous(false).allow_partial(true);
+                let mut store = PytorchStore::from_file(path)
+                    .map_indices_contiguous(false)
+                    .allow_partial(true)
+                    .with_predicate(keep);
                 for (i, ours) in LAYERS {
                     store = store.with_key_remapping(format!(r"^model\.{i}\."), format!("{ours}."));
                 }
@@ -314,5 +387,45 @@ mod tests {
             eprintln!("{name}: max |diff| {worst:e}, max |value| {scale}");
             assert!(worst <= 1e-4 * scale.max(1.0), "{name}: max |diff| {worst} (scale {scale})");
         }
+    }
+
+    #[test]
+    fn init_from_yolov5_keeps_a_fresh_head_for_another_class_count() {
+        // The fixture of scripts/parity_yolo.py has the tiny config's 22 classes, as COCO's
+        // yolov5s.pt has 80 where ours differ.
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/yolo/testdata");
+        let pt = dir.join("yolo_tiny_state.pt");
+        let device = Device::flex();
+        let same = tiny();
+        let mut full = same.init(&device);
+        let r = full.init_from_yolov5(&pt, &same.anchor_set()).unwrap();
+        assert!(r.reinitialised.is_empty() && r.notes.is_empty(), "{r:?}");
+        let all = r.tensors_loaded();
+
+        let mut fewer = tiny();
+        fewer.classes.truncate(2);
+        let mut model = fewer.init(&device);
+        let fresh_head = model.detect.m[1].weight.val().into_data();
+        let r = model.init_from_yolov5(&pt, &fewer.anchor_set()).unwrap();
+        assert_eq!(r.reinitialised, ["detect.m"]);
+        assert_eq!(r.tensors_loaded(), all - 6, "three head convs, weight and bias each");
+        for i in 0..3 {
+            for p in ["weight", "bias"] {
+                let key = format!("detect.m.{i}.{p}");
+                assert!(r.ignored.contains(&key), "{key} not in {:?}", r.ignored);
+            }
+        }
+        assert!(r.notes[0].contains("22 classes, ours 2"), "{:?}", r.notes);
+        // The head kept its fresh weights; the stem took the file's.
+        assert_eq!(model.detect.m[1].weight.val().into_data(), fresh_head);
+        assert_eq!(
+            model.backbone.stem.conv.weight.val().into_data(),
+            full.backbone.stem.conv.weight.val().into_data()
+        );
+        // A file of another model size is still an error naming the tensors.
+        let mut wider = tiny();
+        wider.width_multiple *= 2.0;
+        let err = wider.init(&device).init_from_yolov5(&pt, &wider.anchor_set()).unwrap_err().to_string();
+        assert!(err.contains("yolo_tiny_state.pt") && err.contains("backbone.stem"), "{err}");
     }
 }

@@ -45,7 +45,33 @@ pub struct WorldRecord {
     /// Where the textures came from (`synth.json` has the file of every one).
     pub textures_found: usize,
     pub textures_missing: usize,
+    /// The folder searched for GIMP patterns (`textures.gimp_dir`) and whether it was used.
+    #[serde(default)]
+    pub textures_dir: String,
+    #[serde(default)]
+    pub textures_enabled: bool,
     pub sequence_wall_s: f64,
+}
+
+impl WorldRecord {
+    /// Which textures the world wore, in words (the demo prints it and its summary states it).
+    pub fn texture_source(&self) -> String {
+        if !self.textures_enabled {
+            "procedural only (textures.use_gimp = false)".into()
+        } else if self.textures_found == 0 {
+            format!(
+                "procedural only: no GIMP pattern found in {} (scripts/setup.sh installs gimp-data and gimp-data-extras)",
+                self.textures_dir
+            )
+        } else if self.textures_missing > 0 {
+            format!(
+                "{} GIMP photo textures from {}, {} named in the config not found (procedural stand-ins)",
+                self.textures_found, self.textures_dir, self.textures_missing
+            )
+        } else {
+            format!("{} GIMP photo textures from {}", self.textures_found, self.textures_dir)
+        }
+    }
 }
 
 /// Stage `detector`.
@@ -53,6 +79,11 @@ pub struct WorldRecord {
 pub struct DetectorRecord {
     pub name: String,
     pub epochs: usize,
+    /// Epochs trained (fewer than `epochs` after early stopping) and the one kept as `best/`.
+    #[serde(default)]
+    pub epochs_completed: usize,
+    #[serde(default)]
+    pub best_epoch: usize,
     pub train_images: usize,
     pub map50: Option<f64>,
     pub map50_95: Option<f64>,
@@ -66,6 +97,11 @@ pub struct ClassifierRecord {
     pub name: String,
     pub architecture: String,
     pub epochs: usize,
+    /// Epochs trained (fewer than `epochs` after early stopping) and the one kept as `best/`.
+    #[serde(default)]
+    pub epochs_completed: usize,
+    #[serde(default)]
+    pub best_epoch: usize,
     pub train_samples: usize,
     pub valid_samples: usize,
     pub valid_accuracy: Option<f64>,

@@ -28,8 +28,8 @@ use crate::sequence::opening;
 /// Where the stages find each other's outputs, relative to the demo folder.
 pub const TRAIN_WORLD: &str = "world/train";
 pub const TEST_SEQUENCE: &str = "world/test/sequence";
-pub const DETECTOR: &str = "detector/model";
-pub const CLASSIFIER: &str = "classifier/model";
+pub const DETECTOR: &str = "detector/best";
+pub const CLASSIFIER: &str = "classifier/best";
 
 /// The files of a map folder that the demo copies to `<out>/map`.
 const MAP_FILES: [&str; 4] = ["map.ply", "objects.json", "trajectory.txt", "profile.json"];
@@ -77,6 +77,9 @@ pub fn world(config: &DemoConfig, demo: &Demo, dir: &Path) -> Result<WorldRecord
         r.textures_found = s.textures_found.len();
         r.textures_missing = s.textures_missing.len();
     }
+    r.textures_dir = cfg.textures.gimp_dir.clone();
+    r.textures_enabled = cfg.textures.use_gimp;
+    demo.progress.note(&format!("textures: {}", r.texture_source()));
     Ok(r)
 }
 
@@ -91,6 +94,7 @@ pub fn detector(config: &DemoConfig, demo: &Demo, dir: &Path) -> Result<Detector
         fresh(dir)?;
     }
     let opts = DetectorTrainOptions {
+        init: None,
         data: Some(demo.out.join(TRAIN_WORLD).join("yolo")),
         out: dir.to_path_buf(),
         resume,
@@ -101,6 +105,8 @@ pub fn detector(config: &DemoConfig, demo: &Demo, dir: &Path) -> Result<Detector
     Ok(DetectorRecord {
         name: s.name,
         epochs: s.epochs,
+        epochs_completed: s.epochs_completed,
+        best_epoch: s.best_epoch,
         train_images: s.train_images,
         map50: finite(s.map50),
         map50_95: finite(s.map50_95),
@@ -126,6 +132,7 @@ pub fn classifier(config: &DemoConfig, demo: &Demo, dir: &Path) -> Result<Classi
         fresh(dir)?;
     }
     let opts = TrainOptions {
+        init: None,
         data: Some(demo.out.join(TRAIN_WORLD).join("washington")),
         out: dir.to_path_buf(),
         resume,
@@ -138,6 +145,8 @@ pub fn classifier(config: &DemoConfig, demo: &Demo, dir: &Path) -> Result<Classi
         name: s.name,
         architecture: s.architecture,
         epochs: s.epochs,
+        epochs_completed: s.epochs_completed,
+        best_epoch: s.best_epoch,
         train_samples: s.train_samples,
         valid_samples: s.valid_samples,
         valid_accuracy: finite(s.valid_accuracy),

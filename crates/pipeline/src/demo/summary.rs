@@ -90,7 +90,7 @@ fn write_page(
     writeln!(
         w,
         "Training rooms (seed {}): {} Washington-layout views of {} object instances in {} categories; YOLO set {} + {} images, {} boxes. \
-         Held-out test room (seed {}): {} frames {}×{}, {} objects.\n",
+         Held-out test room (seed {}): {} frames {}×{}, {} objects. Textures: {}.\n",
         config.train_seed,
         world.crop_views,
         world.crop_instances,
@@ -103,16 +103,18 @@ fn write_page(
         world.test_width,
         world.test_height,
         world.test_objects,
+        world.texture_source(),
     )?;
 
     let det = &r.detector;
     writeln!(w, "## Detector\n")?;
     writeln!(
         w,
-        "`{}`: {} epochs on {} images, validation mAP@0.5 {} (mAP@0.5:0.95 {}), {} images/s. Checkpoint `detector/model`, report `detector/report.md`.\n",
+        "`{}`: {} epochs on {} images, kept epoch {} (best validation mAP@0.5): mAP@0.5 {} (mAP@0.5:0.95 {}), {} images/s. Checkpoint `detector/best`, report `detector/report.md`, curves `detector/metrics.csv`.\n",
         det.name,
-        det.epochs,
+        det.epochs_completed,
         det.train_images,
+        det.best_epoch,
         f(det.map50, 3),
         f(det.map50_95, 3),
         f(det.images_per_second, 1),
@@ -122,11 +124,12 @@ fn write_page(
     writeln!(w, "## Material classifier\n")?;
     writeln!(
         w,
-        "`{}` ({}): {} epochs on {} crops, validation accuracy {} on {}, macro F1 {}, {} images/s. Checkpoint `classifier/model`.\n",
+        "`{}` ({}): {} epochs on {} crops, kept epoch {} (best validation accuracy): accuracy {} on {}, macro F1 {}, {} images/s. Checkpoint `classifier/best`, curves `classifier/metrics.csv`.\n",
         cls.name,
         cls.architecture,
-        cls.epochs,
+        cls.epochs_completed,
         cls.train_samples,
+        cls.best_epoch,
         pct(cls.valid_accuracy),
         cls.valid_samples,
         f(cls.valid_macro_f1, 3),

@@ -36,6 +36,54 @@ pub struct DetectorTrainConfigFile {
     /// How many epoch checkpoints (model + optimiser + state) are kept for `--resume`.
     #[serde(default = "default_kept")]
     pub checkpoints_kept: usize,
+    /// The validation metric whose best epoch is kept as `best/` (`map50` by default).
+    #[serde(default)]
+    pub best_metric: DetectionMetric,
+    /// Stop before `epochs` when `metric` has not improved by more than `min_delta` over
+    /// `patience` validated epochs; all `epochs` run when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub early_stopping: Option<DetectorEarlyStopping>,
+    /// A YOLOv5 state dict (`.pt`, `.pth`, `.safetensors`) that initialises the detector before
+    /// training; relative to this file. `--init` overrides it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init: Option<PathBuf>,
+}
+
+/// A validation figure of the detector.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DetectionMetric {
+    #[default]
+    Map50,
+    Map50_95,
+}
+
+impl DetectionMetric {
+    /// Its column in `metrics.csv`.
+    pub fn column(self) -> &'static str {
+        match self {
+            DetectionMetric::Map50 => "valid/map50",
+            DetectionMetric::Map50_95 => "valid/map50_95",
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            DetectionMetric::Map50 => "map50",
+            DetectionMetric::Map50_95 => "map50_95",
+        }
+    }
+}
+
+/// `[early_stopping]` of a detector config.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DetectorEarlyStopping {
+    pub metric: DetectionMetric,
+    /// Validated epochs without improvement after which training stops (at least 1).
+    pub patience: usize,
+    #[serde(default)]
+    pub min_delta: f64,
 }
 
 fn default_kept() -> usize {
@@ -203,7 +251,10 @@ impl DetectorTrainConfig {
     pub fn load_with(path: &Path, overrides: &Overrides) -> Result<Self> {
         let file: DetectorTrainConfigFile = config_file::load(path, &overrides.without_sections(&["model"]))
             .map_err(|e| TrainError::invalid(e.path, e.message))?;
-        let model_path = path.parent().unwrap_or(Path::new(".")).join(&file.model);
+        let mut file = file;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        file.init = file.init.map(|p| dir.join(p));
+        let model_path = dir.join(&file.model);
         let mut model = YoloConfig::load_with(&model_path, &overrides.section("model"))
             .map_err(|e| TrainError::invalid(&model_path, e.to_string()))?;
         if let Some(size) = file.input_size {
@@ -252,6 +303,14 @@ impl DetectorTrainConfig {
         }
         if !(0.0..1.0).contains(&v.conf_threshold) || !(0.0..=1.0).contains(&v.iou_threshold) {
             return bad("validation: conf_threshold must be in [0, 1) and iou_threshold in [0, 1]".into());
+        }
+        if let Some(e) = &f.early_stopping
+            && (e.patience == 0 || !(e.min_delta.is_finite() && e.min_delta >= 0.0))
+        {
+            return bad(format!(
+                "early_stopping: patience must be at least 1 and min_delta finite and >= 0, got {} and {}",
+                e.patience, e.min_delta
+            ));
         }
         Ok(())
     }

@@ -1,8 +1,9 @@
 //! `matmap train` for the detector: a hand-written epoch loop (see the module docs of
 //! [`super`] for why not burn-train's `Learner`) with the YOLOv5 loss, Adam/AdamW, the warm-up +
 //! decay schedule, seeded augmentation, validation mAP, TensorBoard scalars, atomic epoch
-//! checkpoints (model + optimiser + loop state) for `--resume`, and the final detector checkpoint
-//! folder `<out>/model`.
+//! checkpoints (model + optimiser + loop state) for `--resume`, `metrics.csv`, optional early
+//! stopping, and the detector checkpoint folders `<out>/best` (the best validated epoch) and
+//! `<out>/last`.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -20,16 +21,18 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::config::{DetectorTrainConfig, OptimizerKind};
+use super::config::{DetectionMetric, DetectorTrainConfig, OptimizerKind};
 use super::data::LetterboxedSplit;
 use super::report::write_report;
 use super::schedule::lr_factor;
 use crate::checkpointer::{AtomicFileCheckpointer, record_path};
 use crate::detection_metrics::{DetectionEvaluator, DetectionMetrics};
+use crate::early_stopping::{Better, Patience};
+use crate::epoch_table::{EpochTable, METRICS_CSV};
 use crate::error::{Result, TrainError};
 use crate::progress::ProgressRenderer;
 use crate::tensorboard::TensorBoardLogger;
-use crate::train::{EPOCH_CHECKPOINTS, MODEL_DIR, TENSORBOARD_DIR, write_json};
+use crate::train::{BEST_DIR, EPOCH_CHECKPOINTS, INIT_REPORT, LAST_DIR, TENSORBOARD_DIR, write_json};
 
 /// What one detector run is asked to do beyond its config.
 #[derive(Debug, Clone)]
@@ -44,6 +47,8 @@ pub struct DetectorTrainOptions {
     pub label: String,
     /// Where progress is reported.
     pub progress: matmap_data::progress::Progress,
+    /// YOLOv5 weights to start from; the config's `init` when `None`. Ignored on `--resume`.
+    pub init: Option<PathBuf>,
 }
 
 /// One epoch's figures (kept in the epoch state, `model.json` and `report.md`).
@@ -78,16 +83,29 @@ pub struct DetectorTrainSummary {
     pub train_images: usize,
     pub val_images: usize,
     pub epochs: usize,
+    /// Epochs trained in total (fewer than `epochs` when early stopping ended the run).
+    pub epochs_completed: usize,
+    pub stopped_early: bool,
     /// The epoch this process started after (0 unless resumed).
     pub resumed_from: usize,
+    /// The epoch kept as `best/`, by `best_metric` (`map50` or `map50_95`), and its value.
+    pub best_epoch: usize,
+    pub best_metric: String,
+    pub best_value: f64,
     /// Wall time of this process's epochs, validation included.
     pub wall_seconds: f64,
     /// Training images per second over the training steps of this process (no validation).
     pub images_per_second: f64,
+    /// The kept model's validation figures.
     pub map50: f64,
     pub map50_95: f64,
     pub validation: DetectionMetrics,
+    /// The kept model (`best/`) and the last epoch's (`last/`).
     pub checkpoint: PathBuf,
+    pub last_checkpoint: PathBuf,
+    /// What the pretrained initialisation loaded, when there was one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub init: Option<matmap_model::InitReport>,
 }
 
 const STATE: &str = "state";
@@ -157,7 +175,7 @@ pub fn evaluate_split(
     evaluator.summary(&config.classes, split.len())
 }
 
-/// Runs (or resumes) one detector training and writes `out/model` (the detector checkpoint
+/// Runs (or resumes) one detector training and writes `out/best` and `out/last` (detector checkpoint
 /// folder), `out/tensorboard`, `out/checkpoint` (epoch records), `out/report.md` and
 /// `out/summary.json`. `device` must be an autodiff device.
 pub fn train_detector(
@@ -207,6 +225,17 @@ pub fn train_detector(
     std::fs::create_dir_all(&opts.out).map_err(|e| TrainError::io(&opts.out, e))?;
     device.seed(f.seed);
     let mut model = model_config.init(device);
+    let init_path = opts.init.clone().or_else(|| f.init.clone());
+    let init = match &init_path {
+        Some(path) if resume_epoch == 0 => {
+            let report = model
+                .init_from_yolov5(path, &model_config.anchor_set())
+                .map_err(|e| TrainError::Config(e.to_string()))?;
+            write_json(&opts.out.join(INIT_REPORT), &report)?;
+            Some(report)
+        }
+        _ => None,
+    };
     let eval_device = device.clone().without_autodiff();
     let mut optim = optimizer(config);
     let model_ckpt = AtomicFileCheckpointer::new(&ckpt_dir, "model");
@@ -243,14 +272,66 @@ pub fn train_detector(
     };
     let per_epoch = train.len().div_ceil(f.batch_size);
     let total = per_epoch * f.epochs;
-    let mut tb = TensorBoardLogger::new(opts.out.join(TENSORBOARD_DIR))?;
+    let mut tb = TensorBoardLogger::new(opts.out.join(TENSORBOARD_DIR))?
+        .with_table(EpochTable::open(opts.out.join(METRICS_CSV), Some(resume_epoch))?);
+    let metric = f.best_metric;
+    let value_of = |r: &EpochRecord, m: DetectionMetric| match m {
+        DetectionMetric::Map50 => r.map50,
+        DetectionMetric::Map50_95 => r.map50_95,
+    };
+    // The best validated epoch so far (ties keep the earlier) and the early-stopping state,
+    // both rebuilt from the history on resume.
+    let mut best: Option<(usize, f64)> = None;
+    let mut patience =
+        f.early_stopping.as_ref().map(|e| Patience::new(Better::Higher, e.patience, e.min_delta));
+    let mut stop = false;
+    for r in &history {
+        if let Some(v) = value_of(r, metric)
+            && best.is_none_or(|(_, b)| v > b)
+        {
+            best = Some((r.epoch, v));
+        }
+        if let (Some(p), Some(e)) = (&mut patience, &f.early_stopping)
+            && let Some(v) = value_of(r, e.metric)
+        {
+            stop = p.update(r.epoch, v);
+        }
+    }
+    let best_dir = opts.out.join(BEST_DIR);
+    let meta = |history: &[EpochRecord], metrics: &DetectionMetrics, epoch: usize| {
+        serde_json::json!({
+            "task": "detection",
+            "config": config.file,
+            "data": data_root,
+            "train_split": f.data.train_split,
+            "val_split": f.data.val_split,
+            "train_hash": train.hash,
+            "val_hash": val.hash,
+            "train_images": train.len(),
+            "val_images": val.len(),
+            "epochs": f.epochs,
+            "epoch": epoch,
+            "seed": f.seed,
+            "best_metric": metric.name(),
+            "val_map50": metrics.map50,
+            "val_map50_95": metrics.map50_95,
+            "val_per_class": metrics.per_class,
+            "history": history,
+            "init": init,
+        })
+    };
+    let mut best_metrics: Option<DetectionMetrics> = None;
     let mut progress = ProgressRenderer::new(opts.label.clone(), opts.progress.clone());
     progress.start(f.epochs, resume_epoch + 1, Some(train.len()), None);
     let t_run = Instant::now();
     let mut step_seconds = 0.0;
     let mut last_metrics: Option<DetectionMetrics> = None;
 
+    let mut epochs_completed = resume_epoch;
     for epoch in resume_epoch..f.epochs {
+        if stop {
+            break;
+        }
         progress.update_epoch(epoch);
         let mut order: Vec<usize> = (0..train.len()).collect();
         order.shuffle(&mut ChaCha8Rng::seed_from_u64(
@@ -325,10 +406,34 @@ pub fn train_detector(
                 .map(|m| format!(", val mAP@0.5 {:.4}, mAP@0.5:0.95 {:.4}", m.map50, m.map50_95))
                 .unwrap_or_default()
         ));
+        if let Some(v) = value_of(&record, metric)
+            && best.is_none_or(|(_, b)| v > b)
+            && let Some(m) = &metrics
+        {
+            // Written before the epoch checkpoint: a run killed in between redoes the epoch
+            // and rewrites the same model here.
+            let mut h = history.clone();
+            h.push(record.clone());
+            matmap_model::yolo::checkpoint::save(
+                &best_dir,
+                &model.valid(),
+                &model_config,
+                meta(&h, m, epoch + 1),
+            )
+            .map_err(|e| TrainError::invalid(&best_dir, e.to_string()))?;
+            best = Some((epoch + 1, v));
+            best_metrics = Some(m.clone());
+        }
+        if let (Some(p), Some(e)) = (&mut patience, &f.early_stopping)
+            && let Some(v) = value_of(&record, e.metric)
+        {
+            stop = p.update(epoch + 1, v);
+        }
         history.push(record);
         if metrics.is_some() {
             last_metrics = metrics;
         }
+        epochs_completed = epoch + 1;
         save_epoch(&ckpt_dir, &model_ckpt, &optim_ckpt, &model, &optim, epoch + 1, &history)?;
         if epoch + 1 > f.checkpoints_kept {
             delete_epoch(&ckpt_dir, &model_ckpt, &optim_ckpt, epoch + 1 - f.checkpoints_kept)?;
@@ -337,32 +442,41 @@ pub fn train_detector(
     progress.end();
     tb.flush();
     let wall_seconds = t_run.elapsed().as_secs_f64();
-    let epochs_run = f.epochs - resume_epoch;
+    let epochs_run = epochs_completed - resume_epoch;
 
-    let metrics = match last_metrics {
+    let last = match last_metrics {
         Some(m) => m,
         None => evaluate_split(&model.valid(), &model_config, &val, &val_nms, v.batch_size, &eval_device),
     };
-    let checkpoint = opts.out.join(MODEL_DIR);
-    let training_meta = serde_json::json!({
-        "task": "detection",
-        "config": config.file,
-        "data": data_root,
-        "train_split": f.data.train_split,
-        "val_split": f.data.val_split,
-        "train_hash": train.hash,
-        "val_hash": val.hash,
-        "train_images": train.len(),
-        "val_images": val.len(),
-        "epochs": f.epochs,
-        "seed": f.seed,
-        "val_map50": metrics.map50,
-        "val_map50_95": metrics.map50_95,
-        "val_per_class": metrics.per_class,
-        "history": history,
-    });
-    matmap_model::yolo::checkpoint::save(&checkpoint, &model.valid(), &model_config, training_meta)
-        .map_err(|e| TrainError::invalid(&checkpoint, e.to_string()))?;
+    let last_dir = opts.out.join(LAST_DIR);
+    matmap_model::yolo::checkpoint::save(
+        &last_dir,
+        &model.valid(),
+        &model_config,
+        meta(&history, &last, epochs_completed),
+    )
+    .map_err(|e| TrainError::invalid(&last_dir, e.to_string()))?;
+    let (best_epoch, best_value) = best.ok_or_else(|| {
+        TrainError::invalid(&config.path, "no epoch was validated, so none can be kept as best/")
+    })?;
+    // A best epoch from before a resume: its figures are read back from the saved model.
+    let metrics = match best_metrics {
+        Some(m) => m,
+        None => {
+            let (kept, kept_meta) = matmap_model::yolo::checkpoint::load(&best_dir, &eval_device)
+                .map_err(|e| TrainError::invalid(&best_dir, e.to_string()))?;
+            if kept_meta.training.get("epoch").and_then(|e| e.as_u64()) != Some(best_epoch as u64) {
+                return Err(TrainError::invalid(
+                    &best_dir,
+                    format!(
+                        "holds another epoch than the history's best ({best_epoch}); retrain or remove it"
+                    ),
+                ));
+            }
+            evaluate_split(&kept, &model_config, &val, &val_nms, v.batch_size, &eval_device)
+        }
+    };
+    let checkpoint = best_dir;
     let summary = DetectorTrainSummary {
         name: f.name.clone(),
         architecture: model_config.name.clone(),
@@ -370,13 +484,20 @@ pub fn train_detector(
         train_images: train.len(),
         val_images: val.len(),
         epochs: f.epochs,
+        epochs_completed,
+        stopped_early: epochs_completed < f.epochs,
         resumed_from: resume_epoch,
+        best_epoch,
+        best_metric: metric.name().to_string(),
+        best_value,
         wall_seconds,
         images_per_second: (epochs_run * train.len()) as f64 / step_seconds.max(1e-9),
         map50: metrics.map50,
         map50_95: metrics.map50_95,
         validation: metrics,
         checkpoint,
+        last_checkpoint: last_dir,
+        init,
     };
     write_report(&opts.out.join("report.md"), &summary, &history)?;
     write_json(&opts.out.join("summary.json"), &summary)?;
@@ -391,6 +512,7 @@ fn log_epoch(tb: &mut TensorBoardLogger, r: &EpochRecord, metrics: Option<&Detec
     tb.scalar("train/epoch/cls_loss", r.cls_loss, e);
     tb.scalar("train/epoch/time_s", r.train_seconds, e);
     tb.scalar("train/epoch/images_per_second", r.images_per_second, e);
+    tb.scalar("train/epoch/learning_rate", r.learning_rate, e);
     if let Some(m) = metrics {
         tb.scalar("valid/epoch/map50", m.map50, e);
         tb.scalar("valid/epoch/map50_95", m.map50_95, e);

@@ -18,6 +18,7 @@ use burn::train::metric::store::{EpochSummary, MetricsUpdate, Split};
 use burn::train::metric::{MetricDefinition, MetricId, NumericEntry};
 use tensorboard_rs::summary_writer::SummaryWriter;
 
+use crate::epoch_table::EpochTable;
 use crate::error::{Result, TrainError};
 
 pub use events::{EventFile, ScalarEvent, event_files, read_event_file};
@@ -34,6 +35,8 @@ pub struct TensorBoardLogger {
     /// Last running (epoch-mean) value of each metric, per split.
     running: HashMap<(String, String), f64>,
     split_started: HashMap<String, Instant>,
+    /// `metrics.csv`: every `<split>/epoch/<metric>` scalar, rewritten after each epoch.
+    table: Option<EpochTable>,
 }
 
 impl TensorBoardLogger {
@@ -57,6 +60,7 @@ impl TensorBoardLogger {
             steps: HashMap::new(),
             running: HashMap::new(),
             split_started: HashMap::new(),
+            table: None,
         })
     }
 
@@ -68,6 +72,14 @@ impl TensorBoardLogger {
         self
     }
 
+    /// Also records every epoch scalar into `table` (the run's `metrics.csv`), written after
+    /// each epoch summary and on [`flush`](Self::flush). A failed write leaves the file short;
+    /// the training loop checks the rows after the run.
+    pub fn with_table(mut self, table: EpochTable) -> Self {
+        self.table = Some(table);
+        self
+    }
+
     pub fn dir(&self) -> &Path {
         &self.dir
     }
@@ -75,10 +87,19 @@ impl TensorBoardLogger {
     /// Logs one scalar that is not a burn-train metric (e.g. a per-fold result).
     pub fn scalar(&mut self, tag: &str, value: f64, step: usize) {
         self.writer.add_scalar(tag, value as f32, step);
+        if tag.contains("/epoch/")
+            && let Some(t) = &mut self.table
+        {
+            t.record(step, tag, value);
+        }
     }
 
     pub fn flush(&mut self) {
         self.writer.flush();
+        if let Some(t) = &self.table {
+            // A MetricLogger cannot report errors; the loop checks the file's rows afterwards.
+            let _ = t.write();
+        }
     }
 }
 
@@ -157,18 +178,14 @@ impl MetricLogger for TensorBoardLogger {
         values.sort_by(|a, b| a.0.cmp(&b.0));
         for (name, value) in values {
             if value.is_finite() {
-                self.writer.add_scalar(&format!("{split_key}/epoch/{name}"), value as f32, epoch);
+                self.scalar(&format!("{split_key}/epoch/{name}"), value, epoch);
             }
         }
         if let Some(start) = self.split_started.remove(&split_key) {
-            self.writer.add_scalar(
-                &format!("{split_key}/epoch/time_s"),
-                start.elapsed().as_secs_f32(),
-                epoch,
-            );
+            self.scalar(&format!("{split_key}/epoch/time_s"), start.elapsed().as_secs_f64(), epoch);
         }
         self.running.retain(|(s, _), _| *s != split_key);
-        self.writer.flush();
+        self.flush();
         self.memory.log_epoch_summary(summary);
     }
 }
