@@ -65,6 +65,33 @@ fn detection_config_trains_the_detector_and_writes_its_checkpoint() {
     assert!(out_dir.join("init.json").is_file() && out_dir.join("last/model.json").is_file());
     assert_eq!(json["best_epoch"], 1);
 
+    // `eval detect` on the validation split, given the run folder, reproduces the kept epoch's
+    // validation mAP (same images, same mAP thresholds).
+    let eval = Command::new(env!("CARGO_BIN_EXE_matmap"))
+        .args(["eval", "detect", "--json", "--checkpoint"])
+        .arg(&out_dir)
+        .arg("--data")
+        .arg(&data)
+        .output()
+        .unwrap();
+    assert!(eval.status.success(), "{}", String::from_utf8_lossy(&eval.stderr));
+    let scored: serde_json::Value = serde_json::from_slice(&eval.stdout).unwrap();
+    assert_eq!(scored["images"], 2);
+    assert_eq!(scored["map50"], json["map50"], "{scored}");
+    // A dataset of other classes is one error naming both lists.
+    std::fs::write(data.join("classes.txt"), "a\nb\nc\n").unwrap();
+    let bad = Command::new(env!("CARGO_BIN_EXE_matmap"))
+        .args(["eval", "detect", "--checkpoint"])
+        .arg(&out_dir)
+        .arg("--data")
+        .arg(&data)
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("classes") && err.contains("thing"), "{err}");
+    std::fs::write(data.join("classes.txt"), "thing\nother\n").unwrap();
+
     // Again into the same folder without --resume: refused, naming the flag.
     let again = Command::new(env!("CARGO_BIN_EXE_matmap"))
         .args(["train", "--config"])

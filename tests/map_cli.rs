@@ -51,3 +51,54 @@ fn bad_detections_file_is_one_clear_error() {
     assert!(err.contains("broken.jsonl") && err.contains("line 1"), "{err}");
     assert!(!out_dir.exists());
 }
+
+#[test]
+fn resume_refuses_a_state_of_other_inputs_or_a_damaged_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let first = std::fs::read_to_string(format!("{FIXTURE}/rgb.txt")).unwrap();
+    let ts =
+        first.lines().find(|l| !l.starts_with('#')).unwrap().split_whitespace().next().unwrap().to_string();
+    let write = |name: &str, score: f32| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, format!("{{\"timestamp\":{ts},\"detections\":[{{\"bbox\":[8,8,40,40],\"class\":\"box\",\"score\":{score},\"material\":\"cardboard\"}}]}}\n")).unwrap();
+        path
+    };
+    let (dets, other) = (write("a.jsonl", 0.9), write("b.jsonl", 0.8));
+    let out_dir = dir.path().join("map");
+    let map = |dets: &std::path::Path, resume: bool| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_matmap"));
+        c.args([
+            "map",
+            "--poses",
+            "groundtruth",
+            "--sequence",
+            FIXTURE,
+            "--checkpoint-every",
+            "1",
+            "--detections",
+        ])
+        .arg(dets)
+        .arg("--out")
+        .arg(&out_dir);
+        if resume {
+            c.arg("--resume");
+        }
+        c.output().unwrap()
+    };
+    assert!(map(&dets, false).status.success());
+    let state = out_dir.join("map.state");
+    assert!(state.is_file());
+    assert!(map(&dets, true).status.success(), "the same inputs resume");
+    let out = map(&other, true);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("other inputs"), "{err}");
+    let mut bytes = std::fs::read(&state).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 0x10;
+    std::fs::write(&state, &bytes).unwrap();
+    let out = map(&dets, true);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("map.state") && err.contains("checksum"), "{err}");
+}

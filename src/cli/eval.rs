@@ -22,6 +22,25 @@ pub enum EvalCommand {
     /// Score a material-classifier checkpoint on a dataset: accuracy, per-class accuracy,
     /// macro F1 and the confusion matrix.
     Classify(ClassifyArgs),
+    /// Score a detector checkpoint on a YOLO-layout split: mAP@0.5, mAP@0.5:0.95 and AP per
+    /// class, with the NMS thresholds of YOLOv5's mAP convention.
+    Detect(DetectArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct DetectArgs {
+    /// Detector checkpoint folder, or a training run folder (its best/).
+    #[arg(long)]
+    pub checkpoint: PathBuf,
+    /// YOLO-layout dataset folder (classes.txt, images/<split>, labels/<split>).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// The split to score.
+    #[arg(long, default_value = "val")]
+    pub split: String,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args, Debug)]
@@ -108,6 +127,24 @@ pub fn run(cmd: EvalCommand, backend: matmap_model::BackendKind) -> anyhow::Resu
             println!("  macro F1  {:.4}", r.macro_f1);
             for (class, acc) in &r.per_class {
                 println!("  {class:<10} {:.2} %", 100.0 * acc);
+            }
+            Ok(())
+        }
+        EvalCommand::Detect(a) => {
+            let r = matmap_train::detector::evaluate::eval_detect(
+                &a.checkpoint,
+                &a.data,
+                &a.split,
+                &backend.device()?,
+            )?;
+            if a.json {
+                return super::print_json(&r);
+            }
+            println!("{} on {} ({}): {} images", a.checkpoint.display(), a.data.display(), r.split, r.images);
+            println!("  mAP@0.5       {:.4}", r.map50);
+            println!("  mAP@0.5:0.95  {:.4}", r.map50_95);
+            for c in r.metrics.per_class.iter().filter(|c| c.ground_truth > 0) {
+                println!("  {:<12} AP@0.5 {:.4}  ({} boxes)", c.class, c.ap50.unwrap_or(0.0), c.ground_truth);
             }
             Ok(())
         }

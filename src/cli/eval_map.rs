@@ -51,6 +51,9 @@ pub fn run(a: EvalMapArgs) -> anyhow::Result<()> {
         ..MapEvalOptions::default()
     };
     let e = evaluate_map_folder(&a.dir, &a.ground_truth, &opts)?;
+    for w in &e.warnings {
+        eprintln!("warning: {w}");
+    }
     if a.json {
         return super::print_json(&e);
     }

@@ -119,7 +119,8 @@ pub fn run(a: MapArgs, backend: BackendKind) -> anyhow::Result<()> {
         None
     };
     let job = MapJob { mapping, poses, detections, backend };
-    let options = RunOptions { resume, checkpoint: Some((state_path, a.checkpoint_every)) };
+    let options =
+        RunOptions { resume, checkpoint: Some((state_path, a.checkpoint_every)), ..Default::default() };
     let progress = Terminal::new();
     let run =
         job.run_into(opened.source.as_mut(), options, &a.out, |i, n| progress.update("map", i, n, ""))?;

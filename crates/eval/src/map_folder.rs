@@ -44,9 +44,44 @@ pub struct MapEvaluation {
     pub gt_frames_used: usize,
     pub ground_truth: GroundTruthSource,
     pub alignment: MapAlignment,
+    /// Reasons the scores may not mean what they seem (frames that disagree, maps that do not
+    /// overlap); empty when none applies.
+    pub warnings: Vec<String>,
     /// The transform applied to the map (estimate frame → ground-truth frame).
     #[serde(skip)]
     pub transform: nalgebra::Isometry3<f64>,
+}
+
+/// The ATE RMSE above which the map and the ground truth are taken to be in different frames:
+/// twice the voxel, and at least 10 cm.
+fn frame_mismatch_m(voxel: f64) -> f64 {
+    (2.0 * voxel).max(0.1)
+}
+
+/// The fraction of the smaller of two axis-aligned boxes that lies inside the other.
+fn overlap_fraction(a: ([f64; 3], [f64; 3]), b: ([f64; 3], [f64; 3])) -> f64 {
+    let vol = |lo: [f64; 3], hi: [f64; 3]| (0..3).map(|i| (hi[i] - lo[i]).max(0.0)).product::<f64>();
+    let lo = [0, 1, 2].map(|i| a.0[i].max(b.0[i]));
+    let hi = [0, 1, 2].map(|i| a.1[i].min(b.1[i]));
+    let smaller = vol(a.0, a.1).min(vol(b.0, b.1));
+    if smaller <= 0.0 { 0.0 } else { vol(lo, hi) / smaller }
+}
+
+/// The bounding box of `points` after `transform`.
+fn bounds(
+    points: impl Iterator<Item = [f32; 3]>,
+    transform: &nalgebra::Isometry3<f64>,
+) -> ([f64; 3], [f64; 3]) {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in points {
+        let q = transform * nalgebra::Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+        for i in 0..3 {
+            lo[i] = lo[i].min(q[i]);
+            hi[i] = hi[i].max(q[i]);
+        }
+    }
+    (lo, hi)
 }
 
 /// How the estimated map is brought into the ground-truth frame (see the module docs).
@@ -168,8 +203,29 @@ pub fn evaluate_map_folder(dir: &Path, sequence: &Path, opts: &MapEvalOptions) -
             score: o.material_confidence,
         })
         .collect();
+    let mut warnings = Vec::new();
+    if align != MapAlignment::None && ate_rmse > frame_mismatch_m(opts.voxel as f64) {
+        warnings.push(format!(
+            "the map's trajectory and the ground truth disagree after alignment (ATE RMSE {ate_rmse:.3} m over \
+             {ate_pairs} pairs): the scores compare a map and a ground truth that are not in one frame"
+        ));
+    }
+    if !estimated.is_empty() && !gt.points.is_empty() {
+        let map_box = bounds(estimated.iter().map(|p| p.p), &alignment);
+        let gt_box = bounds(gt.points.iter().map(|p| p.p), &nalgebra::Isometry3::identity());
+        let overlap = overlap_fraction(map_box, gt_box);
+        if overlap < 0.1 {
+            warnings.push(format!(
+                "the map and the ground truth barely overlap ({:.0} % of the smaller bounding box){}: \
+                 they are probably in different frames",
+                100.0 * overlap,
+                if align == MapAlignment::None { ", and no trajectory aligned them" } else { "" }
+            ));
+        }
+    }
     let scores = evaluate_map(&estimated, &est_objects, &gt.points, &gt.objects, &alignment, opts.voxel);
     Ok(MapEvaluation {
+        warnings,
         scores,
         ate_rmse,
         ate_pairs,
@@ -207,5 +263,20 @@ mod tests {
         // somewhere else (that is why the demo aligns by poses).
         let by_positions = a.alignment.isometry() * q;
         assert!((by_positions - (truth * q)).norm() > 0.05, "positions: {by_positions:?}");
+    }
+
+    #[test]
+    fn overlap_of_boxes_and_the_frame_mismatch_bound() {
+        let unit = ([0.0; 3], [1.0; 3]);
+        assert_eq!(overlap_fraction(unit, unit), 1.0);
+        assert!((overlap_fraction(unit, ([0.5, 0.0, 0.0], [1.5, 1.0, 1.0])) - 0.5).abs() < 1e-12);
+        assert_eq!(overlap_fraction(unit, ([2.0; 3], [3.0; 3])), 0.0);
+        // A small box inside a large one overlaps fully.
+        assert_eq!(overlap_fraction(([0.2; 3], [0.4; 3]), ([-5.0; 3], [5.0; 3])), 1.0);
+        let shifted = nalgebra::Isometry3::translation(10.0, 0.0, 0.0);
+        let b = bounds([[0.0f32, 0.0, 0.0], [1.0, 1.0, 1.0]].into_iter(), &shifted);
+        assert_eq!(b, ([10.0, 0.0, 0.0], [11.0, 1.0, 1.0]));
+        assert_eq!(frame_mismatch_m(0.05), 0.1);
+        assert_eq!(frame_mismatch_m(0.2), 0.4);
     }
 }

@@ -113,12 +113,14 @@ pub struct RunOptions {
     pub resume: Option<MapState>,
     /// Where to write `map.state`, and after how many keyframes.
     pub checkpoint: Option<(PathBuf, usize)>,
+    /// Fingerprint of the inputs (sequence, poses, detections), saved in `map.state`; a resumed
+    /// state must carry the same.
+    pub inputs_hash: u64,
 }
 
 /// A fingerprint of the mapping config, so a state is only resumed with the config that made it.
 pub fn config_hash(config: &MappingConfig) -> u64 {
-    let text = toml::to_string(config).unwrap_or_default();
-    text.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
+    super::state::fnv1a64(toml::to_string(config).unwrap_or_default().as_bytes())
 }
 
 /// Runs the online loop over `source` until it ends. `progress(frame_index, frames_hint)` is called
@@ -140,6 +142,13 @@ pub fn run_mapping(
         Some(st) => {
             if st.config_hash != hash {
                 return Err(MappingError::Config("the saved map state was made with a different mapping config; remove map.state or use the same --config".into()));
+            }
+            if st.inputs_hash != options.inputs_hash {
+                return Err(MappingError::Config(
+                    "the saved map state was made from other inputs (another sequence, poses or detections); \
+                     remove map.state or resume with the inputs that made it"
+                        .into(),
+                ));
             }
             let skipped = source.skip_frames(st.frames_done)?;
             if skipped != st.frames_done {
@@ -204,6 +213,7 @@ pub fn run_mapping(
                     times: &times,
                     policy_last: policy.last,
                     config_hash: hash,
+                    inputs_hash: options.inputs_hash,
                 };
                 view.save(path)?;
             }

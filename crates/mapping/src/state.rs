@@ -2,6 +2,12 @@
 //! points), objects with their observations, the trajectory so far, per-keyframe timings and how
 //! many frames were consumed. Little-endian binary, LZ4-compressed, written atomically after every
 //! keyframe, so a killed run resumes from its last keyframe.
+//!
+//! Layout: the 8-byte magic, a `u64` FNV-1a checksum of everything after it, then the
+//! LZ4 block. FNV-1a changes with any single changed byte (each step is a bijection of the hash),
+//! so a flipped bit is refused instead of silently changing the map. The body starts with the
+//! mapping config's fingerprint and the inputs' fingerprint (sequence, poses, detections), which
+//! `--resume` compares with the current run's.
 
 use std::path::Path;
 
@@ -16,8 +22,14 @@ use super::map::MappedKeyframe;
 use crate::error::{MappingError, Result};
 use matmap_data::profile::KeyframeTimes;
 
-/// Format 02 added the `cloud` stage time; 01 states are refused with a clear message.
-const MAGIC: &[u8; 8] = b"MMAPST03";
+/// Format 02 added the `cloud` stage time, 03 the per-point labels, 04 the checksum and the
+/// inputs' fingerprint; earlier states are refused with a clear message.
+const MAGIC: &[u8; 8] = b"MMAPST04";
+
+/// 64-bit FNV-1a.
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3))
+}
 
 /// The resumable part of a mapping run.
 #[derive(Debug, Clone, Default)]
@@ -34,6 +46,8 @@ pub struct MapState {
     pub policy_last: Option<(Isometry3<f64>, usize)>,
     /// Fingerprint of the mapping config the state was made with.
     pub config_hash: u64,
+    /// Fingerprint of the run's inputs (sequence, pose source, detection source).
+    pub inputs_hash: u64,
 }
 
 struct W(Vec<u8>);
@@ -125,12 +139,14 @@ pub struct StateView<'a> {
     pub times: &'a [KeyframeTimes],
     pub policy_last: Option<(Isometry3<f64>, usize)>,
     pub config_hash: u64,
+    pub inputs_hash: u64,
 }
 
 impl StateView<'_> {
     pub fn encode(&self) -> Vec<u8> {
         let mut w = W(Vec::new());
         w.u64(self.config_hash);
+        w.u64(self.inputs_hash);
         w.u64(self.frames_done as u64);
         w.u64(self.frames_without_pose as u64);
         w.u64(self.keyframes.len() as u64);
@@ -182,8 +198,10 @@ impl StateView<'_> {
             }
             None => w.u64(u64::MAX),
         }
+        let payload = lz4_flex::compress_prepend_size(&w.0);
         let mut out = MAGIC.to_vec();
-        out.extend(lz4_flex::compress_prepend_size(&w.0));
+        out.extend(fnv1a64(&payload).to_le_bytes());
+        out.extend(payload);
         out
     }
 
@@ -204,6 +222,7 @@ impl MapState {
             times: &self.times,
             policy_last: self.policy_last,
             config_hash: self.config_hash,
+            inputs_hash: self.inputs_hash,
         }
     }
 
@@ -219,10 +238,19 @@ impl MapState {
             }
             None => return Err("not a matmap map state (bad magic)".into()),
         };
-        let raw = lz4_flex::decompress_size_prepended(body).map_err(|e| format!("corrupt state: {e}"))?;
+        let (sum, payload) = body.split_at_checked(8).ok_or("truncated state")?;
+        let sum = u64::from_le_bytes(sum.try_into().expect("8 bytes"));
+        if fnv1a64(payload) != sum {
+            return Err(
+                "corrupt state: the checksum does not match (the file was damaged after it was written)"
+                    .into(),
+            );
+        }
+        let raw = lz4_flex::decompress_size_prepended(payload).map_err(|e| format!("corrupt state: {e}"))?;
         let mut r = R { b: &raw, at: 0 };
         let mut s = MapState {
             config_hash: r.u64()?,
+            inputs_hash: r.u64()?,
             frames_done: r.u64()? as usize,
             frames_without_pose: r.u64()? as usize,
             ..Default::default()
@@ -355,6 +383,7 @@ mod tests {
             times: vec![KeyframeTimes { voxm: 3.0, ..Default::default() }],
             policy_last: Some((pose, 16)),
             config_hash: 42,
+            inputs_hash: 7,
         };
         let bytes = s.view().encode();
         let back = MapState::decode(&bytes).unwrap();
@@ -370,7 +399,16 @@ mod tests {
         assert_eq!(back.classes, s.classes);
         assert_eq!(back.policy_last.unwrap().1, 16);
         assert_eq!(back.times[0].voxm, 3.0);
+        assert_eq!(back.inputs_hash, 7);
         assert!(MapState::decode(&bytes[..bytes.len() - 3]).is_err());
+        // Every single bit flip after the magic is refused.
+        for i in 8..bytes.len() {
+            for bit in 0..8 {
+                let mut flipped = bytes.clone();
+                flipped[i] ^= 1 << bit;
+                assert!(MapState::decode(&flipped).is_err(), "byte {i} bit {bit} accepted");
+            }
+        }
         assert!(MapState::decode(b"garbage").is_err());
         // A state of the earlier format (no `cloud` stage) is refused by name, not misread.
         let mut old = bytes.clone();

@@ -82,17 +82,64 @@ impl MapJob {
         })
     }
 
+    /// A fingerprint of what this job maps from: the sequence (camera, frame count), the pose
+    /// source (SLAM, or every ground-truth pose) and the detection source (the bytes of the
+    /// detections file and of the checkpoints' `model.json` and weights). `map.state` stores it,
+    /// so `--resume` refuses a state made from other inputs.
+    pub fn inputs_fingerprint(
+        &self,
+        camera: &matmap_data::Camera,
+        frames_hint: Option<usize>,
+    ) -> Result<u64> {
+        let mut bytes: Vec<u8> = format!("{camera:?} {frames_hint:?}").into_bytes();
+        match &self.poses {
+            PoseInput::Slam(cfg) => bytes.extend(format!("slam {cfg:?}").bytes()),
+            PoseInput::GroundTruth(gt) => {
+                bytes.extend(b"groundtruth");
+                for p in gt {
+                    bytes.extend(p.timestamp.to_le_bytes());
+                    bytes.extend(p.world_from_camera.translation.vector.iter().flat_map(|v| v.to_le_bytes()));
+                    bytes.extend(p.world_from_camera.rotation.coords.iter().flat_map(|v| v.to_le_bytes()));
+                }
+            }
+        }
+        let file = |p: &Path, bytes: &mut Vec<u8>| -> Result<()> {
+            let content = std::fs::read(p).map_err(|e| PipelineError::io(p, e))?;
+            bytes.extend(matmap_mapping::state::fnv1a64(&content).to_le_bytes());
+            Ok(())
+        };
+        let checkpoint = |dir: &Path, bytes: &mut Vec<u8>| -> Result<()> {
+            let dir = matmap_model::checkpoint::resolve_dir(dir);
+            file(&dir.join(matmap_model::checkpoint::META_FILE), bytes)?;
+            file(&dir.join(matmap_model::checkpoint::WEIGHTS_FILE), bytes)
+        };
+        match &self.detections {
+            DetectionInput::File(p) => file(p, &mut bytes)?,
+            DetectionInput::FileClassified { file: p, classifier } => {
+                file(p, &mut bytes)?;
+                checkpoint(classifier, &mut bytes)?;
+            }
+            DetectionInput::Checkpoints { detector, classifier, conf } => {
+                checkpoint(detector, &mut bytes)?;
+                checkpoint(classifier, &mut bytes)?;
+                bytes.extend(format!("{conf:?}").bytes());
+            }
+        }
+        Ok(matmap_mapping::state::fnv1a64(&bytes))
+    }
+
     /// Maps `source` into the map folder `out`; `progress(frames_read, frames_hint)` after every
     /// frame. The folder is created once every input opened without error (so that `map.state`
     /// checkpoints can go there), and the map folder is written at the end.
     pub fn run_into(
         &self,
         source: &mut dyn RgbdSource,
-        options: RunOptions,
+        mut options: RunOptions,
         out: &Path,
         progress: impl FnMut(usize, Option<usize>),
     ) -> Result<MapRun> {
         let camera = source.camera();
+        options.inputs_hash = self.inputs_fingerprint(&camera, source.len_hint())?;
         let mut poses = self.pose_source(camera);
         let mut detections = self.detection_source(camera)?;
         std::fs::create_dir_all(out).map_err(|e| PipelineError::io(out, e))?;

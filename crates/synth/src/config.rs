@@ -169,6 +169,31 @@ pub struct TextureConfig {
     pub use_gimp: bool,
     /// Fraction of objects that take a real tile when one exists for their material.
     pub tile_fraction: f64,
+    /// Which of a material's patterns objects wear: `all` (both lists), `train` (`patterns`) or
+    /// `held_out` (`held_out_patterns`; procedural where a material has none).
+    #[serde(default)]
+    pub split: TextureSplit,
+}
+
+/// The texture split of a world ([`TextureConfig::split`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TextureSplit {
+    #[default]
+    All,
+    Train,
+    HeldOut,
+}
+
+impl MaterialLook {
+    /// The pattern stems objects of this material may wear under `split`.
+    pub fn patterns_for(&self, split: TextureSplit) -> Vec<String> {
+        match split {
+            TextureSplit::All => self.patterns.iter().chain(&self.held_out_patterns).cloned().collect(),
+            TextureSplit::Train => self.patterns.clone(),
+            TextureSplit::HeldOut => self.held_out_patterns.clone(),
+        }
+    }
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -247,6 +272,10 @@ pub struct MaterialLook {
     /// GIMP pattern file stems (searched recursively under `gimp_dir`).
     #[serde(default)]
     pub patterns: Vec<String>,
+    /// Patterns kept out of training worlds: used only with `textures.split = "held_out"` (and
+    /// with `all`), so a test world shows surfaces no training world had.
+    #[serde(default)]
+    pub held_out_patterns: Vec<String>,
     /// Palette of base colours (sRGB); each object picks one.
     pub colours: Vec<[u8; 3]>,
     /// Re-colour real tiles to the palette colour (keeping their luminance pattern): for tiles

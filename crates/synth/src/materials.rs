@@ -33,7 +33,8 @@ impl TextureLibrary {
             return lib;
         }
         let dir = Path::new(&cfg.textures.gimp_dir);
-        let mut stems: Vec<&String> = cfg.materials.values().flat_map(|m| m.patterns.iter()).collect();
+        let mut stems: Vec<&String> =
+            cfg.materials.values().flat_map(|m| m.patterns.iter().chain(&m.held_out_patterns)).collect();
         for s in [&cfg.room.floor, &cfg.room.walls, &cfg.room.ceiling] {
             stems.extend(s.patterns.iter());
         }
@@ -98,7 +99,7 @@ pub fn object_appearance(
     let base = colour_lin(look.colours[rng.random_range(0..look.colours.len())]);
     let offset = [rng.random::<f64>() * 10.0, rng.random::<f64>() * 10.0];
     let seed = rng.random::<u32>();
-    let tiles = lib.tiles_for(&look.patterns);
+    let tiles = lib.tiles_for(&look.patterns_for(cfg.textures.split));
     let use_tile = !tiles.is_empty() && rng.random::<f64>() < cfg.textures.tile_fraction;
     let albedo = if use_tile {
         let tile = tiles[rng.random_range(0..tiles.len())].clone();

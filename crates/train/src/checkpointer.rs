@@ -72,3 +72,23 @@ pub fn last_complete_epoch(directory: &Path) -> Option<usize> {
     epochs.sort_unstable();
     epochs.into_iter().rev().find(|&e| RECORDS.iter().all(|r| record_path(directory, r, e).is_file()))
 }
+
+/// Reads back the records of `epoch` that `--resume` will start from (`kinds` of [`RECORDS`]),
+/// so that a damaged file (truncated by a full disk, edited, another format) is one error naming
+/// it instead of a failure inside the training loop.
+pub fn verify_records(directory: &Path, epoch: usize, kinds: &[&str]) -> crate::error::Result<()> {
+    use burn::optim::OptimizerRecord;
+    use burn::store::ModuleRecord;
+    for &kind in kinds {
+        let path = record_path(directory, kind, epoch);
+        let loaded = match kind {
+            "model" => <ModuleRecord as Checkpoint>::load(path.clone()).map(drop),
+            "optim" => <OptimizerRecord as Checkpoint>::load(path.clone()).map(drop),
+            _ => <burn::lr_scheduler::LrSchedulerRecord as Checkpoint>::load(path.clone()).map(drop),
+        };
+        loaded.map_err(|e| {
+            crate::error::TrainError::invalid(&path, format!("cannot resume from this epoch record: {e}"))
+        })?;
+    }
+    Ok(())
+}

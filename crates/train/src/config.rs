@@ -57,11 +57,24 @@ pub struct TrainConfigFile {
     /// The validation metric whose best epoch is kept as `best/` (`valid_accuracy` by default).
     #[serde(default)]
     pub best_metric: crate::early_stopping::ValidMetric,
+    /// Class weights of the loss: `none` (the paper's) or `inverse_frequency`
+    /// ([`crate::data::inverse_frequency_weights`]), so that rare materials are learnt.
+    #[serde(default)]
+    pub class_balance: ClassBalance,
     /// A torchvision ResNet state dict (`.pth`, `.pt`, `.safetensors`) that initialises every
     /// backbone before training ([`matmap_model::init`]); relative to this file. `--init`
     /// overrides it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub init: Option<PathBuf>,
+}
+
+/// How the training loss weighs the classes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClassBalance {
+    #[default]
+    None,
+    InverseFrequency,
 }
 
 /// How the learning rate decays from `optimizer.learning_rate` to `final_factor` times it.

@@ -218,3 +218,23 @@ pub fn eval_loader(
         .set_device(device.clone())
         .build(data))
 }
+
+/// The largest class weight of [`inverse_frequency_weights`]: a class with a handful of samples
+/// would otherwise dominate every batch it appears in.
+pub const MAX_CLASS_WEIGHT: f32 = 10.0;
+
+/// Loss weights over [`Material::CLASSES`](matmap_data::Material::CLASSES) from the class counts
+/// of `indices`: `w_c = mean count / n_c` over the classes present, capped at
+/// [`MAX_CLASS_WEIGHT`]; 1 for a class without samples (it contributes no loss term anyway).
+pub fn inverse_frequency_weights(ds: &MaterialDataset, indices: &[usize]) -> Vec<f32> {
+    let mut counts = [0usize; matmap_data::Material::NUM_CLASSES];
+    for &i in indices {
+        let c = ds.samples[i].material.index() as usize;
+        if c < counts.len() {
+            counts[c] += 1;
+        }
+    }
+    let present: Vec<usize> = counts.iter().copied().filter(|&n| n > 0).collect();
+    let mean = present.iter().sum::<usize>() as f32 / present.len().max(1) as f32;
+    counts.iter().map(|&n| if n == 0 { 1.0 } else { (mean / n as f32).min(MAX_CLASS_WEIGHT) }).collect()
+}

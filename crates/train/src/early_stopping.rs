@@ -153,6 +153,47 @@ impl EarlyStoppingStrategy for MinDeltaEarlyStopping {
     }
 }
 
+/// Stops material training after an epoch whose mean training loss is NaN or infinite (its
+/// weights are then no longer finite either), and otherwise defers to `[early_stopping]` when
+/// configured. The diverged epoch is shared with the training loop, which removes that epoch's
+/// records and reports the divergence as an error, so a NaN model is never kept.
+#[derive(Debug, Clone)]
+pub struct DivergenceGuard {
+    inner: Option<MinDeltaEarlyStopping>,
+    loss: MetricName,
+    diverged: std::sync::Arc<std::sync::atomic::AtomicUsize>,
+}
+
+impl DivergenceGuard {
+    pub fn new(inner: Option<MinDeltaEarlyStopping>) -> Self {
+        DivergenceGuard {
+            inner,
+            loss: LossMetric::new().name(),
+            diverged: std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0)),
+        }
+    }
+
+    /// The first epoch whose training loss was not finite (0: none).
+    pub fn diverged_at(&self) -> Option<usize> {
+        match self.diverged.load(std::sync::atomic::Ordering::SeqCst) {
+            0 => None,
+            e => Some(e),
+        }
+    }
+}
+
+impl EarlyStoppingStrategy for DivergenceGuard {
+    fn should_stop(&mut self, epoch: usize, store: &EventStoreClient) -> bool {
+        if let Some(loss) = store.find_metric(&self.loss, epoch, Aggregate::Mean, &Split::Train)
+            && !loss.is_finite()
+        {
+            self.diverged.store(epoch, std::sync::atomic::Ordering::SeqCst);
+            return true;
+        }
+        self.inner.as_mut().is_some_and(|s| s.should_stop(epoch, store))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,6 +12,9 @@ pub enum TrainError {
     Invalid { path: PathBuf, message: String },
     #[error("{0}")]
     Config(String),
+    /// Training produced a non-finite loss; nothing of that epoch was saved.
+    #[error("{path}: training diverged at epoch {epoch}: {message}")]
+    Diverged { path: PathBuf, epoch: usize, message: String },
 }
 
 impl TrainError {

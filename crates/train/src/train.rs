@@ -19,10 +19,12 @@ use burn::train::{ExecutionStrategy, Learner, MultiDeviceOptim, SupervisedTraini
 use matmap_data::sample::{MaterialDataset, Split};
 use serde::Serialize;
 
-use crate::checkpointer::{AtomicFileCheckpointer, last_complete_epoch, record_path};
-use crate::config::TrainConfig;
-use crate::data::{data_hash, hold_out_validation, load_dataset, loaders};
-use crate::early_stopping::ValidMetric;
+use crate::checkpointer::{
+    AtomicFileCheckpointer, RECORDS, last_complete_epoch, record_path, verify_records,
+};
+use crate::config::{ClassBalance, TrainConfig};
+use crate::data::{data_hash, hold_out_validation, inverse_frequency_weights, load_dataset, loaders};
+use crate::early_stopping::{DivergenceGuard, ValidMetric};
 use crate::epoch_table::{EpochTable, METRICS_CSV};
 use crate::error::{Result, TrainError};
 use crate::evaluate::evaluate_loader;
@@ -99,6 +101,9 @@ pub struct TrainSummary {
     /// What the pretrained initialisation loaded, when there was one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub init: Option<matmap_model::InitReport>,
+    /// The loss's class weights over the taxonomy (`class_balance`), when weighted.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub class_weights: Option<Vec<f32>>,
 }
 
 /// Runs (or resumes) one training and writes `out/best` (the kept model's checkpoint folder),
@@ -180,7 +185,21 @@ pub fn train_on_devices(
         }
         _ => None,
     };
-    let learner_model = MaterialLearner::new(model, config.file.aux_weight);
+    let class_weights = match config.file.class_balance {
+        ClassBalance::None => None,
+        ClassBalance::InverseFrequency => Some(inverse_frequency_weights(ds, &split.train)),
+    };
+    let learner_model =
+        MaterialLearner::new(model, config.file.aux_weight).with_class_weights(class_weights.clone());
+    if let Some(k) = resume_epoch {
+        // burn-train panics on a record it cannot read or apply: check them here, by name.
+        verify_records(&ckpt_dir, k, &RECORDS)?;
+        let path = record_path(&ckpt_dir, "model", k);
+        let record = ModuleRecord::load(&path).map_err(|e| TrainError::invalid(&path, e.to_string()))?;
+        learner_model.clone().try_load_record(record).map_err(|e| {
+            TrainError::invalid(&path, format!("does not fit the model of {}: {e}", config.path.display()))
+        })?;
+    }
     let o = &config.file.optimizer;
     let optim = AdamConfig::new()
         .with_beta_1(o.beta_1)
@@ -229,9 +248,8 @@ pub fn train_on_devices(
             ExecutionStrategy::MultiDevice(devices.to_vec(), MultiDeviceOptim::OptimMainDevice).into(),
         );
     }
-    if let Some(e) = &config.file.early_stopping {
-        training = training.early_stopping(e.init());
-    }
+    let guard = DivergenceGuard::new(config.file.early_stopping.as_ref().map(|e| e.init()));
+    training = training.early_stopping(guard.clone());
     let t0 = Instant::now();
     let iterations = config.file.epochs * loaders.train_items.div_ceil(batch);
     let scheduler = crate::config::lr_scheduler(&config.file, iterations)
@@ -241,6 +259,24 @@ pub fn train_on_devices(
     let model = result.model.model;
     // Every finished epoch is checkpointed before the early-stopping check, so the last
     // checkpoint is the last epoch trained (all `epochs` without early stopping).
+    if let Some(epoch) = guard.diverged_at() {
+        // Its records hold non-finite weights: gone, so `--resume` restarts from the epoch before.
+        for kind in RECORDS {
+            let path = record_path(&ckpt_dir, kind, epoch);
+            if path.exists() {
+                std::fs::remove_file(&path).map_err(|e| TrainError::io(&path, e))?;
+            }
+        }
+        return Err(TrainError::Diverged {
+            path: config.path.clone(),
+            epoch,
+            message: format!(
+                "the mean training loss of epoch {epoch} is not finite (learning rate {}); nothing was kept                  from this epoch: lower optimizer.learning_rate and `--resume` from epoch {}",
+                config.file.optimizer.learning_rate,
+                epoch - 1
+            ),
+        });
+    }
     let epochs_completed = last_complete_epoch(&ckpt_dir).unwrap_or(config.file.epochs);
     let epochs_run = epochs_completed.saturating_sub(start_epoch);
 
@@ -301,6 +337,7 @@ pub fn train_on_devices(
         "seed": config.file.seed,
         "best_metric": metric.name(),
         "init": init,
+        "class_weights": class_weights,
     });
     let mut last_meta = training_meta.clone();
     last_meta["epoch"] = epochs_completed.into();
@@ -334,6 +371,7 @@ pub fn train_on_devices(
         checkpoint,
         last_checkpoint,
         init,
+        class_weights,
     };
     write_json(&opts.out.join("summary.json"), &summary)?;
     Ok(summary)

@@ -242,3 +242,18 @@ fn early_stopping_ends_a_detector_run_and_best_is_the_best_validated_epoch() {
     assert_eq!(meta.training["epoch"].as_u64(), Some(epoch as u64));
     assert_eq!(meta.training["val_map50"].as_f64(), Some(summary.map50));
 }
+
+#[test]
+fn a_diverging_detector_run_is_a_typed_error_before_any_nan_is_saved() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    write_dataset(&data, 6, 2);
+    let out = tmp.path().join("run");
+    let mut config = tiny_config(2);
+    config.file.optimizer.learning_rate = 1e30;
+    config.file.schedule.warmup_epochs = 0.0;
+    let err = train_detector(&config, &options(&data, &out, false), &Device::flex().autodiff()).unwrap_err();
+    assert!(matches!(err, matmap_train::TrainError::Diverged { epoch: 1, .. }), "{err}");
+    assert!(!out.join(BEST_DIR).exists());
+    assert_eq!(last_complete_epoch(&out.join(EPOCH_CHECKPOINTS)), None);
+}

@@ -181,3 +181,42 @@ fn pretrained_init_best_and_last_checkpoints_and_metrics_csv() {
     let err = train_on(&wide, &ds, &opts, &Device::flex().autodiff()).unwrap_err().to_string();
     assert!(err.contains("resnet18_width16th.pth") && err.contains("mis-shaped: conv1.weight"), "{err}");
 }
+
+#[test]
+fn resuming_from_a_damaged_or_foreign_epoch_record_is_an_error_naming_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = write_washington_like(&tmp.path().join("data"), 30, 16).unwrap();
+    let out = tmp.path().join("run");
+    train_on(&tiny_config(1), &ds, &options(&out), &Device::flex().autodiff()).unwrap();
+    let record = out.join(matmap_train::train::EPOCH_CHECKPOINTS).join("model-1.bpk");
+    let bytes = std::fs::read(&record).unwrap();
+
+    // Another model (another crop size changes nothing in the weights; another width does).
+    let mut other = tiny_config(2);
+    other.model.backbone = other.model.backbone.clone().with_width_multiplier(0.125);
+    let mut opts = options(&out);
+    opts.resume = true;
+    let err = train_on(&other, &ds, &opts, &Device::flex().autodiff()).unwrap_err().to_string();
+    assert!(err.contains("model-1.bpk") && err.contains("does not fit"), "{err}");
+
+    // Truncated by half.
+    std::fs::write(&record, &bytes[..bytes.len() / 2]).unwrap();
+    let err = train_on(&tiny_config(2), &ds, &opts, &Device::flex().autodiff()).unwrap_err().to_string();
+    assert!(err.contains("model-1.bpk") && err.contains("cannot resume"), "{err}");
+}
+
+#[test]
+fn a_diverging_run_fails_and_keeps_nothing_of_the_diverged_epoch() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = write_washington_like(&tmp.path().join("data"), 30, 16).unwrap();
+    let mut config = tiny_config(2);
+    config.file.optimizer.learning_rate = 1e30;
+    let out = tmp.path().join("run");
+    let err = train_on(&config, &ds, &options(&out), &Device::flex().autodiff()).unwrap_err();
+    let text = err.to_string();
+    assert!(matches!(err, matmap_train::TrainError::Diverged { epoch: 1, .. }), "{text}");
+    assert!(text.contains("cafn-tiny.toml") && text.contains("epoch 1"), "{text}");
+    assert!(!out.join(BEST_DIR).exists() && !out.join(matmap_train::train::LAST_DIR).exists());
+    let ckpt = out.join(matmap_train::train::EPOCH_CHECKPOINTS);
+    assert_eq!(matmap_train::checkpointer::last_complete_epoch(&ckpt), None);
+}

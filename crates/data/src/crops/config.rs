@@ -142,6 +142,10 @@ pub struct AugmentConfig {
     /// Patch side as a fraction of the crop side, drawn from [min, max].
     pub dropout_min_frac: f32,
     pub dropout_max_frac: f32,
+    /// Crop jitter: before resizing, the crop is cut to a random window whose width and height
+    /// are each drawn from [1 − j, 1] of the crop's, at a random position, as a detector's box
+    /// is loose or tight around the object at run time. 0 (default) keeps the whole crop.
+    pub crop_jitter: f32,
 }
 
 /// Data-loader settings (Burn's `DataLoaderBuilder`).
@@ -212,6 +216,7 @@ impl Default for AugmentConfig {
             dropout_max_patches: 3,
             dropout_min_frac: 0.05,
             dropout_max_frac: 0.25,
+            crop_jitter: 0.0,
         }
     }
 }

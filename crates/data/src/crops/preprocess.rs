@@ -56,12 +56,23 @@ impl CropPreprocessor {
 
     /// Prepares one crop; `rng` is `Some` for training items (augmentation on) and `None` for
     /// evaluation and inference.
-    pub fn prepare(&self, input: CropInput<'_>, rng: Option<&mut ChaCha8Rng>) -> Result<PreparedCrop> {
+    pub fn prepare(&self, input: CropInput<'_>, mut rng: Option<&mut ChaCha8Rng>) -> Result<PreparedCrop> {
         let cfg = &self.config;
         let (w, h) = (input.rgb.width() as usize, input.rgb.height() as usize);
         if w == 0 || h == 0 {
             return Err(DataError::format(input.origin, "empty image (0 pixels)"));
         }
+        let jittered;
+        let input = match rng.as_deref_mut() {
+            Some(rng) if cfg.augment.enabled && cfg.augment.crop_jitter > 0.0 => {
+                check_sizes(&input, w, h)?;
+                let window = jitter_window(w, h, cfg.augment.crop_jitter, rng);
+                jittered = OwnedCrop::cut(&input, window);
+                jittered.as_input(&input)
+            }
+            _ => input,
+        };
+        let (w, h) = (input.rgb.width() as usize, input.rgb.height() as usize);
         if let Some(d) = input.depth
             && (d.width, d.height) != (w, h)
         {
@@ -134,6 +145,78 @@ impl CropPreprocessor {
             }
         }
         Ok(PreparedCrop { size, rgb, depth, depth_channels: channels, has_depth })
+    }
+}
+
+/// The depth and mask sizes against the RGB crop's (before a window is cut from all three).
+fn check_sizes(input: &CropInput<'_>, w: usize, h: usize) -> Result<()> {
+    if let Some(d) = input.depth
+        && (d.width, d.height) != (w, h)
+    {
+        return Err(DataError::format(
+            input.origin,
+            format!("depth is {}x{} but the RGB crop is {w}x{h}", d.width, d.height),
+        ));
+    }
+    if let Some(m) = input.mask
+        && (m.width() as usize, m.height() as usize) != (w, h)
+    {
+        return Err(DataError::format(
+            input.origin,
+            format!("mask is {}x{} but the RGB crop is {w}x{h}", m.width(), m.height()),
+        ));
+    }
+    Ok(())
+}
+
+/// A window `[x0, y0, width, height]` of a `w`×`h` crop for crop jitter `j`: each side a
+/// fraction in [1 − j, 1] of the crop's (at least one pixel), at a uniform position.
+pub fn jitter_window(w: usize, h: usize, j: f32, rng: &mut ChaCha8Rng) -> [usize; 4] {
+    use rand::RngExt;
+    let j = j.clamp(0.0, 0.9);
+    let mut side = |n: usize| ((n as f32 * rng.random_range(1.0 - j..=1.0)).round() as usize).clamp(1, n);
+    let (ww, wh) = (side(w), side(h));
+    let x0 = rng.random_range(0..=w - ww);
+    let y0 = rng.random_range(0..=h - wh);
+    [x0, y0, ww, wh]
+}
+
+/// A crop window cut out of a [`CropInput`]'s images.
+struct OwnedCrop {
+    rgb: RgbImage,
+    depth: Option<DepthMap>,
+    mask: Option<Gray8>,
+    window: [usize; 4],
+}
+
+impl OwnedCrop {
+    fn cut(input: &CropInput<'_>, window: [usize; 4]) -> OwnedCrop {
+        let [x0, y0, ww, wh] = window;
+        let rgb = image::imageops::crop_imm(input.rgb, x0 as u32, y0 as u32, ww as u32, wh as u32).to_image();
+        let depth = input.depth.map(|d| {
+            let mut data = Vec::with_capacity(ww * wh);
+            for y in y0..y0 + wh {
+                data.extend_from_slice(&d.data[y * d.width + x0..y * d.width + x0 + ww]);
+            }
+            DepthMap { width: ww, height: wh, data }
+        });
+        let mask = input
+            .mask
+            .map(|m| image::imageops::crop_imm(m, x0 as u32, y0 as u32, ww as u32, wh as u32).to_image());
+        OwnedCrop { rgb, depth, mask, window }
+    }
+
+    fn as_input<'a>(&'a self, full: &CropInput<'a>) -> CropInput<'a> {
+        let mut intrinsics = full.intrinsics;
+        intrinsics.cx -= self.window[0] as f32;
+        intrinsics.cy -= self.window[1] as f32;
+        CropInput {
+            rgb: &self.rgb,
+            depth: self.depth.as_ref(),
+            mask: self.mask.as_ref(),
+            intrinsics,
+            origin: full.origin,
+        }
     }
 }
 
@@ -310,6 +393,34 @@ mod tests {
                 assert!((flipped.depth[512 + i] - plain.depth[512 + j]).abs() < 1e-3);
             }
         }
+    }
+
+    #[test]
+    fn crop_jitter_cuts_a_seeded_window_inside_the_crop() {
+        for k in 0..200 {
+            let [x0, y0, w, h] = jitter_window(24, 18, 0.4, &mut item_rng(1, 0, k));
+            assert!(x0 + w <= 24 && y0 + h <= 18, "{k}: {x0} {y0} {w} {h}");
+            assert!(w >= 14 && h >= 10, "{k}: at least 60 % of each side: {w} {h}");
+        }
+        let (rgb, depth, mask) = input_images(24, 18);
+        let mut cfg = config(DepthEncoding::RawMetric { max_range_m: 4.0 });
+        let plain = prepare(&cfg, &rgb, Some(&depth), Some(&mask), Some(&mut item_rng(9, 0, 3)));
+        cfg.augment.crop_jitter = 0.4;
+        let a = prepare(&cfg, &rgb, Some(&depth), Some(&mask), Some(&mut item_rng(9, 0, 3)));
+        let b = prepare(&cfg, &rgb, Some(&depth), Some(&mask), Some(&mut item_rng(9, 0, 3)));
+        assert_eq!(a, b);
+        assert_ne!(a.rgb, plain.rgb);
+        // Evaluation items are never jittered.
+        assert_eq!(
+            prepare(&cfg, &rgb, Some(&depth), Some(&mask), None),
+            prepare(
+                &config(DepthEncoding::RawMetric { max_range_m: 4.0 }),
+                &rgb,
+                Some(&depth),
+                Some(&mask),
+                None
+            )
+        );
     }
 
     #[test]

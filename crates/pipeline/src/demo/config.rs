@@ -19,6 +19,10 @@ pub struct DemoConfig {
     pub train_seed: u64,
     /// Seed of the held-out test room and its sequence (must differ from `train_seed`).
     pub test_seed: u64,
+    /// Training rooms wear only the materials' `patterns`, the test room only their
+    /// `held_out_patterns` (`textures.split`), so the test measures unseen surfaces. Default true.
+    #[serde(default = "yes")]
+    pub held_out_textures: bool,
     pub detector: TrainStage,
     pub classifier: ClassifierStage,
     pub export: ExportStage,
@@ -26,6 +30,10 @@ pub struct DemoConfig {
     pub maps: Vec<MapRunConfig>,
     pub eval: EvalStage,
     pub topdown: TopDownStage,
+}
+
+fn yes() -> bool {
+    true
 }
 
 #[derive(Debug, Clone, Deserialize)]

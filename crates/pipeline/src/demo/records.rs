@@ -42,6 +42,11 @@ pub struct WorldRecord {
     pub test_objects: usize,
     pub test_width: u32,
     pub test_height: u32,
+    /// The held-out world's crop views and YOLO images (scored, never trained on).
+    #[serde(default)]
+    pub test_crop_views: usize,
+    #[serde(default)]
+    pub test_yolo_images: usize,
     /// Where the textures came from (`synth.json` has the file of every one).
     pub textures_found: usize,
     pub textures_missing: usize,
@@ -50,13 +55,16 @@ pub struct WorldRecord {
     pub textures_dir: String,
     #[serde(default)]
     pub textures_enabled: bool,
+    /// The test room wore only textures the training rooms did not.
+    #[serde(default)]
+    pub held_out_textures: bool,
     pub sequence_wall_s: f64,
 }
 
 impl WorldRecord {
     /// Which textures the world wore, in words (the demo prints it and its summary states it).
     pub fn texture_source(&self) -> String {
-        if !self.textures_enabled {
+        let source = if !self.textures_enabled {
             "procedural only (textures.use_gimp = false)".into()
         } else if self.textures_found == 0 {
             format!(
@@ -70,6 +78,11 @@ impl WorldRecord {
             )
         } else {
             format!("{} GIMP photo textures from {}", self.textures_found, self.textures_dir)
+        };
+        if self.held_out_textures && self.textures_enabled && self.textures_found > 0 {
+            source + "; the test room wears only held-out patterns, unseen in training"
+        } else {
+            source
         }
     }
 }
@@ -87,6 +100,13 @@ pub struct DetectorRecord {
     pub train_images: usize,
     pub map50: Option<f64>,
     pub map50_95: Option<f64>,
+    /// On the held-out world's YOLO set (`held-out.json`).
+    #[serde(default)]
+    pub held_out_map50: Option<f64>,
+    #[serde(default)]
+    pub held_out_map50_95: Option<f64>,
+    #[serde(default)]
+    pub held_out_images: usize,
     pub images_per_second: Option<f64>,
     pub checkpoint: PathBuf,
 }
@@ -106,6 +126,15 @@ pub struct ClassifierRecord {
     pub valid_samples: usize,
     pub valid_accuracy: Option<f64>,
     pub valid_macro_f1: Option<f64>,
+    /// On the held-out world's crops (`held-out.json`, `held-out-confusion.png`).
+    #[serde(default)]
+    pub held_out_accuracy: Option<f64>,
+    #[serde(default)]
+    pub held_out_macro_f1: Option<f64>,
+    #[serde(default)]
+    pub held_out_samples: usize,
+    #[serde(default)]
+    pub held_out_per_class: Vec<(String, f64)>,
     pub images_per_second: Option<f64>,
     pub checkpoint: PathBuf,
 }

@@ -12,10 +12,12 @@ use matmap_mapping::pipeline::RunOptions;
 use matmap_mapping::ply::read_ply;
 use matmap_mapping::topdown::{TopDownOptions, write_topdown_png};
 use matmap_slam::SlamConfig;
+use matmap_synth::config::TextureSplit;
 use matmap_synth::{SynthConfig, SynthOptions, synthesize};
 use matmap_train::detector::{DetectorTrainConfig, DetectorTrainOptions, train_detector};
 use matmap_train::export::{check_with_onnxruntime_library, export_checkpoint, find_onnxruntime};
 use matmap_train::train::EPOCH_CHECKPOINTS;
+use matmap_train::train::write_json;
 use matmap_train::{TrainConfig, TrainOptions};
 
 use super::Demo;
@@ -28,6 +30,13 @@ use crate::sequence::opening;
 /// Where the stages find each other's outputs, relative to the demo folder.
 pub const TRAIN_WORLD: &str = "world/train";
 pub const TEST_SEQUENCE: &str = "world/test/sequence";
+/// The held-out world's crop and YOLO sets: the test seed's layouts (and, with
+/// `held_out_textures`, its unseen textures), for the classifier's and the detector's held-out
+/// figures.
+/// The classifier's confusion matrix on the held-out crops, in the classifier stage's folder.
+pub const HELD_OUT_CONFUSION: &str = "held-out-confusion.png";
+pub const TEST_CROPS: &str = "world/test/washington";
+pub const TEST_YOLO: &str = "world/test/yolo";
 pub const DETECTOR: &str = "detector/best";
 pub const CLASSIFIER: &str = "classifier/best";
 
@@ -58,16 +67,34 @@ pub fn world(config: &DemoConfig, demo: &Demo, dir: &Path) -> Result<WorldRecord
             seed,
             trajectory: None,
             sequence,
-            crops: !sequence,
-            yolo: !sequence,
+            crops: true,
+            yolo: true,
             bag: None,
         };
-        let s = synthesize(&cfg, &opts, &*demo.progress)?;
-        if let Some(c) = &s.crops {
-            (r.crop_views, r.crop_instances, r.crop_categories) = (c.views, c.instances, c.categories);
+        let mut cfg = cfg.clone();
+        if config.held_out_textures {
+            cfg.textures.split = if sequence { TextureSplit::HeldOut } else { TextureSplit::Train };
         }
-        if let Some(y) = &s.yolo {
-            (r.yolo_train_images, r.yolo_val_images, r.yolo_boxes) = (y.train_images, y.val_images, y.boxes);
+        if sequence {
+            // Held-out crop and YOLO sets: half as many rooms, every YOLO view scored.
+            cfg.washington.rooms = cfg.washington.rooms.div_ceil(2);
+            cfg.yolo.val_fraction = 1.0;
+        }
+        let s = synthesize(&cfg, &opts, &*demo.progress)?;
+        match (&s.crops, sequence) {
+            (Some(c), false) => {
+                (r.crop_views, r.crop_instances, r.crop_categories) = (c.views, c.instances, c.categories)
+            }
+            (Some(c), true) => r.test_crop_views = c.views,
+            (None, _) => {}
+        }
+        match (&s.yolo, sequence) {
+            (Some(y), false) => {
+                (r.yolo_train_images, r.yolo_val_images, r.yolo_boxes) =
+                    (y.train_images, y.val_images, y.boxes)
+            }
+            (Some(y), true) => r.test_yolo_images = y.val_images,
+            (None, _) => {}
         }
         if let Some(q) = &s.sequence {
             (r.test_frames, r.test_objects) = (q.frames, q.objects);
@@ -79,6 +106,7 @@ pub fn world(config: &DemoConfig, demo: &Demo, dir: &Path) -> Result<WorldRecord
     }
     r.textures_dir = cfg.textures.gimp_dir.clone();
     r.textures_enabled = cfg.textures.use_gimp;
+    r.held_out_textures = config.held_out_textures;
     demo.progress.note(&format!("textures: {}", r.texture_source()));
     Ok(r)
 }
@@ -102,7 +130,17 @@ pub fn detector(config: &DemoConfig, demo: &Demo, dir: &Path) -> Result<Detector
         progress: demo.progress.clone(),
     };
     let s = train_detector(&cfg, &opts, &demo.backend.autodiff_device()?)?;
+    let held_out = matmap_train::detector::evaluate::eval_detect(
+        &s.checkpoint,
+        &demo.out.join(TEST_YOLO),
+        "val",
+        &demo.backend.device()?,
+    )?;
+    write_json(&dir.join("held-out.json"), &held_out)?;
     Ok(DetectorRecord {
+        held_out_map50: finite(held_out.map50),
+        held_out_map50_95: finite(held_out.map50_95),
+        held_out_images: held_out.images,
         name: s.name,
         epochs: s.epochs,
         epochs_completed: s.epochs_completed,
@@ -141,7 +179,23 @@ pub fn classifier(config: &DemoConfig, demo: &Demo, dir: &Path) -> Result<Classi
         progress: demo.progress.clone(),
     };
     let s = matmap_train::train(&cfg, &opts, &demo.backend.autodiff_device()?)?;
+    let held_out = matmap_train::evaluate::eval_classify(
+        &s.checkpoint,
+        &demo.out.join(TEST_CROPS),
+        None,
+        &demo.backend.device()?,
+    )?;
+    write_json(&dir.join("held-out.json"), &held_out)?;
+    matmap_train::report::confusion::write_confusion_png(
+        &dir.join(HELD_OUT_CONFUSION),
+        &held_out.confusion,
+        "held-out room, unseen textures",
+    )?;
     Ok(ClassifierRecord {
+        held_out_accuracy: finite(held_out.accuracy),
+        held_out_macro_f1: finite(held_out.macro_f1),
+        held_out_samples: held_out.samples as usize,
+        held_out_per_class: held_out.per_class.clone().into_iter().collect(),
         name: s.name,
         architecture: s.architecture,
         epochs: s.epochs,

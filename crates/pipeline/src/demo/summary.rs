@@ -120,6 +120,20 @@ fn write_page(
         f(det.images_per_second, 1),
     )?;
 
+    let unseen = if r.world.held_out_textures && r.world.textures_found > 0 {
+        "its layouts and textures unseen in training"
+    } else {
+        "its layouts unseen in training"
+    };
+    writeln!(
+        w,
+        "On the held-out world (seed {}, {unseen}): mAP@0.5 **{}** (mAP@0.5:0.95 {}) on {} images (`detector/held-out.json`; target ≥ 0.60).\n",
+        config.test_seed,
+        f(det.held_out_map50, 3),
+        f(det.held_out_map50_95, 3),
+        det.held_out_images,
+    )?;
+
     let cls = &r.classifier;
     writeln!(w, "## Material classifier\n")?;
     writeln!(
@@ -135,6 +149,20 @@ fn write_page(
         f(cls.valid_macro_f1, 3),
         f(cls.images_per_second, 1),
     )?;
+    writeln!(
+        w,
+        "On the held-out world's crops ({unseen}): accuracy **{}**, macro F1 {} on {} crops (`classifier/held-out.json`; target ≥ 85 %, no material below 60 %).\n",
+        pct(cls.held_out_accuracy),
+        f(cls.held_out_macro_f1, 3),
+        cls.held_out_samples,
+    )?;
+    if !cls.held_out_per_class.is_empty() {
+        writeln!(w, "| material | held-out accuracy |\n|---|---|")?;
+        for (material, acc) in &cls.held_out_per_class {
+            writeln!(w, "| {material} | {} |", pct(Some(*acc)))?;
+        }
+        writeln!(w, "\n![held-out confusion matrix](classifier/held-out-confusion.png)\n")?;
+    }
     writeln!(
         w,
         "Cross-validation, {} instance-disjoint folds (`cv/report.md`, `cv/confusion.png`):\n",

@@ -22,6 +22,7 @@
 pub mod augment;
 pub mod config;
 pub mod data;
+pub mod evaluate;
 pub mod export;
 pub mod report;
 pub mod schedule;

@@ -25,7 +25,7 @@ use super::config::{DetectionMetric, DetectorTrainConfig, OptimizerKind};
 use super::data::LetterboxedSplit;
 use super::report::write_report;
 use super::schedule::lr_factor;
-use crate::checkpointer::{AtomicFileCheckpointer, record_path};
+use crate::checkpointer::{AtomicFileCheckpointer, record_path, verify_records};
 use crate::detection_metrics::{DetectionEvaluator, DetectionMetrics};
 use crate::early_stopping::{Better, Patience};
 use crate::epoch_table::{EpochTable, METRICS_CSV};
@@ -242,10 +242,13 @@ pub fn train_detector(
     let optim_ckpt = AtomicFileCheckpointer::new(&ckpt_dir, "optim");
     let mut history: Vec<EpochRecord> = Vec::new();
     if resume_epoch > 0 {
-        let record: ModuleRecord = model_ckpt
-            .restore(resume_epoch)
-            .map_err(|e| TrainError::invalid(record_path(&ckpt_dir, "model", resume_epoch), e.to_string()))?;
-        model = model.load_record(record);
+        verify_records(&ckpt_dir, resume_epoch, &["model", "optim"])?;
+        let path = record_path(&ckpt_dir, "model", resume_epoch);
+        let record: ModuleRecord =
+            model_ckpt.restore(resume_epoch).map_err(|e| TrainError::invalid(&path, e.to_string()))?;
+        model = model.try_load_record(record).map_err(|e| {
+            TrainError::invalid(&path, format!("does not fit the model of {}: {e}", config.path.display()))
+        })?;
         let record: OptimizerRecord = optim_ckpt
             .restore(resume_epoch)
             .map_err(|e| TrainError::invalid(record_path(&ckpt_dir, "optim", resume_epoch), e.to_string()))?;
@@ -349,12 +352,15 @@ pub fn train_detector(
             let parts =
                 [scalar(&out.loss), scalar(&out.box_loss), scalar(&out.obj_loss), scalar(&out.cls_loss)];
             if !parts[0].is_finite() {
-                return Err(TrainError::Config(format!(
-                    "{}: loss is {} at epoch {} iteration {iteration}; lower optimizer.learning_rate",
-                    config.path.display(),
-                    parts[0],
-                    epoch + 1
-                )));
+                return Err(TrainError::Diverged {
+                    path: config.path.clone(),
+                    epoch: epoch + 1,
+                    message: format!(
+                        "the loss is {} at iteration {iteration}, before that step; nothing of this epoch was \
+                         saved: lower optimizer.learning_rate and `--resume` from epoch {epoch}",
+                        parts[0]
+                    ),
+                });
             }
             let grads = GradientsParams::from_grads(out.loss.backward(), &model);
             model = optim.step(lr, model, grads);
