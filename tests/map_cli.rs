@@ -26,7 +26,7 @@ fn map_writes_the_map_folder() {
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(j["frames"], 4);
     assert!(j["points"].as_u64().unwrap() > 50, "{j}");
-    for f in ["map.ply", "objects.json", "trajectory.txt", "profile.json"] {
+    for f in ["map.ply", "objects.json", "trajectory.txt", "profile.json", "manifest.json"] {
         assert!(out_dir.join(f).is_file(), "{f}");
     }
     let traj = std::fs::read_to_string(out_dir.join("trajectory.txt")).unwrap();

@@ -16,6 +16,7 @@ pub mod image_inspect;
 pub mod image_io;
 pub mod inspect;
 pub mod labelled_ply;
+pub mod manifest;
 pub mod materials;
 pub mod minc;
 pub mod ply;

@@ -154,6 +154,8 @@ pub fn pose_alignment(
 }
 
 pub fn evaluate_map_folder(dir: &Path, sequence: &Path, opts: &MapEvalOptions) -> Result<MapEvaluation> {
+    // One complete set of outputs, not a mix left by a killed run.
+    matmap_data::manifest::verify(dir, matmap_mapping::pipeline::MAP_FOLDER_FORMAT)?;
     let cloud = read_ply(&dir.join("map.ply"))?;
     let objects_path = dir.join("objects.json");
     let text = std::fs::read_to_string(&objects_path).map_err(|e| EvalError::io(&objects_path, e))?;

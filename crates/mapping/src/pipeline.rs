@@ -18,6 +18,7 @@ use super::map::{LabelledCloud, SemanticMap};
 use super::ply::write_ply;
 use super::state::{MapState, StateView};
 use crate::error::{MappingError, Result};
+use matmap_data::manifest;
 use matmap_data::profile::{KeyframeTimes, Profile};
 
 /// The camera pose of one frame, and whether the pose source made it a keyframe.
@@ -120,7 +121,7 @@ pub struct RunOptions {
 
 /// A fingerprint of the mapping config, so a state is only resumed with the config that made it.
 pub fn config_hash(config: &MappingConfig) -> u64 {
-    super::state::fnv1a64(toml::to_string(config).unwrap_or_default().as_bytes())
+    matmap_data::manifest::fnv1a64(toml::to_string(config).unwrap_or_default().as_bytes())
 }
 
 /// Runs the online loop over `source` until it ends. `progress(frame_index, frames_hint)` is called
@@ -243,12 +244,20 @@ pub fn run_mapping(
 /// Writes `map.ply`, `objects.json`, `trajectory.txt` and `profile.json` into `out`, each atomically.
 pub fn write_map_folder(out: &Path, run: &MapRun) -> Result<()> {
     std::fs::create_dir_all(out).map_err(|e| MappingError::io(out, e))?;
+    // The four files are one set: the manifest goes first and comes back last.
+    manifest::retract(out)?;
     write_ply(&out.join("map.ply"), &run.cloud)?;
     matmap_data::fsutil::write_atomic(&out.join("objects.json"), to_json(&run.cloud.objects).as_bytes())?;
     matmap_data::fsutil::write_atomic(&out.join("profile.json"), to_json(&run.profile).as_bytes())?;
     write_trajectory(&out.join("trajectory.txt"), &run.trajectory)?;
+    manifest::commit(out, MAP_FOLDER_FORMAT, &MAP_FILES)?;
     Ok(())
 }
+
+/// The `format` of a map folder's `manifest.json`.
+pub const MAP_FOLDER_FORMAT: &str = "matmap-map-folder/1";
+/// The files of a map folder, committed as one set.
+pub const MAP_FILES: [&str; 4] = ["map.ply", "objects.json", "trajectory.txt", "profile.json"];
 
 fn to_json<T: serde::Serialize>(value: &T) -> String {
     serde_json::to_string_pretty(value).expect("plain data serialises")

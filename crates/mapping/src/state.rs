@@ -12,6 +12,7 @@
 use std::path::Path;
 
 use matmap_data::Material;
+use matmap_data::manifest::fnv1a64;
 use matmap_data::trajectory::StampedPose;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
@@ -25,11 +26,6 @@ use matmap_data::profile::KeyframeTimes;
 /// Format 02 added the `cloud` stage time, 03 the per-point labels, 04 the checksum and the
 /// inputs' fingerprint; earlier states are refused with a clear message.
 const MAGIC: &[u8; 8] = b"MMAPST04";
-
-/// 64-bit FNV-1a.
-pub fn fnv1a64(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3))
-}
 
 /// The resumable part of a mapping run.
 #[derive(Debug, Clone, Default)]

@@ -105,7 +105,7 @@ impl MapJob {
         }
         let file = |p: &Path, bytes: &mut Vec<u8>| -> Result<()> {
             let content = std::fs::read(p).map_err(|e| PipelineError::io(p, e))?;
-            bytes.extend(matmap_mapping::state::fnv1a64(&content).to_le_bytes());
+            bytes.extend(matmap_data::manifest::fnv1a64(&content).to_le_bytes());
             Ok(())
         };
         let checkpoint = |dir: &Path, bytes: &mut Vec<u8>| -> Result<()> {
@@ -125,7 +125,7 @@ impl MapJob {
                 bytes.extend(format!("{conf:?}").bytes());
             }
         }
-        Ok(matmap_mapping::state::fnv1a64(&bytes))
+        Ok(matmap_data::manifest::fnv1a64(&bytes))
     }
 
     /// Maps `source` into the map folder `out`; `progress(frames_read, frames_hint)` after every
