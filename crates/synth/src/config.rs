@@ -37,6 +37,9 @@ pub struct SynthConfig {
     pub washington: WashingtonConfig,
     pub minc: MincConfig,
     pub yolo: YoloConfig,
+    /// Domain randomisation of the room views (crop and YOLO sets); none when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub randomise: Option<RandomiseConfig>,
     #[serde(default)]
     pub materials: BTreeMap<String, MaterialLook>,
     #[serde(default)]
@@ -123,6 +126,48 @@ pub struct RenderConfig {
     pub shadows: bool,
     /// Exposure multiplier before tone mapping.
     pub exposure: f64,
+}
+
+/// Domain randomisation of the room views that feed the crop and YOLO sets: per view, factors
+/// drawn uniformly from these ranges scale the lights, the ambient term, the exposure and the
+/// colour sensor's noise, and each colour channel gets its own gain (white balance). The
+/// sequence is never randomised. Each draw is keyed by (seed, room, view), so the YOLO set and the
+/// room-framed crops see the same frames.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomiseConfig {
+    /// Factor on `render.light_intensity`.
+    pub light_intensity: [f64; 2],
+    /// Factor on `render.ambient`.
+    pub ambient: [f64; 2],
+    /// Factor on `render.exposure`.
+    pub exposure: [f64; 2],
+    /// Each channel's gain is drawn from [1 − w, 1 + w].
+    pub white_balance: f64,
+    /// Factor on the colour sensor's read and shot noise.
+    pub noise: [f64; 2],
+}
+
+impl RandomiseConfig {
+    /// Checks every range: finite, 0 < low ≤ high, and `white_balance` in [0, 1).
+    pub fn validate(&self) -> Result<(), String> {
+        for (key, [lo, hi]) in [
+            ("light_intensity", self.light_intensity),
+            ("ambient", self.ambient),
+            ("exposure", self.exposure),
+            ("noise", self.noise),
+        ] {
+            if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
+                return Err(format!(
+                    "randomise.{key} must be [low, high] with 0 < low <= high, got [{lo}, {hi}]"
+                ));
+            }
+        }
+        if !(0.0..1.0).contains(&self.white_balance) {
+            return Err(format!("randomise.white_balance must be in [0, 1), got {}", self.white_balance));
+        }
+        Ok(())
+    }
 }
 
 /// Depth and colour sensor model (docs/synth.md).
@@ -384,6 +429,9 @@ impl SynthConfig {
             ("loop", _) => return bad("trajectory.kind `loop` needs revolutions > 0".into()),
             (_, Some(_)) => return bad("trajectory.revolutions is only for kind `loop`".into()),
             _ => {}
+        }
+        if let Some(rz) = &self.randomise {
+            rz.validate().map_err(|m| DataError::parse(origin, m))?;
         }
         let r = &self.room;
         for (name, v) in [("size_x", r.size_x), ("size_y", r.size_y), ("height", r.height)] {

@@ -67,18 +67,20 @@ pub fn capture_frame(
         [0, 0, cam.width, cam.height],
         cfg.sensor.projector_baseline_m,
     );
-    let measured = measure(&rendered, scene, &cfg.sensor, &cam, cfg.render.exposure, seed);
+    let e = cfg.render.exposure;
+    let measured = measure(&rendered, scene, &cfg.sensor, &cam, [e, e, e], seed);
     (rendered, measured)
 }
 
-/// Applies the sensor to a rendered window. Every row draws from its own generator seeded by
+/// Applies the sensor to a rendered window; `exposure` is the gain of each colour channel (equal
+/// gains unless white balance is randomised). Every row draws from its own generator seeded by
 /// (`seed`, row), so the result is the same whatever the thread count.
 pub fn measure(
     r: &Rendered,
     scene: &Scene,
     cfg: &SensorConfig,
     cam: &Camera,
-    exposure: f64,
+    exposure: [f64; 3],
     seed: u64,
 ) -> Measured {
     let (w, h) = (r.width(), r.height());
@@ -97,10 +99,10 @@ pub fn measure(
                 let p = r.at(x, y);
                 // Colour: vignetting, shot + read noise, sRGB.
                 let rr = ((x as f64 - hw).powi(2) + (y as f64 - hh).powi(2)) / diag2;
-                let vig = (1.0 - cfg.vignetting * rr) * exposure;
+                let vig = 1.0 - cfg.vignetting * rr;
                 let mut c = [0u8; 3];
-                for (ck, rad) in c.iter_mut().zip(p.radiance) {
-                    let lin = (rad as f64 * vig).max(0.0);
+                for ((ck, rad), gain) in c.iter_mut().zip(p.radiance).zip(exposure) {
+                    let lin = (rad as f64 * vig * gain).max(0.0);
                     let sd = (cfg.shot_noise * lin + cfg.read_noise * cfg.read_noise).sqrt();
                     *ck = linear_to_srgb((lin + sd * gaussian(&mut rng)) as f32);
                 }
@@ -261,7 +263,7 @@ mod tests {
             Camera { fx: 300.0, fy: 300.0, cx: 79.5, cy: 59.5, width: 160, height: 120, depth_scale: 5000.0 };
         let pose = pose_looking_at(V3::new(1.18, 2.0, 1.0), V3::new(2.0, 2.0, 1.0));
         let r = render(&scene, &cfg.render, &cam, &pose, [0, 0, 160, 120]);
-        let m = measure(&r, &scene, &cfg.sensor, &cam, 1.0, 9);
+        let m = measure(&r, &scene, &cfg.sensor, &cam, [1.0; 3], 9);
         [1u16, 2].map(|id| {
             let (mut n, mut holes, mut res) = (0usize, 0usize, Vec::new());
             for (p, z) in r.pixels.iter().zip(&m.depth) {

@@ -7,7 +7,7 @@
 use nalgebra::Isometry3;
 use rand::RngExt;
 
-use crate::config::SynthConfig;
+use crate::config::{RandomiseConfig, SynthConfig};
 use crate::geometry::V3;
 use crate::noise::{Measured, capture_frame};
 use crate::render::Rendered;
@@ -63,7 +63,42 @@ pub fn render_room_view(
     view: &RoomView,
     seed: u64,
 ) -> (Rendered, Measured) {
-    capture_frame(cfg, scene, &view.pose, seed ^ ((view.room as u64) << 32 | view.index as u64))
+    let seed = seed ^ ((view.room as u64) << 32 | view.index as u64);
+    match &cfg.randomise {
+        None => capture_frame(cfg, scene, &view.pose, seed),
+        Some(rz) => {
+            let (cfg, gains) = randomised(cfg, rz, seed);
+            let cam = cfg.camera;
+            let rendered = crate::render::render_with_projector(
+                scene,
+                &cfg.render,
+                &cam,
+                &view.pose,
+                [0, 0, cam.width, cam.height],
+                cfg.sensor.projector_baseline_m,
+            );
+            let measured = crate::noise::measure(&rendered, scene, &cfg.sensor, &cam, gains, seed);
+            (rendered, measured)
+        }
+    }
+}
+
+/// The config of one randomised view and its per-channel exposure gains, drawn from a generator
+/// of its own (keyed by the view's seed) so the sensor noise stream is unchanged.
+fn randomised(cfg: &SynthConfig, rz: &RandomiseConfig, seed: u64) -> (SynthConfig, [f64; 3]) {
+    use rand::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5EED_DA7A_0000_0001);
+    let mut draw = |[lo, hi]: [f64; 2]| if hi > lo { rng.random_range(lo..=hi) } else { lo };
+    let mut c = cfg.clone();
+    c.render.light_intensity *= draw(rz.light_intensity);
+    c.render.ambient *= draw(rz.ambient);
+    let exposure = c.render.exposure * draw(rz.exposure);
+    let noise = draw(rz.noise);
+    c.sensor.read_noise *= noise;
+    c.sensor.shot_noise *= noise;
+    let w = rz.white_balance;
+    let gains = [0, 1, 2].map(|_| exposure * draw([1.0 - w, 1.0 + w]));
+    (c, gains)
 }
 
 /// The objects of a rendered room view as crop views: per object with at least
@@ -134,5 +169,34 @@ mod tests {
             }
         }
         assert!(objects > 0, "some object is visible in three views aimed at objects");
+    }
+
+    #[test]
+    fn randomised_views_change_colour_not_geometry_and_repeat_per_seed() {
+        let mut cfg = small();
+        cfg.yolo.views_per_room = 2;
+        let lib = TextureLibrary::load(&cfg);
+        let rooms = vec![crop_room(&cfg, &lib, 3, 0)];
+        let plans = plan_room_views(&cfg, &rooms, 3);
+        let (r0, m0) = render_room_view(&cfg, &rooms[0], &plans[0], 3);
+        cfg.randomise = Some(RandomiseConfig {
+            light_intensity: [0.5, 1.5],
+            ambient: [0.5, 1.5],
+            exposure: [0.6, 1.4],
+            white_balance: 0.2,
+            noise: [1.0, 3.0],
+        });
+        let (r1, m1) = render_room_view(&cfg, &rooms[0], &plans[0], 3);
+        let (_, m2) = render_room_view(&cfg, &rooms[0], &plans[0], 3);
+        assert_eq!(m1.rgb, m2.rgb, "the same view draws the same randomisation");
+        assert_ne!(m0.rgb, m1.rgb);
+        // Geometry and labels are untouched: the same instances and depth.
+        assert!(r0.pixels.iter().zip(&r1.pixels).all(|(a, b)| a.instance == b.instance));
+        assert_eq!(m0.depth, m1.depth);
+        let (_, other) = render_room_view(&cfg, &rooms[0], &plans[1], 3);
+        assert_ne!(other.rgb, m1.rgb);
+        let mut bad = cfg.randomise.clone().unwrap();
+        bad.exposure = [1.2, 0.8];
+        assert!(bad.validate().unwrap_err().contains("randomise.exposure"));
     }
 }

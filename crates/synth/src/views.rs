@@ -149,7 +149,8 @@ pub fn shoot(cfg: &SynthConfig, scene: &Scene, plan: &ViewPlan, seed: u64) -> Op
         (hi[0] + 1 + m).min(wx1),
         (hi[1] + 1 + m).min(wy1),
     ];
-    let measured = measure(&rendered, scene, &cfg.sensor, &cam, cfg.render.exposure, seed);
+    let e = cfg.render.exposure;
+    let measured = measure(&rendered, scene, &cfg.sensor, &cam, [e, e, e], seed);
     Some(ObjectView {
         rendered,
         measured,

@@ -76,9 +76,11 @@ pub fn world(config: &DemoConfig, demo: &Demo, dir: &Path) -> Result<WorldRecord
             cfg.textures.split = if sequence { TextureSplit::HeldOut } else { TextureSplit::Train };
         }
         if sequence {
-            // Held-out crop and YOLO sets: half as many rooms, every YOLO view scored.
+            // Held-out crop and YOLO sets: half as many rooms, every YOLO view scored, and no
+            // domain randomisation (it is a training aid; the test world is rendered as is).
             cfg.washington.rooms = cfg.washington.rooms.div_ceil(2);
             cfg.yolo.val_fraction = 1.0;
+            cfg.randomise = None;
         }
         let s = synthesize(&cfg, &opts, &*demo.progress)?;
         match (&s.crops, sequence) {
