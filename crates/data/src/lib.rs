@@ -35,3 +35,6 @@ pub mod washington;
 pub use error::{DataError, Result};
 pub use frame::{Camera, RgbdFrame, RgbdSource};
 pub use taxonomy::Material;
+
+#[cfg(test)]
+mod mutation_tests;

@@ -502,6 +502,55 @@ impl SynthConfig {
         {
             return bad("minc: need patch > 0, splits > 0 and non-negative ratios".into());
         }
+        self.validate_ranges().map_err(|m| DataError::parse(origin, m))
+    }
+
+    /// The numeric keys that scale the rendering, the sensor and the sets, each against its
+    /// range; the message names the key, the value and the range.
+    fn validate_ranges(&self) -> std::result::Result<(), String> {
+        let check = |key: &str, v: f64, lo: f64, hi: f64| -> std::result::Result<(), String> {
+            if v.is_finite() && (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(format!("{key} = {v} is outside [{lo}, {hi}]"))
+            }
+        };
+        let (r, sn) = (&self.render, &self.sensor);
+        check("render.ambient", r.ambient, 0.0, 1.0)?;
+        check("render.light_intensity", r.light_intensity, 0.0, 1e6)?;
+        check("render.exposure", r.exposure, 1e-3, 1e3)?;
+        check("render.lights", r.lights as f64, 1.0, 64.0)?;
+        for (key, v) in [
+            ("sensor.sigma_a", sn.sigma_a),
+            ("sensor.sigma_b", sn.sigma_b),
+            ("sensor.sigma_angle", sn.sigma_angle),
+            ("sensor.focal_baseline", sn.focal_baseline),
+            ("sensor.disparity_step", sn.disparity_step),
+            ("sensor.flying_edge_m", sn.flying_edge_m),
+            ("sensor.read_noise", sn.read_noise),
+            ("sensor.shot_noise", sn.shot_noise),
+            ("sensor.projector_baseline_m", sn.projector_baseline_m),
+        ] {
+            check(key, v, 0.0, 1e3)?;
+        }
+        for (key, v) in [
+            ("sensor.flying_prob", sn.flying_prob),
+            ("sensor.speckle_prob", sn.speckle_prob),
+            ("sensor.dark_albedo", sn.dark_albedo),
+            ("sensor.dark_dropout", sn.dark_dropout),
+            ("sensor.grazing_cos", sn.grazing_cos),
+            ("sensor.vignetting", sn.vignetting),
+            ("textures.tile_fraction", self.textures.tile_fraction),
+            ("yolo.val_fraction", self.yolo.val_fraction),
+        ] {
+            check(key, v, 0.0, 1.0)?;
+        }
+        let w = &self.washington;
+        check("washington.focal_px", w.focal_px, 1.0, 1e5)?;
+        check("washington.width", w.width as f64, 8.0, 8192.0)?;
+        check("washington.height", w.height as f64, 8.0, 8192.0)?;
+        check("washington.object_fill", w.object_fill, 0.01, 1.0)?;
+        check("sequence.fps", self.sequence.fps, 0.1, 1000.0)?;
         Ok(())
     }
 }
@@ -525,6 +574,25 @@ pub(crate) fn small_for_tests() -> SynthConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn numeric_ranges_are_checked_by_key() {
+        let base = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/synth/small.toml");
+        for (set, key) in [
+            ("render.ambient=1.5", "render.ambient"),
+            ("sensor.speckle_prob=-0.1", "sensor.speckle_prob"),
+            ("textures.tile_fraction=2.0", "textures.tile_fraction"),
+            ("washington.focal_px=0.0", "washington.focal_px"),
+            (
+                "randomise={light_intensity=[1.0,0.5],ambient=[1.0,1.0],exposure=[1.0,1.0],white_balance=0.0,noise=[1.0,1.0]}",
+                "randomise.light_intensity",
+            ),
+        ] {
+            let overrides = Overrides::parse(&[set]).unwrap();
+            let err = SynthConfig::load_with(&base, &overrides).unwrap_err().to_string();
+            assert!(err.contains("small.toml") && err.contains(key), "{set}: {err}");
+        }
+    }
 
     #[test]
     fn loop_configs_load_and_revolutions_belong_to_loops() {

@@ -318,6 +318,9 @@ impl CropConfig {
         {
             return bad("augment: need 0 < dropout_min_frac <= dropout_max_frac <= 1".into());
         }
+        if !(0.0..=0.9).contains(&a.crop_jitter) {
+            return bad(format!("augment.crop_jitter must be in [0, 0.9], got {}", a.crop_jitter));
+        }
         if a.dropout_prob > 0.0 && a.dropout_max_patches == 0 {
             return bad("augment.dropout_max_patches must be >= 1 when dropout_prob > 0".into());
         }

@@ -1,0 +1,96 @@
+//! A short, deterministic mutation fuzz of the text and binary readers, run with the unit tests:
+//! valid files are truncated, bit-flipped, byte-replaced and spliced with a seeded generator, and
+//! every reader must answer each with `Ok` or a clear `Err` naming the file, never a panic. The
+//! long, coverage-guided runs are the cargo-fuzz targets of `fuzz/` (`scripts/fuzz.sh`).
+
+use std::path::Path;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// `cases` mutations of `seed_bytes`, each one of: truncation, a bit flip, a random byte, a
+/// deleted span, a duplicated span.
+fn mutations(seed_bytes: &[u8], cases: usize, seed: u64) -> Vec<Vec<u8>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let n = seed_bytes.len().max(1);
+    (0..cases)
+        .map(|_| {
+            let mut b = seed_bytes.to_vec();
+            for _ in 0..rng.random_range(1..=3) {
+                let len = b.len().max(1);
+                let at = rng.random_range(0..len);
+                let last = b.len().saturating_sub(1);
+                match rng.random_range(0..5) {
+                    0 => b.truncate(at),
+                    1 if !b.is_empty() => b[at.min(last)] ^= 1 << rng.random_range(0..8),
+                    2 if !b.is_empty() => b[at.min(last)] = rng.random(),
+                    3 => {
+                        let end = (at + rng.random_range(1..=8)).min(b.len());
+                        b.drain(at.min(end)..end);
+                    }
+                    _ => {
+                        let end = (at + rng.random_range(1..=16)).min(b.len());
+                        let span: Vec<u8> = b[at.min(end)..end].to_vec();
+                        b.splice(at.min(end)..at.min(end), span);
+                    }
+                }
+            }
+            b.truncate(4 * n);
+            b
+        })
+        .collect()
+}
+
+/// Runs `read` on every mutation written to `dir/name`; an error must name the file.
+fn fuzz_file<T>(dir: &Path, name: &str, valid: &[u8], read: impl Fn(&Path) -> crate::Result<T>) {
+    let path = dir.join(name);
+    std::fs::write(&path, valid).unwrap();
+    assert!(read(&path).is_ok(), "{name}: the unmutated file must read");
+    for (k, bytes) in mutations(valid, 300, 0x5EED ^ name.len() as u64).into_iter().enumerate() {
+        std::fs::write(&path, &bytes).unwrap();
+        if let Err(e) = read(&path) {
+            let text = e.to_string();
+            assert!(text.contains(name), "{name} case {k}: the error does not name the file: {text}");
+        }
+    }
+}
+
+#[test]
+fn readers_answer_mutated_files_without_panicking() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let dets = concat!(
+        "{\"timestamp\": 1.5, \"detections\": [{\"bbox\": [1, 2, 30, 40], \"class\": \"box\", \"score\": 0.9, ",
+        "\"material\": \"cardboard\"}]}\n",
+        "{\"timestamp\": 2.0, \"detections\": []}\n"
+    );
+    fuzz_file(d, "detections.jsonl", dets.as_bytes(), crate::detections::read_detections);
+    let traj =
+        "# timestamp tx ty tz qx qy qz qw\n1.0 0 0 0 0 0 0 1\n2.0 0.1 0.2 0.3 0 0 0.7071068 0.7071068\n";
+    fuzz_file(d, "groundtruth.txt", traj.as_bytes(), crate::trajectory::read_trajectory);
+    let list = "# color images\n1.0 rgb/1.png\n2.0 rgb/2.png\n";
+    fuzz_file(d, "rgb.txt", list.as_bytes(), crate::tum_text::read_list);
+
+    let classes = vec!["none".to_string(), "mug, blue".to_string()];
+    let view = crate::labelled_ply::LabelledView {
+        points: &[[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]],
+        colours: &[[1, 2, 3], [4, 5, 6]],
+        material: &[1, 255],
+        instance: &[1, 0],
+        class: &[1, 0],
+        classes: &classes,
+        confidence: &[0.9, 0.5],
+    };
+    fuzz_file(d, "map.ply", &crate::labelled_ply::encode(&view), crate::labelled_ply::read);
+
+    // The manifest of an output set.
+    let set = d.join("set");
+    std::fs::create_dir_all(&set).unwrap();
+    std::fs::write(set.join("a.txt"), "payload").unwrap();
+    crate::manifest::commit(&set, "test/1", &["a.txt"]).unwrap();
+    let manifest = std::fs::read(set.join(crate::manifest::MANIFEST)).unwrap();
+    for bytes in mutations(&manifest, 300, 7) {
+        std::fs::write(set.join(crate::manifest::MANIFEST), &bytes).unwrap();
+        let _ = crate::manifest::verify(&set, "test/1");
+    }
+}
