@@ -28,7 +28,10 @@ fn sequence() -> &'static LoopSequence {
     static SEQ: OnceLock<LoopSequence> = OnceLock::new();
     SEQ.get_or_init(|| {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-        let cfg = SynthConfig::load(&root.join("configs/synth/loop-160x120.toml")).unwrap();
+        let mut cfg = SynthConfig::load(&root.join("configs/synth/loop-160x120.toml")).unwrap();
+        // The same world on every machine: with gimp-data installed the default config would wear
+        // photo textures, and the drift bounds below were measured on the procedural world.
+        cfg.textures.use_gimp = false;
         let dir = tempfile::tempdir().unwrap();
         let opts = SynthOptions {
             out: dir.path().to_path_buf(),
