@@ -8,6 +8,9 @@ use clap::Args;
 use matmap_data::config_file::Overrides;
 use matmap_data::progress::ProgressSink;
 use matmap_data::trajectory::write_trajectory;
+
+/// The keyframes-only trajectory written beside `--out`, named as ORB-SLAM names it.
+const KEYFRAME_TRAJECTORY: &str = "KeyFrameTrajectory.txt";
 use matmap_mapping::MappingConfig;
 use matmap_mapping::ply::write_cloud_ply;
 use matmap_pipeline::slam_job::run_slam;
@@ -21,7 +24,8 @@ use super::sequence::{self, SequenceArgs};
 pub struct SlamArgs {
     #[command(flatten)]
     pub sequence: SequenceArgs,
-    /// Output trajectory (TUM format, camera-to-map poses of the tracked frames).
+    /// Output trajectory (TUM format, camera-to-map poses of the tracked frames); the keyframes'
+    /// poses go to KeyFrameTrajectory.txt in the same folder.
     #[arg(long)]
     pub out: PathBuf,
     /// SLAM settings (defaults: configs/slam.toml).
@@ -91,6 +95,8 @@ pub fn run(a: SlamArgs) -> anyhow::Result<()> {
         );
     }
     write_trajectory(&a.out, &trajectory)?;
+    let keyframes_path = a.out.with_file_name(KEYFRAME_TRAJECTORY);
+    write_trajectory(&keyframes_path, &run.keyframe_trajectory)?;
     if let (Some(path), Some(cloud)) = (&a.cloud, &run.cloud) {
         write_cloud_ply(path, cloud)?;
         if !a.json {
@@ -117,6 +123,7 @@ pub fn run(a: SlamArgs) -> anyhow::Result<()> {
             summary.ms_orb_per_frame
         );
         eprintln!("wrote {} poses to {}", trajectory.len(), a.out.display());
+        eprintln!("wrote {} keyframe poses to {}", run.keyframe_trajectory.len(), keyframes_path.display());
     }
     Ok(())
 }

@@ -14,6 +14,8 @@ pub struct SlamRun {
     pub summary: SlamSummary,
     /// The camera trajectory of the tracked frames (`world_from_camera`, TUM format).
     pub trajectory: Vec<StampedPose>,
+    /// The keyframes' poses only (ORB-SLAM's `KeyFrameTrajectory.txt`).
+    pub keyframe_trajectory: Vec<StampedPose>,
     pub cloud: Option<KeyframeCloud>,
 }
 
@@ -55,5 +57,10 @@ pub fn run_slam(
         }
         c
     });
-    Ok(SlamRun { summary, trajectory: slam.trajectory(), cloud })
+    Ok(SlamRun {
+        summary,
+        trajectory: slam.trajectory(),
+        keyframe_trajectory: slam.keyframe_trajectory(),
+        cloud,
+    })
 }

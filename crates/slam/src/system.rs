@@ -247,6 +247,21 @@ impl Slam {
         self.thread.is_some()
     }
 
+    /// Camera-to-world poses of the keyframes still in the map (culled ones left out), by
+    /// timestamp: ORB-SLAM's `KeyFrameTrajectory.txt`.
+    pub fn keyframe_trajectory(&self) -> Vec<StampedPose> {
+        self.with_map(|map| {
+            let mut poses: Vec<StampedPose> = map
+                .keyframes
+                .iter()
+                .filter(|k| !k.bad)
+                .map(|k| StampedPose::new(k.timestamp, renormalised(&k.camera_from_world).inverse()))
+                .collect();
+            poses.sort_by(|a, b| a.timestamp.total_cmp(&b.timestamp));
+            poses
+        })
+    }
+
     /// Camera-to-world poses of every tracked frame, from the current keyframe poses.
     pub fn trajectory(&self) -> Vec<StampedPose> {
         self.with_map(|map| {

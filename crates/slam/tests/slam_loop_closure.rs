@@ -80,6 +80,16 @@ fn run(cfg: &SlamConfig) -> Run {
     slam.flush().unwrap();
     let summary = slam.summary();
     let traj = slam.trajectory();
+    // KeyFrameTrajectory.txt: one pose per keyframe in the map, in time order, each the tracked
+    // frame's pose at that stamp (a keyframe's pose is its frame's pose).
+    let keyframes = slam.keyframe_trajectory();
+    assert_eq!(keyframes.len(), summary.keyframes);
+    assert!(keyframes.windows(2).all(|w| w[0].timestamp < w[1].timestamp));
+    for k in &keyframes {
+        let f = traj.iter().find(|p| p.timestamp == k.timestamp).expect("a keyframe is a tracked frame");
+        let d = (f.world_from_camera.translation.vector - k.world_from_camera.translation.vector).norm();
+        assert!(d < 1e-6, "keyframe at {} off its frame's pose by {d} m", k.timestamp);
+    }
     let gt_at = |t: f64| {
         seq.truth.iter().find(|p| (p.timestamp - t).abs() < 1e-4).expect("pose at frame").world_from_camera
     };
