@@ -192,10 +192,12 @@ pub fn train_on_devices(
     let learner_model =
         MaterialLearner::new(model, config.file.aux_weight).with_class_weights(class_weights.clone());
     if let Some(k) = resume_epoch {
-        // burn-train panics on a record it cannot read or apply: check them here, by name.
-        verify_records(&ckpt_dir, k, &RECORDS)?;
+        // burn-train panics on a record it cannot read or apply: check them here, by name (the
+        // model record by applying it to this config's model).
+        verify_records(&ckpt_dir, k, &["optim", "scheduler"])?;
         let path = record_path(&ckpt_dir, "model", k);
-        let record = ModuleRecord::load(&path).map_err(|e| TrainError::invalid(&path, e.to_string()))?;
+        let record = ModuleRecord::load(&path)
+            .map_err(|e| TrainError::invalid(&path, format!("cannot resume from this epoch record: {e}")))?;
         learner_model.clone().try_load_record(record).map_err(|e| {
             TrainError::invalid(&path, format!("does not fit the model of {}: {e}", config.path.display()))
         })?;
@@ -257,8 +259,6 @@ pub fn train_on_devices(
     let result = training.launch(Learner::new(learner_model, optim, scheduler));
     let train_seconds = t0.elapsed().as_secs_f64();
     let model = result.model.model;
-    // Every finished epoch is checkpointed before the early-stopping check, so the last
-    // checkpoint is the last epoch trained (all `epochs` without early stopping).
     if let Some(epoch) = guard.diverged_at() {
         // Its records hold non-finite weights: gone, so `--resume` restarts from the epoch before.
         for kind in RECORDS {
@@ -271,12 +271,15 @@ pub fn train_on_devices(
             path: config.path.clone(),
             epoch,
             message: format!(
-                "the mean training loss of epoch {epoch} is not finite (learning rate {}); nothing was kept                  from this epoch: lower optimizer.learning_rate and `--resume` from epoch {}",
+                "the mean training loss of epoch {epoch} is not finite (learning rate {}); nothing was kept \
+                 from this epoch: lower optimizer.learning_rate and `--resume` from epoch {}",
                 config.file.optimizer.learning_rate,
                 epoch - 1
             ),
         });
     }
+    // Every finished epoch is checkpointed before the early-stopping check, so the last
+    // checkpoint is the last epoch trained (all `epochs` without early stopping).
     let epochs_completed = last_complete_epoch(&ckpt_dir).unwrap_or(config.file.epochs);
     let epochs_run = epochs_completed.saturating_sub(start_epoch);
 

@@ -4,6 +4,8 @@
 //! test binary (process): training seeds Burn's device RNG, which a parallel run in the same
 //! process (train_resume.rs's determinism test) would disturb.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use burn::tensor::Device;
@@ -101,17 +103,6 @@ fn two_device_data_parallel_run_trains_and_writes_its_checkpoint() {
     assert!(out.join(BEST_DIR).join("model.json").is_file());
 }
 
-/// Logits of `model` on a fixed 32 px batch of two.
-fn logits_of(model: &matmap_model::MaterialModel, device: &Device) -> Vec<f32> {
-    use burn::tensor::{Tensor, TensorData};
-    let n = 2 * 32 * 32;
-    let rgb: Vec<f32> = (0..3 * n).map(|i| ((i * 7919) % 255) as f32 / 255.0 - 0.5).collect();
-    let depth: Vec<f32> = (0..n).map(|i| ((i * 104_729) % 97) as f32 / 97.0).collect();
-    let rgb = Tensor::<4>::from_data(TensorData::new(rgb, [2, 3, 32, 32]), device);
-    let depth = Tensor::<4>::from_data(TensorData::new(depth, [2, 1, 32, 32]), device);
-    model.forward(rgb, depth).logits.into_data().try_to_vec::<f32>().unwrap()
-}
-
 #[test]
 fn pretrained_init_best_and_last_checkpoints_and_metrics_csv() {
     use burn::module::Module;
@@ -163,13 +154,13 @@ fn pretrained_init_best_and_last_checkpoints_and_metrics_csv() {
     let record = burn::store::ModuleRecord::load(&record_path).unwrap();
     let fresh = config.model.init(&device).unwrap();
     let from_record = matmap_train::learner::MaterialLearner::new(fresh, 0.5).load_record(record).model;
-    assert_eq!(logits_of(&best, &device), logits_of(&from_record, &device));
+    assert_eq!(common::logits_of(&best, &device), common::logits_of(&from_record, &device));
     if epoch != 3 {
-        assert_ne!(logits_of(&best, &device), logits_of(&last, &device));
+        assert_ne!(common::logits_of(&best, &device), common::logits_of(&last, &device));
     }
     // A run folder stands for its best/ checkpoint.
     let (by_run, _) = matmap_model::checkpoint::load(&out, &device).unwrap();
-    assert_eq!(logits_of(&by_run, &device), logits_of(&best, &device));
+    assert_eq!(common::logits_of(&by_run, &device), common::logits_of(&best, &device));
 
     // A file of another backbone is refused, naming the tensor.
     let mut wide = tiny_config(1);

@@ -2,9 +2,11 @@
 //! a run stopped after epoch 1 and resumed ends with exactly the weights of an uninterrupted
 //! run on the same seed; the checkpoint folder alone is enough for evaluation.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::Device;
 use matmap_data::crops::fixture::write_washington_like;
 use matmap_train::tensorboard::{event_files, read_event_file};
 use matmap_train::train::{BEST_DIR, TENSORBOARD_DIR};
@@ -40,12 +42,7 @@ fn options(out: &Path, resume: bool) -> TrainOptions {
 /// Logits of a checkpoint on a fixed input.
 fn logits(dir: &Path, device: &Device) -> Vec<f32> {
     let (model, _) = matmap_model::checkpoint::load(dir, device).unwrap();
-    let n = 2 * 32 * 32;
-    let rgb: Vec<f32> = (0..3 * n).map(|i| ((i * 7919) % 255) as f32 / 255.0 - 0.5).collect();
-    let depth: Vec<f32> = (0..n).map(|i| ((i * 104_729) % 97) as f32 / 97.0).collect();
-    let rgb = Tensor::<4>::from_data(TensorData::new(rgb, [2, 3, 32, 32]), device);
-    let depth = Tensor::<4>::from_data(TensorData::new(depth, [2, 1, 32, 32]), device);
-    model.forward(rgb, depth).logits.into_data().try_to_vec::<f32>().unwrap()
+    common::logits_of(&model, device)
 }
 
 #[test]

@@ -62,10 +62,10 @@ impl CropPreprocessor {
         if w == 0 || h == 0 {
             return Err(DataError::format(input.origin, "empty image (0 pixels)"));
         }
+        check_sizes(&input, w, h)?;
         let jittered;
         let input = match rng.as_deref_mut() {
             Some(rng) if cfg.augment.enabled && cfg.augment.crop_jitter > 0.0 => {
-                check_sizes(&input, w, h)?;
                 let window = jitter_window(w, h, cfg.augment.crop_jitter, rng);
                 jittered = OwnedCrop::cut(&input, window);
                 jittered.as_input(&input)
@@ -73,22 +73,6 @@ impl CropPreprocessor {
             _ => input,
         };
         let (w, h) = (input.rgb.width() as usize, input.rgb.height() as usize);
-        if let Some(d) = input.depth
-            && (d.width, d.height) != (w, h)
-        {
-            return Err(DataError::format(
-                input.origin,
-                format!("depth is {}x{} but the RGB crop is {w}x{h}", d.width, d.height),
-            ));
-        }
-        if let Some(m) = input.mask
-            && (m.width() as usize, m.height() as usize) != (w, h)
-        {
-            return Err(DataError::format(
-                input.origin,
-                format!("mask is {}x{} but the RGB crop is {w}x{h}", m.width(), m.height()),
-            ));
-        }
         let size = cfg.crop_size;
         let layout = Layout::new(cfg.resize, w, h, size);
         let mut k = layout.intrinsics(input.intrinsics);
@@ -148,7 +132,7 @@ impl CropPreprocessor {
     }
 }
 
-/// The depth and mask sizes against the RGB crop's (before a window is cut from all three).
+/// The depth and mask sizes against the RGB crop's.
 fn check_sizes(input: &CropInput<'_>, w: usize, h: usize) -> Result<()> {
     if let Some(d) = input.depth
         && (d.width, d.height) != (w, h)

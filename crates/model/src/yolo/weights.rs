@@ -189,7 +189,8 @@ impl Yolo {
         if let Some(w) = theirs.filter(|_| reinit_head) {
             let file_classes = (w / per_anchor).saturating_sub(5);
             notes.push(format!(
-                "the file's Detect head predicts {file_classes} classes, ours {}: its output convolutions                  model.24.m.0-2 are not loaded",
+                "the file's Detect head predicts {file_classes} classes, ours {}: its output convolutions \
+                 model.24.m.0-2 are not loaded",
                 (ours / per_anchor).saturating_sub(5)
             ));
             reinitialised.push("detect.m".to_string());

@@ -73,6 +73,14 @@ impl DetectionMetric {
             DetectionMetric::Map50_95 => "map50_95",
         }
     }
+
+    /// Its value in an epoch record (`None` when the epoch was not validated).
+    pub fn value(self, r: &super::train::EpochRecord) -> Option<f64> {
+        match self {
+            DetectionMetric::Map50 => r.map50,
+            DetectionMetric::Map50_95 => r.map50_95,
+        }
+    }
 }
 
 /// `[early_stopping]` of a detector config.

@@ -21,11 +21,11 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::config::{DetectionMetric, DetectorTrainConfig, OptimizerKind};
+use super::config::{DetectionMetric, DetectorEarlyStopping, DetectorTrainConfig, OptimizerKind};
 use super::data::LetterboxedSplit;
 use super::report::write_report;
 use super::schedule::lr_factor;
-use crate::checkpointer::{AtomicFileCheckpointer, record_path, verify_records};
+use crate::checkpointer::{AtomicFileCheckpointer, record_path};
 use crate::detection_metrics::{DetectionEvaluator, DetectionMetrics};
 use crate::early_stopping::{Better, Patience};
 use crate::epoch_table::{EpochTable, METRICS_CSV};
@@ -106,6 +106,37 @@ pub struct DetectorTrainSummary {
     /// What the pretrained initialisation loaded, when there was one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub init: Option<matmap_model::InitReport>,
+}
+
+/// The best validated epoch so far by `metric` (ties keep the earlier) and the `[early_stopping]`
+/// state, fed one epoch record at a time.
+struct EpochJudge {
+    metric: DetectionMetric,
+    best: Option<(usize, f64)>,
+    stopping: Option<(DetectionMetric, Patience)>,
+}
+
+impl EpochJudge {
+    fn new(metric: DetectionMetric, early: Option<&DetectorEarlyStopping>) -> Self {
+        let stopping = early.map(|e| (e.metric, Patience::new(Better::Higher, e.patience, e.min_delta)));
+        EpochJudge { metric, best: None, stopping }
+    }
+
+    /// Records an epoch: whether it is the new best, and whether training should stop after it.
+    fn observe(&mut self, r: &EpochRecord) -> (bool, bool) {
+        let improved = match self.metric.value(r) {
+            Some(v) if self.best.is_none_or(|(_, b)| v > b) => {
+                self.best = Some((r.epoch, v));
+                true
+            }
+            _ => false,
+        };
+        let stop = match &mut self.stopping {
+            Some((m, p)) => m.value(r).is_some_and(|v| p.update(r.epoch, v)),
+            None => false,
+        };
+        (improved, stop)
+    }
 }
 
 const STATE: &str = "state";
@@ -242,10 +273,10 @@ pub fn train_detector(
     let optim_ckpt = AtomicFileCheckpointer::new(&ckpt_dir, "optim");
     let mut history: Vec<EpochRecord> = Vec::new();
     if resume_epoch > 0 {
-        verify_records(&ckpt_dir, resume_epoch, &["model", "optim"])?;
         let path = record_path(&ckpt_dir, "model", resume_epoch);
-        let record: ModuleRecord =
-            model_ckpt.restore(resume_epoch).map_err(|e| TrainError::invalid(&path, e.to_string()))?;
+        let record: ModuleRecord = model_ckpt
+            .restore(resume_epoch)
+            .map_err(|e| TrainError::invalid(&path, format!("cannot resume from this epoch record: {e}")))?;
         model = model.try_load_record(record).map_err(|e| {
             TrainError::invalid(&path, format!("does not fit the model of {}: {e}", config.path.display()))
         })?;
@@ -278,27 +309,11 @@ pub fn train_detector(
     let mut tb = TensorBoardLogger::new(opts.out.join(TENSORBOARD_DIR))?
         .with_table(EpochTable::open(opts.out.join(METRICS_CSV), Some(resume_epoch))?);
     let metric = f.best_metric;
-    let value_of = |r: &EpochRecord, m: DetectionMetric| match m {
-        DetectionMetric::Map50 => r.map50,
-        DetectionMetric::Map50_95 => r.map50_95,
-    };
-    // The best validated epoch so far (ties keep the earlier) and the early-stopping state,
-    // both rebuilt from the history on resume.
-    let mut best: Option<(usize, f64)> = None;
-    let mut patience =
-        f.early_stopping.as_ref().map(|e| Patience::new(Better::Higher, e.patience, e.min_delta));
+    // Rebuilt from the history on resume, so a resumed run keeps and stops as an uninterrupted one.
+    let mut judge = EpochJudge::new(metric, f.early_stopping.as_ref());
     let mut stop = false;
     for r in &history {
-        if let Some(v) = value_of(r, metric)
-            && best.is_none_or(|(_, b)| v > b)
-        {
-            best = Some((r.epoch, v));
-        }
-        if let (Some(p), Some(e)) = (&mut patience, &f.early_stopping)
-            && let Some(v) = value_of(r, e.metric)
-        {
-            stop = p.update(r.epoch, v);
-        }
+        stop = judge.observe(r).1;
     }
     let best_dir = opts.out.join(BEST_DIR);
     let meta = |history: &[EpochRecord], metrics: &DetectionMetrics, epoch: usize| {
@@ -412,10 +427,9 @@ pub fn train_detector(
                 .map(|m| format!(", val mAP@0.5 {:.4}, mAP@0.5:0.95 {:.4}", m.map50, m.map50_95))
                 .unwrap_or_default()
         ));
-        if let Some(v) = value_of(&record, metric)
-            && best.is_none_or(|(_, b)| v > b)
-            && let Some(m) = &metrics
-        {
+        let (improved, stop_now) = judge.observe(&record);
+        stop = stop_now;
+        if let (true, Some(m)) = (improved, &metrics) {
             // Written before the epoch checkpoint: a run killed in between redoes the epoch
             // and rewrites the same model here.
             let mut h = history.clone();
@@ -427,13 +441,7 @@ pub fn train_detector(
                 meta(&h, m, epoch + 1),
             )
             .map_err(|e| TrainError::invalid(&best_dir, e.to_string()))?;
-            best = Some((epoch + 1, v));
             best_metrics = Some(m.clone());
-        }
-        if let (Some(p), Some(e)) = (&mut patience, &f.early_stopping)
-            && let Some(v) = value_of(&record, e.metric)
-        {
-            stop = p.update(epoch + 1, v);
         }
         history.push(record);
         if metrics.is_some() {
@@ -462,7 +470,7 @@ pub fn train_detector(
         meta(&history, &last, epochs_completed),
     )
     .map_err(|e| TrainError::invalid(&last_dir, e.to_string()))?;
-    let (best_epoch, best_value) = best.ok_or_else(|| {
+    let (best_epoch, best_value) = judge.best.ok_or_else(|| {
         TrainError::invalid(&config.path, "no epoch was validated, so none can be kept as best/")
     })?;
     // A best epoch from before a resume: its figures are read back from the saved model.
