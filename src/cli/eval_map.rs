@@ -90,5 +90,21 @@ pub fn run(a: EvalMapArgs) -> anyhow::Result<()> {
         s.map25_material, s.map50_material, s.map25_class, s.map50_class
     );
     println!("objects: {} detected, {} in ground truth", s.detected_objects, s.gt_objects);
+    println!(
+        "voxel errors (missed: unmapped / unlabelled / other material; false: on room / on other object / off surface):"
+    );
+    for m in &s.per_material {
+        let e = &m.errors;
+        println!(
+            "  {:<10} missed {} / {} / {}; false {} / {} / {}",
+            m.material.to_string(),
+            e.missed_unmapped,
+            e.missed_unlabelled,
+            e.missed_other_material,
+            e.false_on_background,
+            e.false_on_other_object,
+            e.false_off_surface
+        );
+    }
     Ok(())
 }

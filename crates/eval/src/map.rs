@@ -54,6 +54,25 @@ pub struct MaterialScore {
     pub gt_objects: usize,
     pub ap25: Option<f64>,
     pub ap50: Option<f64>,
+    /// Where the misses and false labels are (see [`VoxelErrors`]).
+    pub errors: VoxelErrors,
+}
+
+/// One material's voxel errors split by cause, so a user sees which stage loses the IoU.
+#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
+pub struct VoxelErrors {
+    /// Ground-truth voxels of the material holding no map point (geometry: never mapped).
+    pub missed_unmapped: usize,
+    /// ... holding map points, none of them labelled (labels: the object was not assigned there).
+    pub missed_unlabelled: usize,
+    /// ... labelled with another material.
+    pub missed_other_material: usize,
+    /// Voxels labelled with the material that are room surface (no object) in the ground truth.
+    pub false_on_background: usize,
+    /// ... that are another material's object in the ground truth.
+    pub false_on_other_object: usize,
+    /// ... that hold no ground-truth surface at all (geometry: noise or misplaced surface).
+    pub false_off_surface: usize,
 }
 
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -244,8 +263,9 @@ pub fn evaluate_map(
     let (map50_material, ap50) = mean_ap(&preds, gt_objects, |o| o.material, 0.5);
     let (map25_class, _) = mean_ap(&preds, gt_objects, |o| o.class.clone(), 0.25);
     let (map50_class, _) = mean_ap(&preds, gt_objects, |o| o.class.clone(), 0.5);
-    let (per_material, mean_iou) = material_ious(&pred, &gt, gt_objects, &ap25, &ap50);
-    let (_, ceiling_mean_iou) = material_ious(&perfect, &gt, gt_objects, &ap25, &ap50);
+    let occupancy = Occupancy { map: &pred_votes, surface: &gt_votes };
+    let (per_material, mean_iou) = material_ious(&pred, &gt, gt_objects, &ap25, &ap50, &occupancy);
+    let (_, ceiling_mean_iou) = material_ious(&perfect, &gt, gt_objects, &ap25, &ap50, &occupancy);
     let covered = gt.keys().filter(|k| pred.contains_key(*k)).count();
     let right = gt.iter().filter(|(k, l)| pred.get(*k) == Some(l)).count();
     MapScores {
@@ -270,6 +290,12 @@ pub fn evaluate_map(
     }
 }
 
+/// Which voxels hold map points and which hold ground-truth surface (object or room).
+struct Occupancy<'a> {
+    map: &'a HashMap<VoxelKey, Votes>,
+    surface: &'a HashMap<VoxelKey, Votes>,
+}
+
 /// Per-material voxel IoU of `pred` against `gt` and their mean over the materials present in
 /// the ground truth.
 fn material_ious(
@@ -278,6 +304,7 @@ fn material_ious(
     gt_objects: &[EvalObject],
     ap25: &BTreeMap<Material, f64>,
     ap50: &BTreeMap<Material, f64>,
+    occupancy: &Occupancy,
 ) -> (Vec<MaterialScore>, f64) {
     let mut per_material = Vec::new();
     for m in Material::WITH_OTHER {
@@ -290,6 +317,21 @@ fn material_ious(
         }
         let inter = gt.iter().filter(|(k, l)| **l == idx && pred.get(*k) == Some(&idx)).count();
         let union = g + p - inter;
+        let mut errors = VoxelErrors::default();
+        for (k, _) in gt.iter().filter(|(k, l)| **l == idx && pred.get(*k) != Some(&idx)) {
+            match pred.get(k) {
+                Some(_) => errors.missed_other_material += 1,
+                None if occupancy.map.contains_key(k) => errors.missed_unlabelled += 1,
+                None => errors.missed_unmapped += 1,
+            }
+        }
+        for (k, _) in pred.iter().filter(|(k, l)| **l == idx && gt.get(*k) != Some(&idx)) {
+            match gt.get(k) {
+                Some(_) => errors.false_on_other_object += 1,
+                None if occupancy.surface.contains_key(k) => errors.false_on_background += 1,
+                None => errors.false_off_surface += 1,
+            }
+        }
         per_material.push(MaterialScore {
             material: m,
             gt_voxels: g,
@@ -298,6 +340,7 @@ fn material_ious(
             gt_objects: gt_count,
             ap25: ap25.get(&m).copied(),
             ap50: ap50.get(&m).copied(),
+            errors,
         });
     }
     let present: Vec<f64> = per_material.iter().filter(|s| s.gt_voxels > 0).map(|s| s.iou).collect();
@@ -386,8 +429,10 @@ mod tests {
         // 4×4 voxels in GT; estimate labels the first two columns wood: IoU 8/16.
         assert_eq!(wood.gt_voxels, 16);
         assert!((wood.iou - 0.5).abs() < 1e-9, "{wood:?}");
+        assert_eq!(wood.errors, VoxelErrors { missed_other_material: 8, ..Default::default() });
         let metal = s.per_material.iter().find(|m| m.material == Material::Metal).unwrap();
         assert_eq!(metal.iou, 0.0);
+        assert_eq!(metal.errors, VoxelErrors { false_on_other_object: 8, ..Default::default() });
         assert!((s.mean_iou - 0.5).abs() < 1e-9);
         assert_eq!(s.coverage, 1.0);
         assert_eq!(s.map50_material, 1.0);
