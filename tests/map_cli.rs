@@ -1,5 +1,6 @@
 //! End to end: `matmap map` on the committed TUM fixture with ground-truth poses and a
-//! detections file; bad detections give one clear error and no output folder.
+//! detections file (and its top-down picture); bad detections give one clear error and no output
+//! folder.
 
 use std::process::Command;
 
@@ -19,12 +20,16 @@ fn map_writes_the_map_folder() {
         .arg(&dets)
         .arg("--out")
         .arg(&out_dir)
+        .arg("--topdown")
+        .arg(dir.path().join("topdown.png"))
         .arg("--json")
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(j["frames"], 4);
+    let png = image::open(dir.path().join("topdown.png")).unwrap().to_rgb8();
+    assert!(png.width() > 100 && png.height() > 100, "{}x{}", png.width(), png.height());
     assert!(j["points"].as_u64().unwrap() > 50, "{j}");
     for f in ["map.ply", "objects.json", "trajectory.txt", "profile.json", "manifest.json"] {
         assert!(out_dir.join(f).is_file(), "{f}");

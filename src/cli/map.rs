@@ -9,6 +9,7 @@ use matmap_data::progress::ProgressSink;
 use matmap_mapping::MappingConfig;
 use matmap_mapping::pipeline::RunOptions;
 use matmap_mapping::state::MapState;
+use matmap_mapping::topdown::{TopDownOptions, up_from_cameras, write_topdown_png};
 use matmap_model::BackendKind;
 use matmap_pipeline::{DetectionInput, MapJob, PoseInput};
 use matmap_slam::SlamConfig;
@@ -59,6 +60,10 @@ pub struct MapArgs {
     /// --config and its `extends` chain.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Also draw the labelled map from above into this PNG: material colours, object outlines
+    /// and names, the camera path, a legend and a scale bar ("up" found from the camera poses).
+    #[arg(long, value_name = "FILE.png")]
+    pub topdown: Option<PathBuf>,
     /// Print the run summary as JSON.
     #[arg(long)]
     pub json: bool,
@@ -125,6 +130,27 @@ pub fn run(a: MapArgs, backend: BackendKind) -> anyhow::Result<()> {
     let run =
         job.run_into(opened.source.as_mut(), options, &a.out, |i, n| progress.update("map", i, n, ""))?;
     progress.finish("map");
+    if let Some(png) = &a.topdown {
+        let keyframe_poses: Vec<_> = run.map.keyframes().iter().map(|k| k.world_from_camera).collect();
+        let Some(to_z_up) = up_from_cameras(&keyframe_poses) else {
+            bail!("{}: no keyframes, so no top-down map", png.display());
+        };
+        let opts = TopDownOptions {
+            camera_path: run
+                .trajectory
+                .iter()
+                .map(|p| p.world_from_camera.translation.vector.into())
+                .collect(),
+            ..TopDownOptions::default()
+        };
+        let info = write_topdown_png(png, &run.cloud, &to_z_up, &opts)?;
+        eprintln!(
+            "top-down map: {} points at {:.1} cm per pixel -> {}",
+            info.points_drawn,
+            info.metres_per_pixel * 100.0,
+            png.display()
+        );
+    }
     let summary = serde_json::json!({
         "frames": run.frames,
         "frames_without_pose": run.frames_without_pose,

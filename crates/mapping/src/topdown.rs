@@ -7,7 +7,11 @@
 //! passes the rigid transform into a z-up frame (for the synthetic world: the ATE alignment to
 //! the ground truth, whose room frame has z up and the floor at z = 0, `synth/scene.rs`).
 //! Unlabelled points (walls, floor) are drawn in grey, darker the lower they are, so the room's
-//! outline stays readable around the labelled objects.
+//! outline stays readable around the labelled objects. Each object (a `map.ply` instance) gets the
+//! outline of its points' footprint and its class name; the camera path, when given, is drawn as
+//! a dark line; a scale bar sits under the map.
+//!
+//! Without a ground truth to align to, [`up_from_cameras`] finds "up" from the camera poses.
 
 use std::path::Path;
 
@@ -37,6 +41,12 @@ pub struct TopDownOptions {
     /// Side of the square drawn per point, in pixels (a map cloud is sparse at fine scales).
     pub point_px: u32,
     pub background: [u8; 3],
+    /// Outline and name each object.
+    pub outlines: bool,
+    /// Camera centres in the map's frame (the same frame as the cloud), drawn as a path.
+    pub camera_path: Vec<[f64; 3]>,
+    /// Draw a scale bar under the map.
+    pub scale_bar: bool,
 }
 
 impl Default for TopDownOptions {
@@ -49,6 +59,9 @@ impl Default for TopDownOptions {
             point_px: 2,
             extent_quantile: 0.002,
             background: [255; 3],
+            outlines: true,
+            camera_path: Vec::new(),
+            scale_bar: true,
         }
     }
 }
@@ -81,16 +94,24 @@ pub fn render_topdown(
             format!("size_px must be at least 8, got {}", opts.size_px),
         ));
     }
-    let mut pts: Vec<([f32; 3], u8)> = cloud
-        .points
-        .iter()
-        .zip(&cloud.material)
-        .map(|(p, m)| {
-            let q = to_z_up * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
-            ([q.x as f32, q.y as f32, q.z as f32], *m)
-        })
-        .filter(|(q, _)| q.iter().all(|v| v.is_finite()) && opts.max_height.is_none_or(|h| q[2] <= h))
-        .collect();
+    let mut pts: Vec<([f32; 3], u8)> = Vec::with_capacity(cloud.points.len());
+    // Per object (instance id): its class index and the footprint of its points.
+    let mut footprints: std::collections::BTreeMap<i32, (u16, [f32; 2], [f32; 2])> = Default::default();
+    for (i, (p, m)) in cloud.points.iter().zip(&cloud.material).enumerate() {
+        let q = to_z_up * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+        let q = [q.x as f32, q.y as f32, q.z as f32];
+        if !(q.iter().all(|v| v.is_finite()) && opts.max_height.is_none_or(|h| q[2] <= h)) {
+            continue;
+        }
+        pts.push((q, *m));
+        let id = cloud.instance.get(i).copied().unwrap_or(0);
+        if id != 0 {
+            let class = cloud.class.get(i).copied().unwrap_or(0);
+            let e = footprints.entry(id).or_insert((class, [q[0], q[1]], [q[0], q[1]]));
+            e.1 = [e.1[0].min(q[0]), e.1[1].min(q[1])];
+            e.2 = [e.2[0].max(q[0]), e.2[1].max(q[1])];
+        }
+    }
     if pts.is_empty() {
         return Err(MappingError::invalid(origin, "the map has no points to draw".to_string()));
     }
@@ -131,8 +152,9 @@ pub fn render_topdown(
         0
     };
     let legend_h = if opts.legend { (present.len() as u32 + 1) * row_h } else { 0 };
+    let bar_h = if opts.scale_bar { row_h + 6 } else { 0 };
     let width = map_w + 2 * opts.margin_px + legend_w;
-    let height = map_h.max(legend_h) + 2 * opts.margin_px;
+    let height = (map_h + bar_h).max(legend_h) + 2 * opts.margin_px;
     let mut img = RgbImage::from_pixel(width, height, image::Rgb(opts.background));
 
     // Painter's order: low points first, so each pixel ends with the highest point above it.
@@ -150,6 +172,60 @@ pub fn render_topdown(
             Some(mat) => mat.colour(),
         };
         fill_rect(&mut img, px, py, opts.point_px.max(1), opts.point_px.max(1), colour);
+    }
+    // Map-area pixel of a z-up point (clamped into the area).
+    let to_px = |x: f32, y: f32| -> (i64, i64) {
+        let px = ((x - lo[0]) / mpp).floor().clamp(0.0, (map_w - 1) as f32) as i64 + opts.margin_px as i64;
+        let py = (map_h - 1) as i64 - ((y - lo[1]) / mpp).floor().clamp(0.0, (map_h - 1) as f32) as i64
+            + opts.margin_px as i64;
+        (px, py)
+    };
+    if !opts.camera_path.is_empty() {
+        let path: Vec<(i64, i64)> = opts
+            .camera_path
+            .iter()
+            .map(|c| to_z_up * Point3::new(c[0], c[1], c[2]))
+            .filter(|q| q.x.is_finite() && q.y.is_finite())
+            .map(|q| to_px(q.x as f32, q.y as f32))
+            .collect();
+        for w in path.windows(2) {
+            draw_line(&mut img, w[0], w[1], [40, 40, 40]);
+        }
+        if let Some(&(x, y)) = path.first() {
+            fill_rect(&mut img, (x - 2).max(0) as u32, (y - 2).max(0) as u32, 5, 5, [0, 150, 0]);
+        }
+    }
+    if opts.outlines {
+        for (class, min, max) in footprints.values() {
+            let (x0, y1) = to_px(min[0], min[1]);
+            let (x1, y0) = to_px(max[0], max[1]);
+            let c = [60, 60, 60];
+            for (a, b) in
+                [((x0, y0), (x1, y0)), ((x1, y0), (x1, y1)), ((x1, y1), (x0, y1)), ((x0, y1), (x0, y0))]
+            {
+                draw_line(&mut img, a, b, c);
+            }
+            let name = cloud.classes.get(*class as usize).map_or("object", String::as_str);
+            let ty = (y0 - text_height(scale) as i64 - 1).max(0) as u32;
+            draw_text(&mut img, x0.max(0) as u32, ty, name, scale, [20, 20, 20]);
+        }
+    }
+    if opts.scale_bar {
+        // The longest of 1-2-5 steps that fits a quarter of the map's width.
+        let quarter = map_w as f32 * mpp / 4.0;
+        let metres = [0.05f32, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0]
+            .into_iter()
+            .filter(|m| *m <= quarter)
+            .last()
+            .unwrap_or(0.05);
+        let len = ((metres / mpp).round() as u32).max(1);
+        let (x, y) = (opts.margin_px, opts.margin_px + map_h + 6);
+        fill_rect(&mut img, x, y, len, 3, [20, 20, 20]);
+        fill_rect(&mut img, x, y.saturating_sub(3), 1, 9, [20, 20, 20]);
+        fill_rect(&mut img, x + len - 1, y.saturating_sub(3), 1, 9, [20, 20, 20]);
+        let label =
+            if metres >= 1.0 { format!("{metres} m") } else { format!("{} cm", (metres * 100.0).round()) };
+        draw_text(&mut img, x + len + 6, y.saturating_sub(2), &label, scale, [20, 20, 20]);
     }
     if opts.legend {
         let x0 = opts.margin_px * 2 + map_w;
@@ -173,6 +249,65 @@ pub fn render_topdown(
         materials: present,
     };
     Ok((img, info))
+}
+
+/// A line of 1-pixel width between two pixels (Bresenham), clipped to the image.
+fn draw_line(img: &mut RgbImage, a: (i64, i64), b: (i64, i64), c: [u8; 3]) {
+    let (mut x, mut y) = a;
+    let (dx, dy) = ((b.0 - a.0).abs(), -(b.1 - a.1).abs());
+    let (sx, sy) = (if a.0 < b.0 { 1 } else { -1 }, if a.1 < b.1 { 1 } else { -1 });
+    let mut err = dx + dy;
+    loop {
+        if x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height() {
+            img.put_pixel(x as u32, y as u32, image::Rgb(c));
+        }
+        if (x, y) == b {
+            break;
+        }
+        let e2 = 2 * err;
+        if e2 >= dy {
+            err += dy;
+            x += sx;
+        }
+        if e2 <= dx {
+            err += dx;
+            y += sy;
+        }
+    }
+}
+
+/// The rotation that turns the map frame z-up, found from the cameras (`world_from_camera`):
+/// cameras held upright (a robot's, a hand-held one) keep their x axis horizontal whatever they
+/// pitch, so "up" is the direction most orthogonal to every camera x axis (the smallest
+/// eigenvector of Σ x xᵀ), signed to agree with the cameras' mean −y (image up). When the cameras
+/// all face one way (that direction is not determined), the mean −y alone. `None` without poses.
+pub fn up_from_cameras(world_from_camera: &[Isometry3<f64>]) -> Option<Isometry3<f64>> {
+    use nalgebra::{Matrix3, SymmetricEigen, UnitQuaternion, Vector3};
+    if world_from_camera.is_empty() {
+        return None;
+    }
+    let mut scatter = Matrix3::zeros();
+    let mut image_up = Vector3::zeros();
+    for p in world_from_camera {
+        let x = p.rotation * Vector3::x();
+        scatter += x * x.transpose();
+        image_up -= p.rotation * Vector3::y();
+    }
+    let n = world_from_camera.len() as f64;
+    let eig = SymmetricEigen::new(scatter / n);
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+    // The x axes span a plane when the yaw varies: two eigenvalues well above zero.
+    let up = if eig.eigenvalues[order[1]] > 0.02 {
+        let v = eig.eigenvectors.column(order[0]).into_owned();
+        if v.dot(&image_up) < 0.0 { -v } else { v }
+    } else {
+        image_up
+    };
+    let up = up.try_normalize(1e-9)?;
+    let turn = UnitQuaternion::rotation_between(&up, &Vector3::z())
+        .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI));
+    Some(Isometry3::from_parts(nalgebra::Translation3::identity(), turn))
 }
 
 /// Renders and writes the picture as a PNG, atomically.
@@ -272,5 +407,81 @@ mod tests {
         assert!(info.extent_max[0] <= 1.0 + 1e-6 && info.points_drawn < 1001, "{info:?}");
         let err = render_topdown(&cloud(vec![]), &Isometry3::identity(), &opts).unwrap_err().to_string();
         assert!(err.contains("no points"), "{err}");
+    }
+
+    #[test]
+    fn objects_are_outlined_and_named_and_the_path_and_scale_are_drawn() {
+        // A 2 m x 2 m floor, a wooden object (instance 7, class "desk") over [0.5, 1.0]².
+        let mut pts: Vec<([f32; 3], u8)> = Vec::new();
+        for i in 0..=40 {
+            for j in 0..=40 {
+                pts.push(([i as f32 * 0.05, j as f32 * 0.05, 0.0], 255));
+            }
+        }
+        let n_floor = pts.len();
+        for i in 0..=10 {
+            for j in 0..=10 {
+                pts.push(([0.5 + i as f32 * 0.05, 0.5 + j as f32 * 0.05, 0.7], Material::Wood.index()));
+            }
+        }
+        let mut c = cloud(pts);
+        c.classes = vec!["none".into(), "desk".into()];
+        for i in n_floor..c.points.len() {
+            c.instance[i] = 7;
+            c.class[i] = 1;
+        }
+        let opts = TopDownOptions {
+            size_px: 200,
+            point_px: 1,
+            extent_quantile: 0.0,
+            camera_path: vec![[0.1, 0.1, 1.5], [1.9, 0.1, 1.5], [1.9, 1.9, 1.5]],
+            ..TopDownOptions::default()
+        };
+        let (img, info) = render_topdown(&c, &Isometry3::identity(), &opts).unwrap();
+        let outline = [60, 60, 60];
+        // The footprint's corners are outline pixels; its inside keeps the material colour.
+        for (x, y) in [(0.5, 0.5), (1.0, 1.0), (0.5, 1.0), (1.0, 0.5)] {
+            let (px, py) = pixel_of(&info, &opts, x, y);
+            assert_eq!(img.get_pixel(px, py).0, outline, "corner ({x}, {y})");
+        }
+        let (px, py) = pixel_of(&info, &opts, 0.75, 0.75);
+        assert_eq!(img.get_pixel(px, py).0, Material::Wood.colour());
+        // The path's middle vertex and a point on its first leg are path pixels.
+        let path = [40, 40, 40];
+        for (x, y) in [(1.0, 0.1), (1.9, 1.0)] {
+            let (px, py) = pixel_of(&info, &opts, x, y);
+            assert_eq!(img.get_pixel(px, py).0, path, "path at ({x}, {y})");
+        }
+        // The scale bar under the map: 2 m wide map, a quarter is 0.5 m -> a 50 px bar.
+        let bar_y = opts.margin_px + 200 + 6;
+        let dark: u32 =
+            (0..img.width()).filter(|&x| img.get_pixel(x, bar_y + 1).0 == [20, 20, 20]).count() as u32;
+        assert!((50..60).contains(&dark), "{dark} dark pixels on the scale bar's row");
+    }
+
+    #[test]
+    fn up_comes_from_the_cameras_x_axes() {
+        use nalgebra::{UnitQuaternion, Vector3};
+        // Cameras in a z-up room, looking around (yaw) and down 30° (pitch): a camera's
+        // optical axis is z, x right, y down; the rotation from a level camera facing +y.
+        let level = nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0);
+        let level = UnitQuaternion::from_matrix(&level);
+        let poses: Vec<Isometry3<f64>> = (0..12)
+            .map(|k| {
+                let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), k as f64 * 0.3);
+                let pitch = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -0.5);
+                Isometry3::from_parts(nalgebra::Translation3::new(k as f64, 0.0, 1.5), yaw * level * pitch)
+            })
+            .collect();
+        let turn = up_from_cameras(&poses).unwrap();
+        let z = turn * Vector3::z();
+        assert!((z - Vector3::z()).norm() < 1e-6, "z-up stays z-up despite the pitch: {z:?}");
+        // The same cameras in the first camera's frame (y down): up is that frame's -y.
+        let first = poses[0].inverse();
+        let local: Vec<Isometry3<f64>> = poses.iter().map(|p| first * p).collect();
+        let turn = up_from_cameras(&local).unwrap();
+        let up_local = first.rotation * Vector3::z();
+        assert!((turn * up_local - Vector3::z()).norm() < 1e-6);
+        assert!(up_from_cameras(&[]).is_none());
     }
 }
