@@ -91,6 +91,15 @@ pub struct SupportConfig {
     /// When support removal leaves less than this share of a box, the object is the planar
     /// segment itself.
     pub planar_keep: f32,
+    /// A plane a keyframe sees with at least this share of its samples outside every box is room
+    /// structure, remembered in the map frame; a later keyframe's plane within `room_angle_deg`
+    /// and `room_distance` (m) of one is support for every box. Above 1: no room planes.
+    pub room_outside: f32,
+    pub room_angle_deg: f32,
+    pub room_distance: f32,
+    /// A plane within `room_angle_deg` of perpendicular to up (found from the camera poses) and
+    /// at most this high (m) above the lowest such plane seen is the floor, support for every box.
+    pub floor_band: f32,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -238,6 +247,9 @@ impl MappingConfig {
 
     fn validate(&self) -> Result<()> {
         let bad = |m: &str| Err(MappingError::Config(m.to_string()));
+        if !(0.0..=90.0).contains(&self.support.room_angle_deg) {
+            return bad("support.room_angle_deg must be 0 to 90 (degrees)");
+        }
         if self.cloud.pixel_stride == 0 || self.lift.stride == 0 {
             return bad("pixel strides must be at least 1");
         }
@@ -272,6 +284,7 @@ impl MappingConfig {
             ("lift.depth_bin", self.lift.depth_bin),
             ("support.distance", self.support.distance),
             ("cloud.max_depth", self.cloud.max_depth),
+            ("support.room_outside", self.support.room_outside),
         ];
         for (key, v) in positive {
             if !(v > 0.0 && v.is_finite()) {
@@ -286,6 +299,8 @@ impl MappingConfig {
             ("cloud.min_depth", self.cloud.min_depth),
             ("tsdf.min_weight", self.tsdf.min_weight),
             ("tsdf.free_space", self.tsdf.free_space),
+            ("support.room_distance", self.support.room_distance),
+            ("support.floor_band", self.support.floor_band),
         ];
         for (key, v) in non_negative {
             if !(v >= 0.0 && v.is_finite()) {
@@ -335,6 +350,9 @@ mod tests {
             ("point_voxel = 0.02", "point_voxel = 0.000001", "cloud.point_voxel"),
             ("truncation = 0.06", "truncation = 0.01", "tsdf.truncation"),
             ("outside_min = 0.25", "outside_min = 1.5", "support.outside_min"),
+            ("floor_band = 0.1", "floor_band = -0.1", "support.floor_band"),
+            ("room_angle_deg = 5.0", "room_angle_deg = 120.0", "support.room_angle_deg"),
+            ("room_outside = 0.5", "room_outside = 0.0", "support.room_outside"),
         ] {
             assert!(DEFAULT_TOML.contains(from), "{from}");
             let e = MappingConfig::from_toml_str(&DEFAULT_TOML.replace(from, to)).unwrap_err().to_string();

@@ -14,6 +14,7 @@ pub mod mscc;
 pub mod pipeline;
 pub mod planes;
 pub mod ply;
+pub mod room_planes;
 pub mod segment;
 pub mod state;
 pub mod topdown;

@@ -2,7 +2,7 @@
 //! coordinates of the bounding boxes").
 //!
 //! A 2D box also covers background. The keyframe's pixels on the `[lift] stride` grid inside the box
-//! (shrunk by `shrink` per side) are the candidates; `[lift] method` says which are the object:
+//! (with `depth-mode`, shrunk by `shrink` per side) are the candidates; `[lift] method` says which are the object:
 //! `segment` separates it from its support planes and by depth discontinuities
 //! ([`super::segment`]); `depth-mode` (the earlier interpretation, kept as an ablation) takes the
 //! depth-histogram mode (bins of `depth_bin`) holding the median depth of the box's central half,
@@ -53,16 +53,23 @@ pub struct Lift {
 pub fn lift_detection(
     grid: &KeyframePlanes,
     bbox: [f32; 4],
+    room: &[bool],
     cfg: &LiftConfig,
     support: &SupportConfig,
 ) -> Option<Lift> {
-    let inside = box_samples(grid, bbox, cfg);
+    // Segmentation takes the whole box: its edges are where an object's thin outer parts are (a
+    // desk's legs); the depth-histogram lift keeps the box's background out by shrinking it.
+    let shrink = match cfg.method {
+        LiftMethod::DepthMode => cfg.shrink,
+        LiftMethod::Segment => 0.0,
+    };
+    let inside = box_samples(grid, bbox, shrink);
     if inside.len() < cfg.min_points {
         return None;
     }
     let samples = match cfg.method {
         LiftMethod::DepthMode => depth_mode(grid, &inside, cfg)?,
-        LiftMethod::Segment => segment_object(grid, &inside, cfg, support),
+        LiftMethod::Segment => segment_object(grid, &inside, room, cfg, support),
     };
     if samples.len() < cfg.min_points {
         return None;

@@ -30,6 +30,8 @@ use super::fusion::{BoxCache, FusedMaterial, ObjectTrack, Observation, associate
 use super::lift::{Lift, lift_detection};
 use super::mscc::Mscc;
 use super::planes::{find_planes, sample_grid};
+use super::room_planes::RoomPlanes;
+use super::topdown::up_from_cameras;
 use super::voxel::{VoxelKey, centre_of, key_of};
 use super::voxm::VoxelMap;
 
@@ -101,6 +103,8 @@ pub struct SemanticMap {
     pending: StageTimes,
     /// Each track's box as the last update used it (`None`: not live then).
     used_boxes: Vec<Option<Aabb>>,
+    /// The floor and walls seen so far, support for every box.
+    room_planes: RoomPlanes,
 }
 
 impl SemanticMap {
@@ -118,6 +122,7 @@ impl SemanticMap {
             pending: StageTimes::default(),
             box_caches: Vec::new(),
             used_boxes: Vec::new(),
+            room_planes: RoomPlanes::default(),
         }
     }
 
@@ -129,8 +134,10 @@ impl SemanticMap {
         keyframes: Vec<MappedKeyframe>,
         tracks: Vec<ObjectTrack>,
         classes: Vec<String>,
+        room_planes: RoomPlanes,
     ) -> Self {
         let mut map = SemanticMap::new(config, camera);
+        map.room_planes = room_planes;
         map.cloud = KeyframeCloud::restore(&map.config.cloud, &map.config.tsdf, keyframes);
         map.tracks = tracks;
         if !classes.is_empty() {
@@ -179,10 +186,13 @@ impl SemanticMap {
             }
             LiftMethod::DepthMode => sample_grid(frame, &self.camera, self.config.lift.stride, depth_range),
         };
+        let boxes: Vec<[f32; 4]> = detections.iter().map(|d| d.bbox).collect();
+        let up = up_from_cameras(&poses).map(|t| t.inverse() * nalgebra::Vector3::z());
+        let room = self.room_planes.observe(&planes, &boxes, &pose, up, &self.config.support);
         let lifted: Vec<Option<(Lift, Aabb)>> = detections
             .par_iter()
             .map(|d| {
-                let lift = lift_detection(&planes, d.bbox, &self.config.lift, &self.config.support)?;
+                let lift = lift_detection(&planes, d.bbox, &room, &self.config.lift, &self.config.support)?;
                 let world_box = lift.detection.world_box(&pose, &self.config.lift)?;
                 Some((lift, world_box))
             })
@@ -279,6 +289,11 @@ impl SemanticMap {
 
     pub fn num_points(&self) -> usize {
         self.cloud.len()
+    }
+
+    /// The floor and walls found so far (saved with `map.state`).
+    pub fn room_planes(&self) -> &RoomPlanes {
+        &self.room_planes
     }
 
     /// The keyframes taken so far, with their points and current poses.

@@ -159,7 +159,8 @@ pub fn run_mapping(
                 )));
             }
             policy.last = st.policy_last;
-            let map = SemanticMap::restore(config, camera, st.keyframes, st.tracks, st.classes);
+            let map =
+                SemanticMap::restore(config, camera, st.keyframes, st.tracks, st.classes, st.room_planes);
             (map, st.trajectory, st.times, st.frames_done, st.frames_without_pose, st.frames_done)
         }
         None => (SemanticMap::new(config, camera), Vec::new(), Vec::new(), 0, 0, 0),
@@ -213,6 +214,7 @@ pub fn run_mapping(
                     trajectory: &trajectory,
                     times: &times,
                     policy_last: policy.last,
+                    room_planes: map.room_planes(),
                     config_hash: hash,
                     inputs_hash: options.inputs_hash,
                 };

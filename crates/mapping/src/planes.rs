@@ -261,6 +261,7 @@ mod tests {
             min_segment: 20,
             outside_min: 0.25,
             planar_keep: 0.15,
+            ..crate::config::MappingConfig::default().support
         }
     }
 

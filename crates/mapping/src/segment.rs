@@ -18,16 +18,14 @@ use super::config::{LiftConfig, SupportConfig};
 use super::planes::{KeyframePlanes, NO_SEGMENT};
 
 /// Grid samples (indices into [`KeyframePlanes::points`]) of `bbox` (`[x_min, y_min, x_max,
-/// y_max]`, pixels) shrunk by `[lift] shrink` per side.
-pub fn box_samples(grid: &KeyframePlanes, bbox: [f32; 4], cfg: &LiftConfig) -> Vec<usize> {
+/// y_max]`, pixels) shrunk by `shrink` (a share of its size) per side.
+pub fn box_samples(grid: &KeyframePlanes, bbox: [f32; 4], shrink: f32) -> Vec<usize> {
     let (bw, bh) = (bbox[2] - bbox[0], bbox[3] - bbox[1]);
     let s = grid.stride as f32;
     let lo = |a: f32, n: u32| ((a / s).ceil().max(0.0) as u32).min(n);
     let hi = |a: f32, n: u32| (((a / s).floor() + 1.0).max(0.0) as u32).min(n);
-    let (c0, c1) =
-        (lo(bbox[0] + cfg.shrink * bw, grid.cols), hi(bbox[2] - cfg.shrink * bw - 1e-3, grid.cols));
-    let (r0, r1) =
-        (lo(bbox[1] + cfg.shrink * bh, grid.rows), hi(bbox[3] - cfg.shrink * bh - 1e-3, grid.rows));
+    let (c0, c1) = (lo(bbox[0] + shrink * bw, grid.cols), hi(bbox[2] - shrink * bw - 1e-3, grid.cols));
+    let (r0, r1) = (lo(bbox[1] + shrink * bh, grid.rows), hi(bbox[3] - shrink * bh - 1e-3, grid.rows));
     let mut out = Vec::new();
     for r in r0..r1 {
         for c in c0..c1 {
@@ -42,9 +40,11 @@ pub fn box_samples(grid: &KeyframePlanes, bbox: [f32; 4], cfg: &LiftConfig) -> V
 
 /// The samples of `inside` (box samples) that are the object, by support removal and depth
 /// discontinuities; empty when nothing is left.
+/// `room[p]`: plane p of `grid` is one of the room's ([`super::room_planes`]), support for every box.
 pub fn segment_object(
     grid: &KeyframePlanes,
     inside: &[usize],
+    room: &[bool],
     cfg: &LiftConfig,
     support: &SupportConfig,
 ) -> Vec<usize> {
@@ -62,7 +62,8 @@ pub fn segment_object(
     let is_support = |s: u32| {
         let total = grid.segments[s as usize].samples;
         let inner = in_box.get(&s).copied().unwrap_or(0);
-        (total - inner) as f32 >= support.outside_min * total as f32
+        room.get(grid.segments[s as usize].plane).copied().unwrap_or(false)
+            || (total - inner) as f32 >= support.outside_min * total as f32
     };
     let off_support: Vec<usize> = inside
         .iter()
@@ -178,7 +179,7 @@ fn foreground(grid: &KeyframePlanes, candidates: &[usize], inside: &[usize], cfg
 mod tests {
     use super::*;
     use crate::config::MappingConfig;
-    use crate::planes::find_planes;
+    use crate::planes::{Plane, find_planes};
     use image::RgbImage;
     use matmap_data::{Camera, RgbdFrame};
 
@@ -213,9 +214,9 @@ mod tests {
         let (lift, support) = configs();
         let grid = find_planes(&frame(), &camera(), 1, (0.1, 10.0), &support);
         // The box reaches 6 px beyond the object on every side: wall above, floor below.
-        let inside = box_samples(&grid, [24.0, 19.0, 56.0, 51.0], &lift);
+        let inside = box_samples(&grid, [24.0, 19.0, 56.0, 51.0], lift.shrink);
         assert_eq!(inside.len(), 32 * 32);
-        let object = segment_object(&grid, &inside, &lift, &support);
+        let object = segment_object(&grid, &inside, &[], &lift, &support);
         assert!(object.len() >= 380 && object.len() <= 400, "{} samples", object.len());
         assert!(object.iter().all(|&i| (grid.points[i].unwrap()[2] - 1.8).abs() < 1e-4));
     }
@@ -225,15 +226,44 @@ mod tests {
         let (lift, support) = configs();
         let grid = find_planes(&frame(), &camera(), 1, (0.1, 10.0), &support);
         // A poster on the wall: every sample of its box is wall.
-        let inside = box_samples(&grid, [2.0, 2.0, 20.0, 14.0], &lift);
-        let object = segment_object(&grid, &inside, &lift, &support);
+        let inside = box_samples(&grid, [2.0, 2.0, 20.0, 14.0], lift.shrink);
+        let object = segment_object(&grid, &inside, &[], &lift, &support);
         assert_eq!(object.len(), inside.len());
         // With the depth-histogram lift it is the same set; with support separation off (no
         // planes) too. What support separation changes is the object box above.
         let mut no_planes = grid.clone();
         no_planes.segment_of.fill(NO_SEGMENT);
-        let whole =
-            segment_object(&no_planes, &box_samples(&grid, [24.0, 19.0, 56.0, 51.0], &lift), &lift, &support);
+        let whole = segment_object(
+            &no_planes,
+            &box_samples(&grid, [24.0, 19.0, 56.0, 51.0], lift.shrink),
+            &[],
+            &lift,
+            &support,
+        );
         assert!(whole.len() >= 380, "depth discontinuities alone still find the face: {}", whole.len());
+    }
+
+    #[test]
+    fn a_room_plane_leaves_a_box_that_covers_all_of_it() {
+        let (lift, support) = configs();
+        // The face fills 12 % of this wide box: below planar_keep it would be taken for a poster.
+        let support = SupportConfig { planar_keep: 0.05, ..support };
+        let grid = find_planes(&frame(), &camera(), 1, (0.1, 10.0), &support);
+        // The box spans the image's width below row 19: every plane piece below the wall's is
+        // inside it, so none is support by the outside rule.
+        let inside = box_samples(&grid, [0.0, 19.0, 80.0, 60.0], lift.shrink);
+        let on_face = |i: &usize| (grid.points[*i].unwrap()[2] - 1.8).abs() < 1e-4;
+        let level = |flag: &dyn Fn(&Plane) -> bool| grid.planes.iter().map(flag).collect::<Vec<bool>>();
+        let floor = level(&|p| p.normal[1].abs() > 0.9);
+        assert_eq!(floor.iter().filter(|f| **f).count(), 1, "one floor plane: {:?}", grid.planes);
+        let with = segment_object(&grid, &inside, &floor, &lift, &support);
+        assert!(with.len() >= 380 && with.iter().all(on_face), "{} samples", with.len());
+        // A room plane's segment leaves even when it lies wholly inside the box: flagging the
+        // face's own plane as the room's takes the face out, and nothing of the floor comes back.
+        let face = level(&|p| (p.d + 1.8).abs() < 1e-3 && p.normal[2].abs() > 0.9);
+        assert_eq!(face.iter().filter(|f| **f).count(), 1, "{:?}", grid.planes);
+        let both: Vec<bool> = floor.iter().zip(&face).map(|(a, b)| *a || *b).collect();
+        let left = segment_object(&grid, &inside, &both, &lift, &support);
+        assert!(!left.iter().any(on_face), "the face left with its plane");
     }
 }

@@ -20,12 +20,13 @@ use super::aabb::Aabb;
 use super::fusion::{ObjectTrack, Observation};
 use super::lift::LiftedDetection;
 use super::map::MappedKeyframe;
+use super::room_planes::{RoomPlane, RoomPlanes};
 use crate::error::{MappingError, Result};
 use matmap_data::profile::KeyframeTimes;
 
 /// Format 02 added the `cloud` stage time, 03 the per-point labels, 04 the checksum and the
-/// inputs' fingerprint; earlier states are refused with a clear message.
-const MAGIC: &[u8; 8] = b"MMAPST04";
+/// inputs' fingerprint, 05 the room planes; earlier states are refused with a clear message.
+const MAGIC: &[u8; 8] = b"MMAPST05";
 
 /// The resumable part of a mapping run.
 #[derive(Debug, Clone, Default)]
@@ -40,6 +41,8 @@ pub struct MapState {
     pub times: Vec<KeyframeTimes>,
     /// Last keyframe of the motion policy: (pose, frame index).
     pub policy_last: Option<(Isometry3<f64>, usize)>,
+    /// The floor and walls found so far.
+    pub room_planes: RoomPlanes,
     /// Fingerprint of the mapping config the state was made with.
     pub config_hash: u64,
     /// Fingerprint of the run's inputs (sequence, pose source, detection source).
@@ -134,6 +137,7 @@ pub struct StateView<'a> {
     pub trajectory: &'a [StampedPose],
     pub times: &'a [KeyframeTimes],
     pub policy_last: Option<(Isometry3<f64>, usize)>,
+    pub room_planes: &'a RoomPlanes,
     pub config_hash: u64,
     pub inputs_hash: u64,
 }
@@ -194,6 +198,20 @@ impl StateView<'_> {
             }
             None => w.u64(u64::MAX),
         }
+        w.u64(self.room_planes.planes.len() as u64);
+        for p in &self.room_planes.planes {
+            p.normal.iter().for_each(|x| w.f64(*x));
+            w.f64(p.d);
+            w.u64(p.views as u64);
+        }
+        match &self.room_planes.floor {
+            Some((n, d)) => {
+                w.u64(1);
+                n.iter().for_each(|x| w.f64(*x));
+                w.f64(*d);
+            }
+            None => w.u64(0),
+        }
         let payload = lz4_flex::compress_prepend_size(&w.0);
         let mut out = MAGIC.to_vec();
         out.extend(fnv1a64(&payload).to_le_bytes());
@@ -217,6 +235,7 @@ impl MapState {
             trajectory: &self.trajectory,
             times: &self.times,
             policy_last: self.policy_last,
+            room_planes: &self.room_planes,
             config_hash: self.config_hash,
             inputs_hash: self.inputs_hash,
         }
@@ -327,6 +346,17 @@ impl MapState {
         if i != u64::MAX {
             s.policy_last = Some((r.pose()?, i as usize));
         }
+        for _ in 0..r.len(40)? {
+            let normal = [r.f64()?, r.f64()?, r.f64()?];
+            let d = r.f64()?;
+            let views = r.u64()? as u32;
+            s.room_planes.planes.push(RoomPlane { normal, d, views });
+        }
+        match r.u64()? {
+            0 => {}
+            1 => s.room_planes.floor = Some(([r.f64()?, r.f64()?, r.f64()?], r.f64()?)),
+            _ => return Err("corrupt floor record".into()),
+        }
         if r.at != raw.len() {
             return Err("trailing bytes after the state".into());
         }
@@ -378,6 +408,10 @@ mod tests {
             trajectory: vec![StampedPose::new(5.5, pose)],
             times: vec![KeyframeTimes { voxm: 3.0, ..Default::default() }],
             policy_last: Some((pose, 16)),
+            room_planes: RoomPlanes {
+                planes: vec![RoomPlane { normal: [0.0, 0.6, 0.8], d: -2.5, views: 3 }],
+                floor: Some(([0.0, 0.0, 1.0], 0.01)),
+            },
             config_hash: 42,
             inputs_hash: 7,
         };
@@ -393,6 +427,7 @@ mod tests {
         assert_eq!(back.tracks[0].observations[0].material, Material::Glass);
         assert_eq!(back.tracks[0].observations[0].probs.as_ref().unwrap().len(), 11);
         assert_eq!(back.classes, s.classes);
+        assert_eq!(back.room_planes, s.room_planes);
         assert_eq!(back.policy_last.unwrap().1, 16);
         assert_eq!(back.times[0].voxm, 3.0);
         assert_eq!(back.inputs_hash, 7);

@@ -215,8 +215,7 @@ pub fn render_topdown(
         let quarter = map_w as f32 * mpp / 4.0;
         let metres = [0.05f32, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0]
             .into_iter()
-            .filter(|m| *m <= quarter)
-            .last()
+            .rfind(|m| *m <= quarter)
             .unwrap_or(0.05);
         let len = ((metres / mpp).round() as u32).max(1);
         let (x, y) = (opts.margin_px, opts.margin_px + map_h + 6);
