@@ -49,11 +49,12 @@ def main() -> int:
         print("check-onnx: onnx package not installed, checker skipped")
     sess = ort.InferenceSession(args.model, providers=["CPUExecutionProvider"])
     feeds = {}
-    arch = export["architecture"]
+    names = [inp.name for inp in sess.get_inputs()]
+    if names not in (["rgb", "depth"], ["rgb"], ["depth"], ["images"]):
+        sys.exit(f"check-onnx: graph inputs {names}, expected rgb/depth or images")
     for inp in sess.get_inputs():
         shape = [int(d) for d in inp.shape]
-        is_depth = arch == "depth_only" or (len(sess.get_inputs()) == 2 and inp is sess.get_inputs()[1])
-        if is_depth:
+        if inp.name == "depth":
             feeds[inp.name] = pattern(shape, 104729, 997, 997.0, 0.0)
         else:
             feeds[inp.name] = pattern(shape, 7919, 1000, 500.0, 1.0)

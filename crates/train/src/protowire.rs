@@ -17,6 +17,11 @@ impl<'a> Proto<'a> {
         Proto { data, pos: 0 }
     }
 
+    /// Bytes read so far: with the position before a key, the span of one whole field.
+    pub(crate) fn pos(&self) -> usize {
+        self.pos
+    }
+
     pub(crate) fn key(&mut self) -> std::result::Result<Option<(u64, u8)>, String> {
         if self.pos >= self.data.len() {
             return Ok(None);
@@ -65,4 +70,20 @@ impl<'a> Proto<'a> {
             other => Err(format!("unsupported protobuf wire type {other}")),
         }
     }
+}
+
+/// Appends a varint.
+pub(crate) fn put_varint(out: &mut Vec<u8>, mut v: u64) {
+    while v >= 0x80 {
+        out.push((v as u8) | 0x80);
+        v >>= 7;
+    }
+    out.push(v as u8);
+}
+
+/// Appends a length-delimited field.
+pub(crate) fn put_len(out: &mut Vec<u8>, field: u64, payload: &[u8]) {
+    put_varint(out, (field << 3) | WIRE_LEN as u64);
+    put_varint(out, payload.len() as u64);
+    out.extend_from_slice(payload);
 }

@@ -41,8 +41,14 @@ fn cafn_exports_with_two_fixed_batch_inputs_and_the_logits_output() {
     assert_eq!(graph.opset, Some(18));
     let shapes: Vec<_> = graph.inputs.iter().map(|v| v.shape.clone()).collect();
     assert_eq!(shapes, vec![vec![2, 3, 32, 32], vec![2, 1, 32, 32]]);
+    let names: Vec<&str> = graph.inputs.iter().map(|v| v.name.as_str()).collect();
+    assert_eq!(names, ["rgb", "depth"]);
     assert_eq!(graph.outputs.len(), 1);
     assert_eq!(graph.outputs[0].shape, vec![2, 10]);
+    assert_eq!(graph.outputs[0].name, "logits");
+    // Renaming is all or nothing: a wrong count of names is refused.
+    let err = matmap_train::onnx_names::rename_io(&bytes, &["rgb"], &["logits"]).unwrap_err();
+    assert!(err.contains("2 inputs and 1 outputs"), "{err}");
     for op in ["Conv", "Sigmoid", "Relu"] {
         assert!(graph.ops.contains_key(op), "no {op} in {:?}", graph.ops);
     }
@@ -59,6 +65,7 @@ fn single_modality_model_keeps_only_its_input_and_bad_paths_are_errors() {
     let report = export_checkpoint(&ckpt, &tmp.path().join("rgb.onnx"), 1, &Device::flex()).unwrap();
     assert!(!report.graph.inputs.is_empty());
     assert_eq!(report.graph.inputs[0].shape, vec![1, 3, 32, 32]);
+    assert_eq!(report.graph.inputs[0].name, "rgb");
     assert!(!report.graph.ops.contains_key("Sigmoid"), "no fusion gates in rgb_only: {:?}", report.graph.ops);
 
     let err = export_checkpoint(&tmp.path().join("missing"), &tmp.path().join("x.onnx"), 1, &Device::flex())
@@ -93,6 +100,9 @@ fn detector_exports_one_image_input_and_the_three_head_maps() {
     assert_eq!(graph, report.graph);
     let inputs: Vec<_> = graph.inputs.iter().map(|v| v.shape.clone()).collect();
     assert_eq!(inputs, vec![vec![2, 3, 64, 64]]);
+    assert_eq!(graph.inputs[0].name, "images");
+    let names: Vec<&str> = graph.outputs.iter().map(|v| v.name.as_str()).collect();
+    assert_eq!(names, ["predictions_p3", "predictions_p4", "predictions_p5"]);
     let outputs: Vec<_> = graph.outputs.iter().map(|v| v.shape.clone()).collect();
     // Strides 8, 16, 32; 3 anchors; 5 + 3 classes; anchor-major [N, A, 5 + C, H, W].
     assert_eq!(outputs, vec![vec![2, 3, 8, 8, 8], vec![2, 3, 8, 4, 4], vec![2, 3, 8, 2, 2]]);

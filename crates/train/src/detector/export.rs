@@ -53,6 +53,11 @@ fn flat_outputs(maps: Vec<Tensor<5>>) -> Result<Vec<f32>> {
     Ok(out)
 }
 
+/// The detector's graph input and its outputs, the raw head maps at strides 8, 16 and 32
+/// (YOLO's levels P3, P4, P5).
+pub const IMAGES_INPUT: &str = "images";
+pub const PREDICTION_OUTPUTS: [&str; 3] = ["predictions_p3", "predictions_p4", "predictions_p5"];
+
 /// Exports the detector checkpoint in `checkpoint_dir` to `onnx` (written atomically) with a
 /// fixed batch `batch`.
 pub fn export_detector(
@@ -72,7 +77,8 @@ pub fn export_detector(
     let exported = OnnxExporter::new()
         .export(&model, images, |m: &Yolo, x: Tensor<4>| m.forward_anchor_major(x))
         .map_err(|e| TrainError::invalid(checkpoint_dir, format!("ONNX export failed: {e}")))?;
-    let bytes = exported.as_bytes();
+    let bytes = &crate::onnx_names::rename_io(exported.as_bytes(), &[IMAGES_INPUT], &PREDICTION_OUTPUTS)
+        .map_err(|m| TrainError::invalid(onnx, m))?;
     let graph = inspect_onnx(bytes).map_err(|m| TrainError::invalid(onnx, m))?;
     if let Some(parent) = onnx.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(|e| TrainError::io(parent, e))?;
@@ -121,7 +127,7 @@ pub fn check_detector_with_onnxruntime_library(
         ));
     }
     let value = ort::value::TensorRef::from_array_view(&input).map_err(ort_err)?;
-    let outputs = session.run(ort::inputs![value]).map_err(ort_err)?;
+    let outputs = session.run(ort::inputs![IMAGES_INPUT => value]).map_err(ort_err)?;
     if outputs.len() != expected.len() {
         return Err(TrainError::invalid(
             onnx,
@@ -132,7 +138,7 @@ pub fn check_detector_with_onnxruntime_library(
     for (i, map) in expected.into_iter().enumerate() {
         let want_shape: Vec<i64> = map.dims().iter().map(|&d| d as i64).collect();
         let want = flat_outputs(vec![map])?;
-        let (shape, got) = outputs[i].try_extract_tensor::<f32>().map_err(ort_err)?;
+        let (shape, got) = outputs[PREDICTION_OUTPUTS[i]].try_extract_tensor::<f32>().map_err(ort_err)?;
         if shape.iter().copied().collect::<Vec<i64>>() != want_shape {
             return Err(TrainError::invalid(
                 onnx,
