@@ -17,7 +17,7 @@ use std::path::Path;
 
 use image::{DynamicImage, RgbImage};
 use matmap_data::Material;
-use matmap_data::raster::canvas::{draw_text, fill_rect, text_height, text_width};
+use matmap_data::raster::canvas::{draw_line, draw_text, fill_rect, text_height, text_width};
 use nalgebra::{Isometry3, Point3};
 use serde::Serialize;
 
@@ -157,12 +157,19 @@ pub fn render_topdown(
     let height = (map_h + bar_h).max(legend_h) + 2 * opts.margin_px;
     let mut img = RgbImage::from_pixel(width, height, image::Rgb(opts.background));
 
+    // Map-area pixel of a z-up point (clamped into the area).
+    let to_px = |x: f32, y: f32| -> (i64, i64) {
+        let px = ((x - lo[0]) / mpp).floor().clamp(0.0, (map_w - 1) as f32) as i64 + opts.margin_px as i64;
+        let py = (map_h - 1) as i64 - ((y - lo[1]) / mpp).floor().clamp(0.0, (map_h - 1) as f32) as i64
+            + opts.margin_px as i64;
+        (px, py)
+    };
     // Painter's order: low points first, so each pixel ends with the highest point above it.
     pts.sort_by(|a, b| a.0[2].total_cmp(&b.0[2]));
     let height_span = (hi[2] - lo[2]).max(1e-3);
     for (q, m) in &pts {
-        let px = (((q[0] - lo[0]) / mpp) as u32).min(map_w - 1) + opts.margin_px;
-        let py = (map_h - 1 - (((q[1] - lo[1]) / mpp) as u32).min(map_h - 1)) + opts.margin_px;
+        let (px, py) = to_px(q[0], q[1]);
+        let (px, py) = (px as u32, py as u32);
         let colour = match Material::from_index(*m) {
             Some(Material::Unlabeled) | None => {
                 let t = (q[2] - lo[2]) / height_span;
@@ -173,13 +180,6 @@ pub fn render_topdown(
         };
         fill_rect(&mut img, px, py, opts.point_px.max(1), opts.point_px.max(1), colour);
     }
-    // Map-area pixel of a z-up point (clamped into the area).
-    let to_px = |x: f32, y: f32| -> (i64, i64) {
-        let px = ((x - lo[0]) / mpp).floor().clamp(0.0, (map_w - 1) as f32) as i64 + opts.margin_px as i64;
-        let py = (map_h - 1) as i64 - ((y - lo[1]) / mpp).floor().clamp(0.0, (map_h - 1) as f32) as i64
-            + opts.margin_px as i64;
-        (px, py)
-    };
     if !opts.camera_path.is_empty() {
         let path: Vec<(i64, i64)> = opts
             .camera_path
@@ -248,31 +248,6 @@ pub fn render_topdown(
         materials: present,
     };
     Ok((img, info))
-}
-
-/// A line of 1-pixel width between two pixels (Bresenham), clipped to the image.
-fn draw_line(img: &mut RgbImage, a: (i64, i64), b: (i64, i64), c: [u8; 3]) {
-    let (mut x, mut y) = a;
-    let (dx, dy) = ((b.0 - a.0).abs(), -(b.1 - a.1).abs());
-    let (sx, sy) = (if a.0 < b.0 { 1 } else { -1 }, if a.1 < b.1 { 1 } else { -1 });
-    let mut err = dx + dy;
-    loop {
-        if x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height() {
-            img.put_pixel(x as u32, y as u32, image::Rgb(c));
-        }
-        if (x, y) == b {
-            break;
-        }
-        let e2 = 2 * err;
-        if e2 >= dy {
-            err += dy;
-            x += sx;
-        }
-        if e2 <= dx {
-            err += dx;
-            y += sy;
-        }
-    }
 }
 
 /// The rotation that turns the map frame z-up, found from the cameras (`world_from_camera`):

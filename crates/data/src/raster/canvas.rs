@@ -1,4 +1,4 @@
-//! Minimal raster drawing for report figures: filled rectangles and text in the embedded bitmap
+//! Minimal raster drawing for report figures: filled rectangles, lines and text in the embedded bitmap
 //! font (no font file or plotting stack needed at run time).
 
 use image::{Rgb, RgbImage};
@@ -9,6 +9,31 @@ pub fn fill_rect(img: &mut RgbImage, x: u32, y: u32, w: u32, h: u32, c: [u8; 3])
     for yy in y..(y + h).min(img.height()) {
         for xx in x..(x + w).min(img.width()) {
             img.put_pixel(xx, yy, Rgb(c));
+        }
+    }
+}
+
+/// A line of 1-pixel width between two pixels (Bresenham), clipped to the image.
+pub fn draw_line(img: &mut RgbImage, a: (i64, i64), b: (i64, i64), c: [u8; 3]) {
+    let (mut x, mut y) = a;
+    let (dx, dy) = ((b.0 - a.0).abs(), -(b.1 - a.1).abs());
+    let (sx, sy) = (if a.0 < b.0 { 1 } else { -1 }, if a.1 < b.1 { 1 } else { -1 });
+    let mut err = dx + dy;
+    loop {
+        if x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height() {
+            img.put_pixel(x as u32, y as u32, Rgb(c));
+        }
+        if (x, y) == b {
+            break;
+        }
+        let e2 = 2 * err;
+        if e2 >= dy {
+            err += dy;
+            x += sx;
+        }
+        if e2 <= dx {
+            err += dx;
+            y += sy;
         }
     }
 }
@@ -53,5 +78,27 @@ pub fn draw_text_vertical(img: &mut RgbImage, x: u32, y: u32, text: &str, scale:
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_line_joins_its_ends_one_pixel_per_step_and_is_clipped() {
+        let mut img = RgbImage::new(10, 10);
+        draw_line(&mut img, (1, 1), (8, 4), [255, 0, 0]);
+        let red: Vec<(u32, u32)> =
+            img.enumerate_pixels().filter(|(_, _, p)| p.0 == [255, 0, 0]).map(|(x, y, _)| (x, y)).collect();
+        assert!(red.contains(&(1, 1)) && red.contains(&(8, 4)));
+        // Along the major axis x: exactly one pixel per column.
+        assert_eq!(red.len(), 8);
+        for x in 1..=8 {
+            assert_eq!(red.iter().filter(|p| p.0 == x).count(), 1, "column {x}");
+        }
+        // A line leaving the image draws its inside part and does not panic.
+        draw_line(&mut img, (-5, 9), (20, 9), [0, 255, 0]);
+        assert_eq!(img.enumerate_pixels().filter(|(_, _, p)| p.0 == [0, 255, 0]).count(), 10);
     }
 }
