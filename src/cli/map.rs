@@ -9,7 +9,8 @@ use matmap_data::progress::ProgressSink;
 use matmap_mapping::MappingConfig;
 use matmap_mapping::pipeline::RunOptions;
 use matmap_mapping::state::MapState;
-use matmap_mapping::topdown::{TopDownOptions, up_from_cameras, write_topdown_png};
+use matmap_mapping::topdown::{TopDownOptions, write_topdown_png};
+use matmap_mapping::up::{up_from_cameras, z_up_from};
 use matmap_model::BackendKind;
 use matmap_pipeline::{DetectionInput, MapJob, PoseInput};
 use matmap_slam::SlamConfig;
@@ -132,9 +133,10 @@ pub fn run(a: MapArgs, backend: BackendKind) -> anyhow::Result<()> {
     progress.finish("map");
     if let Some(png) = &a.topdown {
         let keyframe_poses: Vec<_> = run.map.keyframes().iter().map(|k| k.world_from_camera).collect();
-        let Some(to_z_up) = up_from_cameras(&keyframe_poses) else {
+        let Some(up) = up_from_cameras(&keyframe_poses) else {
             bail!("{}: no keyframes, so no top-down map", png.display());
         };
+        let to_z_up = z_up_from(&up);
         let opts = TopDownOptions {
             camera_path: run
                 .trajectory

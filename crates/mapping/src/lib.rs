@@ -19,6 +19,7 @@ pub mod segment;
 pub mod state;
 pub mod topdown;
 pub mod tsdf;
+pub mod up;
 pub mod voxel;
 pub mod voxm;
 

@@ -31,7 +31,7 @@ use super::lift::{Lift, lift_detection};
 use super::mscc::Mscc;
 use super::planes::{find_planes, sample_grid};
 use super::room_planes::RoomPlanes;
-use super::topdown::up_from_cameras;
+use super::up::up_from_cameras;
 use super::voxel::{VoxelKey, centre_of, key_of};
 use super::voxm::VoxelMap;
 
@@ -187,8 +187,8 @@ impl SemanticMap {
             LiftMethod::DepthMode => sample_grid(frame, &self.camera, self.config.lift.stride, depth_range),
         };
         let boxes: Vec<[f32; 4]> = detections.iter().map(|d| d.bbox).collect();
-        let up = up_from_cameras(&poses).map(|t| t.inverse() * nalgebra::Vector3::z());
-        let room = self.room_planes.observe(&planes, &boxes, &pose, up, &self.config.support);
+        let room =
+            self.room_planes.observe(&planes, &boxes, &pose, up_from_cameras(&poses), &self.config.support);
         let lifted: Vec<Option<(Lift, Aabb)>> = detections
             .par_iter()
             .map(|d| {

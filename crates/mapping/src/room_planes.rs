@@ -28,7 +28,7 @@ pub struct RoomPlanes {
 
 impl RoomPlanes {
     /// Learns the room planes of one keyframe (`boxes`: its detections, pixels; `up`: the map
-    /// frame's up, [`super::topdown::up_from_cameras`]) and says, per plane of `grid`, whether it is
+    /// frame's up, [`super::up::up_from_cameras`]) and says, per plane of `grid`, whether it is
     /// one of the room's.
     pub fn observe(
         &mut self,

@@ -11,7 +11,7 @@
 //! outline of its points' footprint and its class name; the camera path, when given, is drawn as
 //! a dark line; a scale bar sits under the map.
 //!
-//! Without a ground truth to align to, [`up_from_cameras`] finds "up" from the camera poses.
+//! Without a ground truth to align to, [`super::up`] finds "up" from the camera poses.
 
 use std::path::Path;
 
@@ -250,40 +250,6 @@ pub fn render_topdown(
     Ok((img, info))
 }
 
-/// The rotation that turns the map frame z-up, found from the cameras (`world_from_camera`):
-/// cameras held upright (a robot's, a hand-held one) keep their x axis horizontal whatever they
-/// pitch, so "up" is the direction most orthogonal to every camera x axis (the smallest
-/// eigenvector of Σ x xᵀ), signed to agree with the cameras' mean −y (image up). When the cameras
-/// all face one way (that direction is not determined), the mean −y alone. `None` without poses.
-pub fn up_from_cameras(world_from_camera: &[Isometry3<f64>]) -> Option<Isometry3<f64>> {
-    use nalgebra::{Matrix3, SymmetricEigen, UnitQuaternion, Vector3};
-    if world_from_camera.is_empty() {
-        return None;
-    }
-    let mut scatter = Matrix3::zeros();
-    let mut image_up = Vector3::zeros();
-    for p in world_from_camera {
-        let x = p.rotation * Vector3::x();
-        scatter += x * x.transpose();
-        image_up -= p.rotation * Vector3::y();
-    }
-    let n = world_from_camera.len() as f64;
-    let eig = SymmetricEigen::new(scatter / n);
-    let mut order = [0usize, 1, 2];
-    order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
-    // The x axes span a plane when the yaw varies: two eigenvalues well above zero.
-    let up = if eig.eigenvalues[order[1]] > 0.02 {
-        let v = eig.eigenvectors.column(order[0]).into_owned();
-        if v.dot(&image_up) < 0.0 { -v } else { v }
-    } else {
-        image_up
-    };
-    let up = up.try_normalize(1e-9)?;
-    let turn = UnitQuaternion::rotation_between(&up, &Vector3::z())
-        .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI));
-    Some(Isometry3::from_parts(nalgebra::Translation3::identity(), turn))
-}
-
 /// Renders and writes the picture as a PNG, atomically.
 pub fn write_topdown_png(
     path: &Path,
@@ -431,31 +397,5 @@ mod tests {
         let dark: u32 =
             (0..img.width()).filter(|&x| img.get_pixel(x, bar_y + 1).0 == [20, 20, 20]).count() as u32;
         assert!((50..60).contains(&dark), "{dark} dark pixels on the scale bar's row");
-    }
-
-    #[test]
-    fn up_comes_from_the_cameras_x_axes() {
-        use nalgebra::{UnitQuaternion, Vector3};
-        // Cameras in a z-up room, looking around (yaw) and down 30° (pitch): a camera's
-        // optical axis is z, x right, y down; the rotation from a level camera facing +y.
-        let level = nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0);
-        let level = UnitQuaternion::from_matrix(&level);
-        let poses: Vec<Isometry3<f64>> = (0..12)
-            .map(|k| {
-                let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), k as f64 * 0.3);
-                let pitch = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -0.5);
-                Isometry3::from_parts(nalgebra::Translation3::new(k as f64, 0.0, 1.5), yaw * level * pitch)
-            })
-            .collect();
-        let turn = up_from_cameras(&poses).unwrap();
-        let z = turn * Vector3::z();
-        assert!((z - Vector3::z()).norm() < 1e-6, "z-up stays z-up despite the pitch: {z:?}");
-        // The same cameras in the first camera's frame (y down): up is that frame's -y.
-        let first = poses[0].inverse();
-        let local: Vec<Isometry3<f64>> = poses.iter().map(|p| first * p).collect();
-        let turn = up_from_cameras(&local).unwrap();
-        let up_local = first.rotation * Vector3::z();
-        assert!((turn * up_local - Vector3::z()).norm() < 1e-6);
-        assert!(up_from_cameras(&[]).is_none());
     }
 }
