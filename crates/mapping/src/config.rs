@@ -93,7 +93,8 @@ pub struct SupportConfig {
     pub planar_keep: f32,
     /// A plane a keyframe sees with at least this share of its samples outside every box is room
     /// structure, remembered in the map frame; a later keyframe's plane within `room_angle_deg`
-    /// and `room_distance` (m) of one is support for every box. Above 1: no room planes.
+    /// and `room_distance` (m) of one is support for every box. Above 1: no walls are learnt
+    /// (the floor rule below stays).
     pub room_outside: f32,
     pub room_angle_deg: f32,
     pub room_distance: f32,
