@@ -19,6 +19,7 @@ pub mod labelled_ply;
 pub mod manifest;
 pub mod materials;
 pub mod minc;
+pub mod mutate;
 pub mod ply;
 pub mod profile;
 pub mod progress;

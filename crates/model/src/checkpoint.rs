@@ -2,7 +2,12 @@
 //! (architecture, full config, class list, `other` rule, input normalisation, crop size, depth
 //! encoding and free-form training metadata), so that the folder alone is enough to run
 //! inference. Both files are written atomically, weights first: `model.json` appearing is the
-//! commit point.
+//! commit point. `model.json` names the weights' size and FNV-1a checksum, so a damaged or
+//! swapped weight file is refused by name.
+//!
+//! A training run folder (`best/`, `last/`, the metrics and the summary) is committed as one set
+//! by its `manifest.json` ([`RUN_FORMAT`], written last by the trainers); a run folder given in
+//! place of a checkpoint folder is read only when its manifest verifies.
 
 use std::path::{Path, PathBuf};
 
@@ -16,6 +21,8 @@ use crate::material::{InputSpec, MaterialModel, MaterialModelConfig, OtherRule};
 pub const WEIGHTS_FILE: &str = "model.bpk";
 pub const META_FILE: &str = "model.json";
 pub const FORMAT: &str = "matmap-material-checkpoint/1";
+/// The `format` of a training run folder's `manifest.json`.
+pub const RUN_FORMAT: &str = "matmap-training-run/1";
 
 /// The contents of `model.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -28,9 +35,46 @@ pub struct CheckpointMeta {
     pub other: OtherRule,
     pub input: InputSpec,
     pub weights: String,
+    /// Size and FNV-1a of the weight file (absent in checkpoints of older versions, which load
+    /// unchecked).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weights_check: Option<WeightsCheck>,
     /// Anything the trainer wants to keep (epochs, metrics, data, seed, ...).
     #[serde(default)]
     pub training: serde_json::Value,
+}
+
+/// The size and checksum of a checkpoint's weight file, as `model.json` records them.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WeightsCheck {
+    pub bytes: u64,
+    /// FNV-1a, 16 hex digits.
+    pub fnv1a64: String,
+}
+
+impl WeightsCheck {
+    /// Of the file at `path`.
+    pub fn of(path: &Path) -> std::io::Result<Self> {
+        let bytes = std::fs::read(path)?;
+        Ok(WeightsCheck {
+            bytes: bytes.len() as u64,
+            fnv1a64: format!("{:016x}", matmap_data::manifest::fnv1a64(&bytes)),
+        })
+    }
+
+    /// Whether `path` is the file this check describes; the error says what differs.
+    pub fn verify(&self, path: &Path) -> std::result::Result<(), String> {
+        let now = WeightsCheck::of(path).map_err(|e| e.to_string())?;
+        if &now == self {
+            Ok(())
+        } else {
+            Err(format!(
+                "damaged or replaced: {} bytes with checksum {}, but model.json records {} bytes with {}",
+                now.bytes, now.fnv1a64, self.bytes, self.fnv1a64
+            ))
+        }
+    }
 }
 
 /// Writes `model` and its metadata into `dir` (created if needed).
@@ -58,6 +102,7 @@ pub fn save(
     let tmp = dir.join(format!(".{WEIGHTS_FILE}.tmp{}", std::process::id()));
     let mut store = BurnpackStore::from_file(&tmp).auto_extension(false).overwrite(true);
     model.save_into(&mut store).map_err(|e| ModelError::parse(&tmp, e.to_string()))?;
+    let check = WeightsCheck::of(&tmp).map_err(|e| ModelError::io(&tmp, e))?;
     std::fs::rename(&tmp, &weights).map_err(|e| ModelError::io(&weights, e))?;
     let meta = CheckpointMeta {
         format: FORMAT.to_string(),
@@ -67,6 +112,7 @@ pub fn save(
         other: config.other.clone(),
         input: config.input.clone(),
         weights: WEIGHTS_FILE.to_string(),
+        weights_check: Some(check),
         training,
     };
     let json = serde_json::to_vec_pretty(&meta)
@@ -81,9 +127,18 @@ pub fn resolve_dir(dir: &Path) -> PathBuf {
     if !dir.join(META_FILE).is_file() && best.join(META_FILE).is_file() { best } else { dir.to_path_buf() }
 }
 
+/// For a run folder `dir` that [`resolve_dir`] turned into `resolved`: the run's manifest must
+/// verify (the run finished, and nothing in it was replaced since). A checkpoint folder given
+/// directly is not checked here.
+pub fn verify_run_folder(dir: &Path, resolved: &Path) -> std::result::Result<(), matmap_data::DataError> {
+    if resolved == dir { Ok(()) } else { matmap_data::manifest::verify(dir, RUN_FORMAT) }
+}
+
 /// Reads and checks `model.json` (of `dir`, or of a run folder's `best/`).
 pub fn read_meta(dir: &Path) -> Result<CheckpointMeta> {
+    let given = dir;
     let dir = &resolve_dir(dir);
+    verify_run_folder(given, dir).map_err(|e| ModelError::Config(e.to_string()))?;
     let path = dir.join(META_FILE);
     let text = std::fs::read_to_string(&path).map_err(|e| ModelError::io(&path, e))?;
     // The format is checked before the fields, so that another checkpoint kind sharing the file
@@ -114,8 +169,8 @@ pub fn read_meta(dir: &Path) -> Result<CheckpointMeta> {
 
 /// Loads the model a checkpoint folder describes.
 pub fn load(dir: &Path, device: &Device) -> Result<(MaterialModel, CheckpointMeta)> {
-    let dir = &resolve_dir(dir);
     let meta = read_meta(dir)?;
+    let dir = &resolve_dir(dir);
     let mut model = meta.config.init(device)?;
     let weights: PathBuf = dir.join(&meta.weights);
     if !weights.is_file() {
@@ -123,6 +178,9 @@ pub fn load(dir: &Path, device: &Device) -> Result<(MaterialModel, CheckpointMet
             &weights,
             std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
         ));
+    }
+    if let Some(check) = &meta.weights_check {
+        check.verify(&weights).map_err(|m| ModelError::parse(&weights, m))?;
     }
     let mut store = BurnpackStore::from_file(&weights).auto_extension(false).allow_partial(true);
     let result = model.load_from(&mut store).map_err(|e| ModelError::parse(&weights, e.to_string()))?;

@@ -17,6 +17,7 @@ pub mod onnx_names;
 pub mod progress;
 mod protowire;
 pub mod report;
+pub mod run_identity;
 pub mod tensorboard;
 pub mod train;
 

@@ -3,6 +3,7 @@
 //! and a final checkpoint folder (Burnpack + `model.json`) that is enough for inference.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use burn::module::Module;
@@ -16,11 +17,13 @@ use burn::train::checkpoint::{
 use burn::train::metric::store::{Aggregate, Direction};
 use burn::train::metric::{AccuracyMetric, LearningRateMetric, LossMetric};
 use burn::train::{ExecutionStrategy, Learner, MultiDeviceOptim, SupervisedTraining};
+use matmap_data::manifest;
 use matmap_data::sample::{MaterialDataset, Split};
 use serde::Serialize;
 
 use crate::checkpointer::{
-    AtomicFileCheckpointer, RECORDS, last_complete_epoch, record_path, verify_records,
+    AtomicFileCheckpointer, RECORDS, has_records, last_complete_epoch, read_checked, record_path,
+    verify_records,
 };
 use crate::config::{ClassBalance, TrainConfig};
 use crate::data::{data_hash, hold_out_validation, inverse_frequency_weights, load_dataset, loaders};
@@ -31,6 +34,7 @@ use crate::evaluate::evaluate_loader;
 use crate::learner::MaterialLearner;
 use crate::metrics::Confusion;
 use crate::progress::ProgressRenderer;
+use crate::run_identity::RunIdentity;
 use crate::tensorboard::TensorBoardLogger;
 
 /// Sub-folders of a run folder: the kept model (the best epoch by the config's validation
@@ -149,10 +153,13 @@ pub fn train_on_devices(
     let ckpt_dir = opts.out.join(EPOCH_CHECKPOINTS);
     let resume_epoch = if opts.resume {
         Some(last_complete_epoch(&ckpt_dir).ok_or_else(|| {
-            TrainError::invalid(&ckpt_dir, "--resume: no complete epoch checkpoint (model, optim, scheduler)")
+            TrainError::invalid(
+                &ckpt_dir,
+                "--resume: no complete epoch checkpoint (model, optim, scheduler, each with its check file)",
+            )
         })?)
     } else {
-        if last_complete_epoch(&ckpt_dir).is_some() {
+        if has_records(&ckpt_dir) {
             return Err(TrainError::invalid(
                 &ckpt_dir,
                 "holds checkpoints of an earlier run: pass --resume to continue it, or choose another --out",
@@ -171,7 +178,14 @@ pub fn train_on_devices(
         base
     };
 
+    let identity = Arc::new(RunIdentity::new(
+        &serde_json::json!({"train": config.file, "model": config.model, "crops": config.crops}),
+        format!("{}:{}", data_hash(ds, &split.train), data_hash(ds, &split.validate)),
+    ));
+
     std::fs::create_dir_all(&opts.out).map_err(|e| TrainError::io(&opts.out, e))?;
+    // From here until the end the run folder is not one complete set.
+    manifest::retract(&opts.out)?;
 
     device.seed(config.file.seed);
     let mut model =
@@ -194,8 +208,9 @@ pub fn train_on_devices(
     if let Some(k) = resume_epoch {
         // burn-train panics on a record it cannot read or apply: check them here, by name (the
         // model record by applying it to this config's model).
-        verify_records(&ckpt_dir, k, &["optim", "scheduler"])?;
+        verify_records(&ckpt_dir, k, &["optim", "scheduler"], &identity)?;
         let path = record_path(&ckpt_dir, "model", k);
+        read_checked(&path, &identity)?;
         let record = ModuleRecord::load(&path)
             .map_err(|e| TrainError::invalid(&path, format!("cannot resume from this epoch record: {e}")))?;
         learner_model.clone().try_load_record(record).map_err(|e| {
@@ -229,9 +244,9 @@ pub fn train_on_devices(
         .metric_train_numeric(LearningRateMetric::new())
         .with_metric_logger(tb)
         .with_custom_checkpointers(
-            AtomicFileCheckpointer::new(&ckpt_dir, "model"),
-            AtomicFileCheckpointer::new(&ckpt_dir, "optim"),
-            AtomicFileCheckpointer::new(&ckpt_dir, "scheduler"),
+            AtomicFileCheckpointer::new(&ckpt_dir, "model", identity.clone()),
+            AtomicFileCheckpointer::new(&ckpt_dir, "optim", identity.clone()),
+            AtomicFileCheckpointer::new(&ckpt_dir, "scheduler", identity.clone()),
         )
         .with_checkpointing_strategy(
             ComposedCheckpointingStrategy::builder()
@@ -287,8 +302,9 @@ pub fn train_on_devices(
     // composed checkpointing strategy keeps the best one besides the last few).
     let table = EpochTable::read(&metrics_csv)?;
     let metric = config.file.best_metric;
-    let candidates: Vec<usize> =
-        (1..=epochs_completed).filter(|&e| record_path(&ckpt_dir, "model", e).is_file()).collect();
+    let candidates: Vec<usize> = (1..=epochs_completed)
+        .filter(|&e| crate::checkpointer::is_complete(&record_path(&ckpt_dir, "model", e)))
+        .collect();
     let (best_epoch, best_value) =
         table.best(metric.column(), metric.higher_is_better(), &candidates).ok_or_else(|| {
             TrainError::invalid(
@@ -300,6 +316,7 @@ pub fn train_on_devices(
         model.clone()
     } else {
         let path = record_path(&ckpt_dir, "model", best_epoch);
+        read_checked(&path, &identity)?;
         let record = ModuleRecord::load(&path).map_err(|e| TrainError::invalid(&path, e.to_string()))?;
         // Into the trained model's own module tree (burn-train hands it back on the inference
         // device), not a fresh one on the autodiff device, where the validation pass below
@@ -377,7 +394,27 @@ pub fn train_on_devices(
         class_weights,
     };
     write_json(&opts.out.join("summary.json"), &summary)?;
+    commit_run_folder(&opts.out)?;
     Ok(summary)
+}
+
+/// Writes the run folder's `manifest.json` over the files both trainers leave (the two
+/// checkpoint folders, `metrics.csv`, `summary.json`, `init.json` and `report.md` where they
+/// exist): the run folder is then one complete set ([`matmap_model::checkpoint::RUN_FORMAT`]).
+pub fn commit_run_folder(out: &Path) -> Result<()> {
+    use matmap_model::checkpoint::{META_FILE, RUN_FORMAT, WEIGHTS_FILE};
+    let mut files: Vec<String> = Vec::new();
+    for dir in [BEST_DIR, LAST_DIR] {
+        files.push(format!("{dir}/{WEIGHTS_FILE}"));
+        files.push(format!("{dir}/{META_FILE}"));
+    }
+    for optional in [METRICS_CSV, "summary.json", INIT_REPORT, "report.md"] {
+        if out.join(optional).is_file() {
+            files.push(optional.to_string());
+        }
+    }
+    let names: Vec<&str> = files.iter().map(String::as_str).collect();
+    Ok(manifest::commit(out, RUN_FORMAT, &names)?)
 }
 
 /// burn-train's strategy that keeps the best epoch's records by `metric` (epoch mean).

@@ -158,13 +158,16 @@ fn resumed_run_ends_with_the_weights_of_an_uninterrupted_run() {
     train_detector(&config(), &options(&data, &full, false), &device).unwrap();
     assert_eq!(last_complete_epoch(&full.join(EPOCH_CHECKPOINTS)), Some(2));
 
-    // What a run killed during epoch 2 leaves: the epoch-1 records, a half-written epoch-2
-    // model record (no state file, so epoch 2 is incomplete), no model folder.
+    // What a run killed during epoch 2 leaves: the epoch-1 records with their check files, a
+    // half-written epoch-2 model record (no check or state file, so epoch 2 is incomplete), no
+    // model folder.
     let parts = tmp.path().join("parts");
     let ckpt = parts.join(EPOCH_CHECKPOINTS);
     std::fs::create_dir_all(&ckpt).unwrap();
     for name in ["model-1.bpk", "optim-1.bpk", "state-1.json"] {
-        std::fs::copy(full.join(EPOCH_CHECKPOINTS).join(name), ckpt.join(name)).unwrap();
+        for file in [name.to_string(), format!("{name}.check")] {
+            std::fs::copy(full.join(EPOCH_CHECKPOINTS).join(&file), ckpt.join(&file)).unwrap();
+        }
     }
     std::fs::write(ckpt.join("model-2.bpk"), b"truncated").unwrap();
     assert_eq!(last_complete_epoch(&ckpt), Some(1));

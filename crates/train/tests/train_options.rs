@@ -182,18 +182,75 @@ fn resuming_from_a_damaged_or_foreign_epoch_record_is_an_error_naming_it() {
     let record = out.join(matmap_train::train::EPOCH_CHECKPOINTS).join("model-1.bpk");
     let bytes = std::fs::read(&record).unwrap();
 
-    // Another model (another crop size changes nothing in the weights; another width does).
+    // Another model: its config differs from the one the records were written by.
     let mut other = tiny_config(2);
     other.model.backbone = other.model.backbone.clone().with_width_multiplier(0.125);
     let mut opts = options(&out);
     opts.resume = true;
     let err = train_on(&other, &ds, &opts, &Device::flex().autodiff()).unwrap_err().to_string();
-    assert!(err.contains("model-1.bpk") && err.contains("does not fit"), "{err}");
+    assert!(err.contains("another run") && err.contains("`model.backbone."), "{err}");
 
-    // Truncated by half.
-    std::fs::write(&record, &bytes[..bytes.len() / 2]).unwrap();
-    let err = train_on(&tiny_config(2), &ds, &opts, &Device::flex().autodiff()).unwrap_err().to_string();
-    assert!(err.contains("model-1.bpk") && err.contains("cannot resume"), "{err}");
+    // Another learning rate: named with both values.
+    let mut other = tiny_config(2);
+    other.file.optimizer.learning_rate *= 10.0;
+    let err = train_on(&other, &ds, &opts, &Device::flex().autodiff()).unwrap_err().to_string();
+    assert!(err.contains("`train.optimizer.learning_rate`"), "{err}");
+
+    // Other data: one sample fewer.
+    let mut fewer = ds.clone();
+    fewer.samples.pop();
+    let err = train_on(&tiny_config(2), &fewer, &opts, &Device::flex().autodiff()).unwrap_err().to_string();
+    assert!(err.contains("training data"), "{err}");
+
+    // One bit flipped, and truncated by half: damaged, named.
+    let mut flipped = bytes.clone();
+    let mid = flipped.len() / 2;
+    flipped[mid] ^= 0x10;
+    for damaged in [flipped, bytes[..bytes.len() / 2].to_vec()] {
+        std::fs::write(&record, &damaged).unwrap();
+        let err = train_on(&tiny_config(2), &ds, &opts, &Device::flex().autodiff()).unwrap_err().to_string();
+        assert!(err.contains("model-1.bpk") && err.contains("damaged"), "{err}");
+    }
+}
+
+#[test]
+fn a_finished_run_folder_is_one_verified_set() {
+    use matmap_model::checkpoint;
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = write_washington_like(&tmp.path().join("data"), 30, 16).unwrap();
+    let out = tmp.path().join("run");
+    train_on(&tiny_config(1), &ds, &options(&out), &Device::flex().autodiff()).unwrap();
+    let device = Device::flex();
+    checkpoint::load(&out, &device).unwrap();
+
+    // A file of the set replaced: the run folder is refused, naming the file.
+    let csv = out.join("metrics.csv");
+    let mut text = std::fs::read_to_string(&csv).unwrap();
+    text.push('\n');
+    std::fs::write(&csv, text).unwrap();
+    let err = checkpoint::load(&out, &device).unwrap_err().to_string();
+    assert!(err.contains("metrics.csv") && err.contains("mixes"), "{err}");
+
+    // Mutated `model.json`s: each read or refused naming the file, never a panic.
+    let meta = out.join(BEST_DIR).join(checkpoint::META_FILE);
+    let valid = std::fs::read(&meta).unwrap();
+    for (k, bytes) in matmap_data::mutate::mutations(&valid, 200, 0x3E7A).into_iter().enumerate() {
+        std::fs::write(&meta, &bytes).unwrap();
+        if let Err(e) = checkpoint::load(&out.join(BEST_DIR), &device) {
+            assert!(e.to_string().contains("model."), "case {k}: {e}");
+        }
+    }
+    std::fs::write(&meta, &valid).unwrap();
+
+    // The checkpoint folder itself still loads; with one bit of its weights flipped it does not.
+    checkpoint::load(&out.join(BEST_DIR), &device).unwrap();
+    let weights = out.join(BEST_DIR).join(checkpoint::WEIGHTS_FILE);
+    let mut bytes = std::fs::read(&weights).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 1;
+    std::fs::write(&weights, bytes).unwrap();
+    let err = checkpoint::load(&out.join(BEST_DIR), &device).unwrap_err().to_string();
+    assert!(err.contains("model.bpk") && err.contains("damaged"), "{err}");
 }
 
 #[test]

@@ -20,7 +20,7 @@ use super::config::YoloConfig;
 use super::decode::DetectedBox;
 use super::error::YoloError;
 use super::model::Yolo;
-use crate::checkpoint::{META_FILE, WEIGHTS_FILE, resolve_dir};
+use crate::checkpoint::{META_FILE, WEIGHTS_FILE, WeightsCheck, resolve_dir, verify_run_folder};
 
 /// The `format` of a detector's `model.json`.
 pub const DETECTOR_FORMAT: &str = "matmap-detector-checkpoint/1";
@@ -43,6 +43,9 @@ pub struct DetectorMeta {
     pub input_size: u32,
     /// The weight file, relative to the folder.
     pub weights: String,
+    /// Size and FNV-1a of the weight file (absent in older checkpoints, which load unchecked).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weights_check: Option<WeightsCheck>,
     /// Anything the trainer wants to keep (epochs, mAP, data, seed, ...).
     #[serde(default)]
     pub training: serde_json::Value,
@@ -64,6 +67,7 @@ pub fn save(
     model
         .save_into(&mut store)
         .map_err(|e| YoloError::Weights { path: tmp.clone(), message: e.to_string() })?;
+    let check = WeightsCheck::of(&tmp).map_err(|e| YoloError::io(&tmp, e))?;
     std::fs::rename(&tmp, &weights).map_err(|e| YoloError::io(&weights, e))?;
     let meta = DetectorMeta {
         format: DETECTOR_FORMAT.to_string(),
@@ -72,6 +76,7 @@ pub fn save(
         classes: config.classes.clone(),
         input_size: config.input_size as u32,
         weights: WEIGHTS_FILE.to_string(),
+        weights_check: Some(check),
         training,
     };
     let path = dir.join(META_FILE);
@@ -95,7 +100,9 @@ pub fn is_detector_checkpoint(dir: &Path) -> bool {
 
 /// Reads and checks a detector's `model.json`.
 pub fn read_meta(dir: &Path) -> Result<DetectorMeta, YoloError> {
+    let given = dir;
     let dir = &resolve_dir(dir);
+    verify_run_folder(given, dir).map_err(|e| YoloError::parse(given, e.to_string()))?;
     let path = dir.join(META_FILE);
     let text = std::fs::read_to_string(&path).map_err(|e| YoloError::io(&path, e))?;
     let value: serde_json::Value =
@@ -131,8 +138,8 @@ pub fn read_meta(dir: &Path) -> Result<DetectorMeta, YoloError> {
 
 /// Loads the detector a checkpoint folder describes.
 pub fn load(dir: &Path, device: &Device) -> Result<(Yolo, DetectorMeta), YoloError> {
-    let dir = &resolve_dir(dir);
     let meta = read_meta(dir)?;
+    let dir = &resolve_dir(dir);
     let mut model = meta.config.init(device);
     let weights: PathBuf = dir.join(&meta.weights);
     if !weights.is_file() {
@@ -140,6 +147,9 @@ pub fn load(dir: &Path, device: &Device) -> Result<(Yolo, DetectorMeta), YoloErr
             &weights,
             std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
         ));
+    }
+    if let Some(check) = &meta.weights_check {
+        check.verify(&weights).map_err(|message| YoloError::Weights { path: weights.clone(), message })?;
     }
     let mut store = BurnpackStore::from_file(&weights).auto_extension(false).allow_partial(true);
     let result = model

@@ -6,6 +6,7 @@
 //! `<out>/last`.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use burn::module::Module;
@@ -25,12 +26,15 @@ use super::config::{DetectionMetric, DetectorEarlyStopping, DetectorTrainConfig,
 use super::data::LetterboxedSplit;
 use super::report::write_report;
 use super::schedule::lr_factor;
-use crate::checkpointer::{AtomicFileCheckpointer, record_path};
+use crate::checkpointer::{
+    AtomicFileCheckpointer, check_path, is_complete, read_checked, record_path, write_checked,
+};
 use crate::detection_metrics::{DetectionEvaluator, DetectionMetrics};
 use crate::early_stopping::{Better, Patience};
 use crate::epoch_table::{EpochTable, METRICS_CSV};
 use crate::error::{Result, TrainError};
 use crate::progress::ProgressRenderer;
+use crate::run_identity::RunIdentity;
 use crate::tensorboard::TensorBoardLogger;
 use crate::train::{BEST_DIR, EPOCH_CHECKPOINTS, INIT_REPORT, LAST_DIR, TENSORBOARD_DIR, write_json};
 
@@ -158,7 +162,8 @@ pub fn last_complete_epoch(dir: &Path) -> Option<usize> {
         .collect();
     epochs.sort_unstable();
     epochs.into_iter().rev().find(|&e| {
-        ["model", "optim"].iter().all(|r| record_path(dir, r, e).is_file()) && state_path(dir, e).is_file()
+        ["model", "optim"].iter().all(|r| is_complete(&record_path(dir, r, e)))
+            && is_complete(&state_path(dir, e))
     })
 }
 
@@ -225,17 +230,17 @@ pub fn train_detector(
         (true, None) => {
             return Err(TrainError::invalid(
                 &ckpt_dir,
-                "--resume: no complete epoch checkpoint (model, optim, state)",
+                "--resume: no complete epoch checkpoint (model, optim, state, each with its check file)",
             ));
         }
-        (false, Some(_)) => {
+        (false, _) if crate::checkpointer::has_records(&ckpt_dir) => {
             return Err(TrainError::invalid(
                 &ckpt_dir,
                 "holds checkpoints of an earlier run: pass --resume to continue it, or choose another --out",
             ));
         }
         (true, Some(e)) => e.min(f.epochs),
-        (false, None) => 0,
+        (false, _) => 0,
     };
 
     let size = config.model.input_size as u32;
@@ -253,7 +258,14 @@ pub fn train_detector(
         .validate(&config.path.display().to_string())
         .map_err(|e| TrainError::Config(e.to_string()))?;
 
+    let identity = Arc::new(RunIdentity::new(
+        &serde_json::json!({"train": f, "model": model_config}),
+        format!("{}:{}", train.hash, val.hash),
+    ));
+
     std::fs::create_dir_all(&opts.out).map_err(|e| TrainError::io(&opts.out, e))?;
+    // From here until the end the run folder is not one complete set.
+    matmap_data::manifest::retract(&opts.out)?;
     device.seed(f.seed);
     let mut model = model_config.init(device);
     let init_path = opts.init.clone().or_else(|| f.init.clone());
@@ -269,8 +281,8 @@ pub fn train_detector(
     };
     let eval_device = device.clone().without_autodiff();
     let mut optim = optimizer(config);
-    let model_ckpt = AtomicFileCheckpointer::new(&ckpt_dir, "model");
-    let optim_ckpt = AtomicFileCheckpointer::new(&ckpt_dir, "optim");
+    let model_ckpt = AtomicFileCheckpointer::new(&ckpt_dir, "model", identity.clone());
+    let optim_ckpt = AtomicFileCheckpointer::new(&ckpt_dir, "optim", identity.clone());
     let mut history: Vec<EpochRecord> = Vec::new();
     if resume_epoch > 0 {
         let path = record_path(&ckpt_dir, "model", resume_epoch);
@@ -285,9 +297,9 @@ pub fn train_detector(
             .map_err(|e| TrainError::invalid(record_path(&ckpt_dir, "optim", resume_epoch), e.to_string()))?;
         optim = optim.load_record(record);
         let path = state_path(&ckpt_dir, resume_epoch);
-        let text = std::fs::read_to_string(&path).map_err(|e| TrainError::io(&path, e))?;
+        let bytes = read_checked(&path, &identity)?;
         let state: LoopState =
-            serde_json::from_str(&text).map_err(|e| TrainError::invalid(&path, e.to_string()))?;
+            serde_json::from_slice(&bytes).map_err(|e| TrainError::invalid(&path, e.to_string()))?;
         history = state.history;
     }
 
@@ -515,6 +527,7 @@ pub fn train_detector(
     };
     write_report(&opts.out.join("report.md"), &summary, &history)?;
     write_json(&opts.out.join("summary.json"), &summary)?;
+    crate::train::commit_run_folder(&opts.out)?;
     Ok(summary)
 }
 
@@ -556,7 +569,10 @@ fn save_epoch(
     model_ckpt.save(epoch, model.clone().into_record()).map_err(|e| err("model", e))?;
     Checkpointer::<OptimizerRecord>::save(optim_ckpt, epoch, optim.to_record())
         .map_err(|e| err("optim", e))?;
-    write_json(&state_path(dir, epoch), &LoopState { epoch, history: history.to_vec() })
+    let state = LoopState { epoch, history: history.to_vec() };
+    let path = state_path(dir, epoch);
+    let json = serde_json::to_vec_pretty(&state).map_err(|e| TrainError::invalid(&path, e.to_string()))?;
+    write_checked(&path, &json, model_ckpt.identity())
 }
 
 fn delete_epoch(
@@ -567,8 +583,10 @@ fn delete_epoch(
 ) -> Result<()> {
     // The state file goes first, so the epoch stops counting as complete before its records go.
     let state = state_path(dir, epoch);
-    if state.exists() {
-        std::fs::remove_file(&state).map_err(|e| TrainError::io(&state, e))?;
+    for p in [check_path(&state), state] {
+        if p.exists() {
+            std::fs::remove_file(&p).map_err(|e| TrainError::io(&p, e))?;
+        }
     }
     let err = |name: &str, e: burn::train::checkpoint::CheckpointerError| {
         TrainError::invalid(record_path(dir, name, epoch), e.to_string())
