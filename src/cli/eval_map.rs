@@ -1,4 +1,4 @@
-//! `matmap eval map DIR --ground-truth SEQUENCE [--json]`.
+//! `matmap eval map DIR --ground-truth SEQUENCE [--json] [--plot DIR]`.
 
 use std::path::PathBuf;
 
@@ -32,6 +32,10 @@ pub struct EvalMapArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Also draw the scores into this folder: iou.png (per-material IoU bars with their
+    /// ceilings) and confusion.png (voxels by ground-truth and map label).
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
 }
 
 fn parse_align(s: &str) -> Result<MapAlignment, String> {
@@ -53,6 +57,12 @@ pub fn run(a: EvalMapArgs) -> anyhow::Result<()> {
     let e = evaluate_map_folder(&a.dir, &a.ground_truth, &opts)?;
     for w in &e.warnings {
         eprintln!("warning: {w}");
+    }
+    if let Some(dir) = &a.plot {
+        let title = a.dir.file_name().map_or("map".into(), |n| n.to_string_lossy().into_owned());
+        for f in matmap_eval::plot::write_plots(dir, &e.scores, &title)? {
+            eprintln!("wrote {}", f.display());
+        }
     }
     if a.json {
         return super::print_json(&e);

@@ -50,6 +50,7 @@ mod error;
 pub mod ground_truth;
 pub mod map;
 pub mod map_folder;
+pub mod plot;
 mod py_random;
 mod rpe;
 mod stamped;

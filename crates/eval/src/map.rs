@@ -56,6 +56,8 @@ pub struct MaterialScore {
     pub ap50: Option<f64>,
     /// Where the misses and false labels are (see [`VoxelErrors`]).
     pub errors: VoxelErrors,
+    /// The IoU of the same map points labelled perfectly (see [`MapScores::ceiling_mean_iou`]).
+    pub ceiling_iou: f64,
 }
 
 /// One material's voxel errors split by cause, so a user sees which stage loses the IoU.
@@ -101,6 +103,63 @@ pub struct MapScores {
     /// label of its voxel, or of the nearest surface voxel among its 26 neighbours, or none. The
     /// best any labelling of this geometry can score.
     pub ceiling_mean_iou: f64,
+    /// Voxels by ground-truth and map label ([`VoxelConfusion`]).
+    pub confusion: VoxelConfusion,
+}
+
+/// Voxel counts by ground-truth label and map label. Rows: the materials of ground-truth object
+/// voxels, then [`BACKGROUND`] for map-labelled voxels that are no object in the ground truth.
+/// Columns: the materials that occur on either side, then [`UNLABELLED`] (mapped, no label) and
+/// [`UNMAPPED`] (no map point); `counts[row][column]`.
+#[derive(Debug, Clone, Default, Serialize, PartialEq)]
+pub struct VoxelConfusion {
+    pub truth: Vec<String>,
+    pub predicted: Vec<String>,
+    pub counts: Vec<Vec<u64>>,
+}
+
+/// The row of [`VoxelConfusion`] for voxels that are no object in the ground truth.
+pub const BACKGROUND: &str = "background";
+/// The column for object voxels that hold map points, none of them labelled.
+pub const UNLABELLED: &str = "unlabelled";
+/// The column for object voxels that hold no map point.
+pub const UNMAPPED: &str = "unmapped";
+
+fn voxel_confusion(
+    pred: &HashMap<VoxelKey, u8>,
+    gt: &HashMap<VoxelKey, u8>,
+    mapped: &HashMap<VoxelKey, Votes>,
+) -> VoxelConfusion {
+    let occurring = |labels: &mut dyn Iterator<Item = &u8>| {
+        let present: Vec<u8> = labels.copied().collect();
+        Material::WITH_OTHER.into_iter().filter(|m| present.contains(&m.index())).collect::<Vec<Material>>()
+    };
+    let rows = occurring(&mut gt.values());
+    let columns = occurring(&mut gt.values().chain(pred.values()));
+    let row_of = |l: u8| rows.iter().position(|m| m.index() == l);
+    let col_of = |l: u8| columns.iter().position(|m| m.index() == l);
+    let (nr, nc) = (rows.len(), columns.len());
+    let mut counts = vec![vec![0u64; nc + 2]; nr + 1];
+    for (k, &l) in gt {
+        let Some(row) = row_of(l) else { continue };
+        let col = match pred.get(k) {
+            Some(&p) => col_of(p).expect("listed"),
+            None if mapped.contains_key(k) => nc,
+            None => nc + 1,
+        };
+        counts[row][col] += 1;
+    }
+    for (k, &p) in pred {
+        if !gt.contains_key(k) {
+            counts[nr][col_of(p).expect("listed")] += 1;
+        }
+    }
+    let names = |ms: &[Material]| ms.iter().map(|m| m.name().to_string()).collect::<Vec<String>>();
+    let mut truth = names(&rows);
+    truth.push(BACKGROUND.into());
+    let mut predicted = names(&columns);
+    predicted.extend([UNLABELLED.into(), UNMAPPED.into()]);
+    VoxelConfusion { truth, predicted, counts }
 }
 
 /// Label votes per voxel: the eleven labels, and slot [`SURFACE`] for points without one.
@@ -264,8 +323,11 @@ pub fn evaluate_map(
     let (map25_class, _) = mean_ap(&preds, gt_objects, |o| o.class.clone(), 0.25);
     let (map50_class, _) = mean_ap(&preds, gt_objects, |o| o.class.clone(), 0.5);
     let occupancy = Occupancy { map: &pred_votes, surface: &gt_votes };
-    let (per_material, mean_iou) = material_ious(&pred, &gt, gt_objects, &ap25, &ap50, &occupancy);
-    let (_, ceiling_mean_iou) = material_ious(&perfect, &gt, gt_objects, &ap25, &ap50, &occupancy);
+    let (mut per_material, mean_iou) = material_ious(&pred, &gt, gt_objects, &ap25, &ap50, &occupancy);
+    let (ceiling, ceiling_mean_iou) = material_ious(&perfect, &gt, gt_objects, &ap25, &ap50, &occupancy);
+    for score in &mut per_material {
+        score.ceiling_iou = ceiling.iter().find(|c| c.material == score.material).map_or(0.0, |c| c.iou);
+    }
     let covered = gt.keys().filter(|k| pred.contains_key(*k)).count();
     let right = gt.iter().filter(|(k, l)| pred.get(*k) == Some(l)).count();
     MapScores {
@@ -287,6 +349,7 @@ pub fn evaluate_map(
             in_surface as f64 / pred_votes.len() as f64
         },
         ceiling_mean_iou,
+        confusion: voxel_confusion(&pred, &gt, &pred_votes),
     }
 }
 
@@ -341,6 +404,7 @@ fn material_ious(
             ap25: ap25.get(&m).copied(),
             ap50: ap50.get(&m).copied(),
             errors,
+            ceiling_iou: 0.0,
         });
     }
     let present: Vec<f64> = per_material.iter().filter(|s| s.gt_voxels > 0).map(|s| s.iou).collect();
@@ -437,5 +501,21 @@ mod tests {
         assert_eq!(s.coverage, 1.0);
         assert_eq!(s.map50_material, 1.0);
         assert_eq!(wood.ap25, Some(1.0));
+        // Rows wood, background; columns metal, wood (taxonomy order), unlabelled, unmapped.
+        assert_eq!(s.confusion.truth, ["wood", "background"]);
+        assert_eq!(s.confusion.predicted, ["metal", "wood", "unlabelled", "unmapped"]);
+        assert_eq!(s.confusion.counts, vec![vec![8, 8, 0, 0], vec![0, 0, 0, 0]]);
+    }
+
+    #[test]
+    fn the_voxel_confusion_counts_unmapped_unlabelled_and_background() {
+        let at = |x: f32, m: Material| LabelledPoint { p: [x, 0.01, 0.01], material: m.index() };
+        // Ground truth: glass at voxels 0, 1, 2. Map: voxel 0 glass, voxel 1 a point without a
+        // label, voxel 2 nothing, voxel 3 (no ground truth) glass.
+        let gt = [at(0.01, Material::Glass), at(0.06, Material::Glass), at(0.11, Material::Glass)];
+        let est = [at(0.01, Material::Glass), at(0.06, Material::Unlabeled), at(0.16, Material::Glass)];
+        let s = evaluate_map(&est, &[], &gt, &[], &Isometry3::identity(), 0.05);
+        assert_eq!(s.confusion.truth, ["glass", "background"]);
+        assert_eq!(s.confusion.counts, vec![vec![1, 1, 1], vec![1, 0, 0]]);
     }
 }
