@@ -1,6 +1,6 @@
 //! End to end: `matmap map` on the committed TUM fixture with ground-truth poses and a
-//! detections file (and its top-down picture); bad detections give one clear error and no output
-//! folder.
+//! detections file (and its top-down picture, and `eval map --plot` of it); bad detections give
+//! one clear error and no output folder.
 
 use std::process::Command;
 
@@ -36,6 +36,28 @@ fn map_writes_the_map_folder() {
     }
     let traj = std::fs::read_to_string(out_dir.join("trajectory.txt")).unwrap();
     assert_eq!(traj.lines().filter(|l| !l.starts_with('#')).count(), 4);
+
+    // The map scored against its own labelled cloud: every object voxel right, and the figures.
+    let plots = dir.path().join("plots");
+    let out = Command::new(env!("CARGO_BIN_EXE_matmap"))
+        .args(["eval", "map"])
+        .arg(&out_dir)
+        .arg("--ground-truth")
+        .arg(out_dir.join("map.ply"))
+        .arg("--plot")
+        .arg(&plots)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(j["mean_iou"], 1.0, "{j}");
+    let confusion = &j["confusion"];
+    assert_eq!(confusion["truth"], serde_json::json!(["cardboard", "background"]), "{confusion}");
+    for f in ["iou.png", "confusion.png"] {
+        let png = image::open(plots.join(f)).unwrap().to_rgb8();
+        assert!(png.width() > 100, "{f}");
+    }
 }
 
 #[test]
@@ -106,4 +128,35 @@ fn resume_refuses_a_state_of_other_inputs_or_a_damaged_one() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("map.state") && err.contains("checksum"), "{err}");
+}
+
+#[test]
+fn detections_that_label_nothing_fail_saying_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("map");
+    let map = |dets: &std::path::Path| {
+        Command::new(env!("CARGO_BIN_EXE_matmap"))
+            .args(["map", "--poses", "groundtruth", "--sequence", FIXTURE, "--detections"])
+            .arg(dets)
+            .arg("--out")
+            .arg(&out_dir)
+            .output()
+            .unwrap()
+    };
+    // No detection at all: refused before the run, naming the file.
+    let empty = dir.path().join("empty.jsonl");
+    std::fs::write(&empty, "{\"timestamp\": 1.0, \"detections\": []}\n").unwrap();
+    let out = map(&empty);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("empty.jsonl") && err.contains("holds no detection"), "{err}");
+    assert!(!out_dir.exists());
+    // Detections at a time no frame has: the unlabelled map is written, and the run fails.
+    let elsewhere = dir.path().join("elsewhere.jsonl");
+    std::fs::write(&elsewhere, "{\"timestamp\": 1.0, \"detections\": [{\"bbox\": [8, 8, 40, 40], \"class\": \"box\", \"score\": 0.9, \"material\": \"cardboard\"}]}\n").unwrap();
+    let out = map(&elsewhere);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no object") && err.contains("no detection matched"), "{err}");
+    assert!(out_dir.join("manifest.json").is_file(), "the unlabelled map is still one complete set");
 }

@@ -16,8 +16,8 @@ fuzz_target!(|data: &[u8]| {
     if let Ok(poses) = trajectory::parse_trajectory(text, origin) {
         for p in poses {
             assert!(p.timestamp.is_finite());
-            assert!((p.pose.rotation.quaternion().norm() - 1.0).abs() < 1e-6);
-            assert!(p.pose.translation.vector.iter().all(|c| c.is_finite()));
+            assert!((p.world_from_camera.rotation.quaternion().norm() - 1.0).abs() < 1e-6);
+            assert!(p.world_from_camera.translation.vector.iter().all(|c| c.is_finite()));
         }
     }
 });

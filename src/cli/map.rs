@@ -163,6 +163,19 @@ pub fn run(a: MapArgs, backend: BackendKind) -> anyhow::Result<()> {
         "profile": run.profile,
         "out": a.out,
     });
+    if run.cloud.objects.is_empty() {
+        if a.json {
+            super::print_json(&summary)?;
+        }
+        bail!(
+            "{}: the map holds no object: no detection matched a keyframe ({} keyframes of {} frames; \
+             check the detections' timestamps and boxes, or the detector's --conf); the unlabelled map \
+             was written",
+            a.out.display(),
+            run.map.keyframes().len(),
+            run.frames
+        );
+    }
     if a.json {
         super::print_json(&summary)
     } else {

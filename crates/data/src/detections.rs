@@ -1,7 +1,7 @@
 //! `detections.jsonl` (docs/formats.md): one JSON object per RGB frame, written by `matmap detect` and the
 //! synthetic world, read by `matmap map --detections`, so any external detector can feed the mapper.
 
-use std::io::{BufRead, BufReader, Write};
+use std::io::Write;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -31,15 +31,22 @@ pub struct FrameDetections {
 
 /// Reads a `detections.jsonl`; a bad line is an error naming file and line.
 pub fn read_detections(path: &Path) -> Result<Vec<FrameDetections>> {
-    let f = std::fs::File::open(path).map_err(|e| DataError::io(path, e))?;
+    let bytes = std::fs::read(path).map_err(|e| DataError::io(path, e))?;
+    let text = std::str::from_utf8(&bytes)
+        .map_err(|e| DataError::parse(path, format!("not UTF-8 text (byte {})", e.valid_up_to())))?;
+    parse_detections(text, path)
+}
+
+/// The frames of a `detections.jsonl` text; errors name `origin` and the line.
+pub fn parse_detections(text: &str, origin: &Path) -> Result<Vec<FrameDetections>> {
+    let path = origin;
     let mut out = Vec::new();
-    for (i, line) in BufReader::new(f).lines().enumerate() {
-        let line = line.map_err(|e| DataError::io(path, e))?;
+    for (i, line) in text.lines().enumerate() {
         if line.trim().is_empty() {
             continue;
         }
-        let fd: FrameDetections = serde_json::from_str(&line)
-            .map_err(|e| DataError::parse(path, format!("line {}: {e}", i + 1)))?;
+        let fd: FrameDetections =
+            serde_json::from_str(line).map_err(|e| DataError::parse(path, format!("line {}: {e}", i + 1)))?;
         for d in &fd.detections {
             let [x0, y0, x1, y1] = d.bbox;
             if !(x0.is_finite() && y0.is_finite() && x1 > x0 && y1 > y0) {

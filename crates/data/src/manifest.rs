@@ -87,7 +87,9 @@ pub fn verify(dir: &Path, format: &str) -> Result<()> {
     }
     for entry in &manifest.files {
         let file = dir.join(&entry.name);
-        let content = std::fs::read(&file).map_err(|e| DataError::io(&file, e))?;
+        let content = std::fs::read(&file).map_err(|e| {
+            DataError::format(&path, format!("names `{}`, which cannot be read: {e}", entry.name))
+        })?;
         let sum = format!("{:016x}", fnv1a64(&content));
         if content.len() as u64 != entry.bytes || sum != entry.fnv1a64 {
             return Err(DataError::format(

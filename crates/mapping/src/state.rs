@@ -26,7 +26,7 @@ use matmap_data::profile::KeyframeTimes;
 
 /// Format 02 added the `cloud` stage time, 03 the per-point labels, 04 the checksum and the
 /// inputs' fingerprint, 05 the room planes; earlier states are refused with a clear message.
-const MAGIC: &[u8; 8] = b"MMAPST05";
+pub const MAGIC: &[u8; 8] = b"MMAPST05";
 
 /// The resumable part of a mapping run.
 #[derive(Debug, Clone, Default)]
@@ -261,6 +261,13 @@ impl MapState {
                     .into(),
             );
         }
+        // LZ4 expands at most ~255× (one byte can stand for 255 copies), so a larger declared size
+        // is corrupt: refused before it is allocated.
+        let declared =
+            payload.get(..4).map_or(0, |b| u32::from_le_bytes(b.try_into().expect("4 bytes")) as usize);
+        if declared > payload.len().saturating_mul(255) + 64 {
+            return Err(format!("corrupt state: {declared} bytes declared for {} compressed", payload.len()));
+        }
         let raw = lz4_flex::decompress_size_prepended(payload).map_err(|e| format!("corrupt state: {e}"))?;
         let mut r = R { b: &raw, at: 0 };
         let mut s = MapState {
@@ -446,5 +453,25 @@ mod tests {
         old[..8].copy_from_slice(b"MMAPST01");
         let err = MapState::decode(&old).unwrap_err();
         assert!(err.contains("MMAPST01") && err.contains("without --resume"), "{err}");
+
+        // Payloads mutated behind a valid checksum (what a fuzzer or a bug in the writer, not a
+        // damaged disk, would produce) reach the decoder: it answers each without panicking.
+        let raw = lz4_flex::decompress_size_prepended(&bytes[16..]).unwrap();
+        for mutated in matmap_data::mutate::mutations(&raw, 400, 0x57A7) {
+            let payload = lz4_flex::compress_prepend_size(&mutated);
+            let mut framed = MAGIC.to_vec();
+            framed.extend(fnv1a64(&payload).to_le_bytes());
+            framed.extend(&payload);
+            if let Ok(state) = MapState::decode(&framed) {
+                assert!(MapState::decode(&state.view().encode()).is_ok());
+            }
+        }
+        // A declared size no LZ4 payload of this length can have is refused before allocating.
+        let mut huge = vec![0xff, 0xff, 0xff, 0x7f];
+        huge.extend([0u8; 8]);
+        let mut framed = MAGIC.to_vec();
+        framed.extend(fnv1a64(&huge).to_le_bytes());
+        framed.extend(&huge);
+        assert!(MapState::decode(&framed).unwrap_err().contains("declared"));
     }
 }

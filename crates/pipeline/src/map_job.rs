@@ -66,8 +66,18 @@ impl MapJob {
     /// The detection source for a sequence seen by `camera`; opens the checkpoints it names.
     pub fn detection_source(&self, camera: matmap_data::Camera) -> Result<Box<dyn DetectionSource>> {
         let tolerance = self.mapping.keyframes.detection_time_tolerance;
-        let file =
-            |p: &Path| -> Result<FileDetections> { Ok(FileDetections::new(read_detections(p)?, tolerance)) };
+        let file = |p: &Path| -> Result<FileDetections> {
+            let frames = read_detections(p)?;
+            if frames.iter().all(|f| f.detections.is_empty()) {
+                // A map without any box can label nothing: said now, before the run.
+                return Err(matmap_data::DataError::format(
+                    p,
+                    format!("holds no detection ({} frames, all empty): nothing to label the map with", frames.len()),
+                )
+                .into());
+            }
+            Ok(FileDetections::new(frames, tolerance))
+        };
         Ok(match &self.detections {
             DetectionInput::File(p) => Box::new(file(p)?),
             DetectionInput::FileClassified { file: p, classifier } => {

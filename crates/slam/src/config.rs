@@ -60,13 +60,14 @@ impl SlamConfig {
     /// the error names `origin`, the key, the value and the range.
     pub fn validate(&self, origin: &Path) -> Result<(), SlamError> {
         let (o, t, m) = (&self.orb, &self.tracking, &self.mapping);
-        let real: [(&str, f64, f64, f64); 10] = [
+        let real: [(&str, f64, f64, f64); 11] = [
             ("orb.scale_factor", o.scale_factor as f64, 1.01, 2.0),
             ("orb.blur_sigma", o.blur_sigma as f64, 0.1, 10.0),
             ("tracking.baseline", t.baseline, 1e-3, 10.0),
             ("tracking.th_depth", t.th_depth, 1.0, 1000.0),
             ("tracking.search_radius_motion", t.search_radius_motion as f64, 0.5, 1000.0),
             ("tracking.search_th_local", t.search_th_local as f64, 0.5, 1000.0),
+            ("tracking.search_th_local_relocalised", t.search_th_local_relocalised as f64, 0.5, 1000.0),
             ("tracking.kf_ref_ratio", t.kf_ref_ratio as f64, 0.0, 1.0),
             ("tracking.reloc_ratio", t.reloc_ratio as f64, 0.01, 1.0),
             ("mapping.culling_found_ratio", m.culling_found_ratio as f64, 0.0, 1.0),
@@ -113,6 +114,21 @@ impl SlamConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn mutated_configs_load_or_fail_naming_the_file_never_panic() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("slam.toml");
+        for (k, bytes) in
+            matmap_data::mutate::mutations(DEFAULT_TOML.as_bytes(), 300, 0x51A3).into_iter().enumerate()
+        {
+            std::fs::write(&path, &bytes).unwrap();
+            match SlamConfig::load(&path) {
+                Err(e) => assert!(e.to_string().contains("slam.toml"), "case {k}: {e}"),
+                Ok(c) => assert!(c.validate(&path).is_ok(), "case {k}"),
+            }
+        }
+    }
 
     #[test]
     fn shipped_defaults_parse() {

@@ -49,6 +49,18 @@ pub struct TumSequence {
 impl TumSequence {
     pub fn open(root: &Path, opts: &TumOptions) -> Result<TumSequence> {
         let index = TumIndex::read(root, opts.max_difference, opts.offset)?;
+        if index.associated.is_empty() {
+            // Nothing to process: said here, naming the lists, not later as "0 frames tracked".
+            return Err(DataError::format(
+                root,
+                format!(
+                    "rgb.txt ({} images) and depth.txt ({} images) give no RGB-D pair within {} s: no frame to process",
+                    index.rgb.len(),
+                    index.depth.len(),
+                    opts.max_difference
+                ),
+            ));
+        }
         let (mut camera, camera_source) = resolve_camera(root, opts.camera, opts.depth_factor)?;
         if let Some(s) = opts.depth_scale {
             camera.depth_scale = s;
