@@ -129,21 +129,54 @@ pub struct FrameSamples {
     pub pixels: Vec<[u32; 2]>,
 }
 
-/// Every `pixel_stride`-th pixel (in both directions) with depth in `[min_depth, max_depth]`,
-/// back-projected into the camera frame, with its colour.
+/// Every `pixel_stride`-th pixel (in both directions) with depth in `[min_depth, max_depth]`
+/// that is not a flying pixel ([`is_consistent`]), back-projected into the camera frame, with its
+/// colour.
 pub fn sample_frame(frame: &RgbdFrame, camera: &Camera, cfg: &CloudConfig) -> FrameSamples {
     let mut out = FrameSamples::default();
     for v in (0..frame.height()).step_by(cfg.pixel_stride as usize) {
         for u in (0..frame.width()).step_by(cfg.pixel_stride as usize) {
-            if let Some(z) = frame.depth_at(u, v).filter(|z| *z >= cfg.min_depth && *z <= cfg.max_depth) {
-                let p = camera.back_project(u as f64, v as f64, z as f64);
-                out.points.push([p[0] as f32, p[1] as f32, p[2] as f32]);
-                out.colours.push(frame.rgb.get_pixel(u, v).0);
-                out.pixels.push([u, v]);
+            let Some(z) = frame.depth_at(u, v).filter(|z| *z >= cfg.min_depth && *z <= cfg.max_depth) else {
+                continue;
+            };
+            if !is_consistent(frame, u, v, z, cfg) {
+                continue;
             }
+            let p = camera.back_project(u as f64, v as f64, z as f64);
+            out.points.push([p[0] as f32, p[1] as f32, p[2] as f32]);
+            out.colours.push(frame.rgb.get_pixel(u, v).0);
+            out.pixels.push([u, v]);
         }
     }
     out
+}
+
+/// Whether pixel `(u, v)` at depth `z` lies on a surface its neighbours share: at least
+/// `edge_min_consistent` of its 8 neighbours within `edge_tolerance · (1 + z²)` (the tolerance
+/// grows with z² as depth noise and disparity quantisation do). A flying pixel, mixed from the
+/// two sides of a depth edge, agrees with neither; a surface pixel at an object's silhouette still
+/// has the neighbours on its own side.
+pub fn is_consistent(frame: &RgbdFrame, u: u32, v: u32, z: f32, cfg: &CloudConfig) -> bool {
+    if cfg.edge_min_consistent == 0 {
+        return true;
+    }
+    let tolerance = cfg.edge_tolerance * (1.0 + z * z);
+    let mut agree = 0;
+    for dv in -1i64..=1 {
+        for du in -1i64..=1 {
+            let (nu, nv) = (u as i64 + du, v as i64 + dv);
+            if (du, dv) == (0, 0) || nu < 0 || nv < 0 || nu >= frame.width() as i64 || nv >= frame.height() as i64 {
+                continue;
+            }
+            if frame.depth_at(nu as u32, nv as u32).is_some_and(|n| (n - z).abs() <= tolerance) {
+                agree += 1;
+                if agree >= cfg.edge_min_consistent {
+                    return true;
+                }
+            }
+        }
+    }
+    false
 }
 
 impl KeyframeCloud {
@@ -323,5 +356,40 @@ impl KeyframeCloud {
 
     pub fn is_empty(&self) -> bool {
         self.grid.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::MappingConfig;
+
+    #[test]
+    fn flying_pixels_between_two_surfaces_are_dropped_and_both_surfaces_kept() {
+        // 20×10 pixels: a wall at 2 m (columns 10..), an object at 1 m (columns ..9) and, in
+        // column 9, flying pixels at 1.5 m mixed from the two.
+        let (w, h) = (20u32, 10u32);
+        let mut depth = vec![2.0f32; (w * h) as usize];
+        for v in 0..h {
+            for u in 0..9 {
+                depth[(v * w + u) as usize] = 1.0;
+            }
+            depth[(v * w + 9) as usize] = 1.5;
+        }
+        let frame = RgbdFrame { timestamp: 0.0, depth_timestamp: 0.0, rgb: image::RgbImage::new(w, h), depth };
+        let cfg = MappingConfig::default().cloud;
+        assert!(cfg.edge_min_consistent > 0);
+        for v in 0..h {
+            assert!(!is_consistent(&frame, 9, v, 1.5, &cfg), "flying pixel at row {v} kept");
+            // The object's silhouette column and the wall's first column keep their own side.
+            assert!(is_consistent(&frame, 8, v, 1.0, &cfg), "object edge at row {v} dropped");
+            assert!(is_consistent(&frame, 10, v, 2.0, &cfg), "wall edge at row {v} dropped");
+        }
+        let off = CloudConfig { edge_min_consistent: 0, ..cfg.clone() };
+        assert!(is_consistent(&frame, 9, 5, 1.5, &off));
+        let camera = Camera { fx: 10.0, fy: 10.0, cx: 10.0, cy: 5.0, width: w, height: h, depth_scale: 1000.0 };
+        let kept = sample_frame(&frame, &camera, &CloudConfig { pixel_stride: 1, ..cfg });
+        assert_eq!(kept.points.len(), ((w - 1) * h) as usize);
+        assert!(kept.pixels.iter().all(|p| p[0] != 9));
     }
 }

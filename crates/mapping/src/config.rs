@@ -141,6 +141,11 @@ pub struct CloudConfig {
     pub min_depth: f32,
     pub max_depth: f32,
     pub point_voxel: f32,
+    /// Flying-pixel filter (`cloud::sample_frame`): a pixel is kept only when at least this many of
+    /// its 8 neighbours have a depth within `edge_tolerance · (1 + z²)` metres of its own; 0 keeps
+    /// every pixel.
+    pub edge_min_consistent: u32,
+    pub edge_tolerance: f32,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -246,96 +251,229 @@ impl MappingConfig {
         Ok(c)
     }
 
+    /// Every numeric key against its range ([`RANGES`]), then the relations between keys. The
+    /// error names the key, the value and the range.
     fn validate(&self) -> Result<()> {
-        let bad = |m: &str| Err(MappingError::Config(m.to_string()));
-        if !(0.0..=90.0).contains(&self.support.room_angle_deg) {
-            return bad("support.room_angle_deg must be 0 to 90 (degrees)");
-        }
-        if self.cloud.pixel_stride == 0 || self.lift.stride == 0 {
-            return bad("pixel strides must be at least 1");
-        }
-        // Below a millimetre the hashed grids would hold billions of cells for one room.
-        for (key, v) in [
-            ("cloud.point_voxel", self.cloud.point_voxel),
-            ("voxm.voxel", self.voxm.voxel),
-            ("tsdf.voxel", self.tsdf.voxel),
-        ] {
-            if !(0.001..=1.0).contains(&v) {
-                return bad(&format!("{key} = {v} must be between 0.001 and 1 (metres)"));
+        let bad = |m: String| Err(MappingError::Config(m));
+        for (key, v) in self.numeric_values() {
+            let (lo, hi) = range_of(key).expect("every numeric key has a range (tested)");
+            if !(lo..=hi).contains(&v) {
+                return bad(format!("{key} = {v} is outside its range [{lo}, {hi}]"));
             }
         }
         if self.mscc.scales.is_empty() || self.mscc.scales.windows(2).any(|w| w[0] <= w[1]) {
-            return bad("mscc.scales must be non-empty and strictly decreasing (coarse to fine)");
+            return bad("mscc.scales must be non-empty and strictly decreasing (coarse to fine)".into());
         }
-        if self.mscc.scales.iter().any(|&s| s < self.voxm.voxel) {
-            return bad("every mscc scale must be at least voxm.voxel");
+        if self.mscc.scales.iter().any(|&s| !(s >= self.voxm.voxel && s <= 10.0)) {
+            return bad("every mscc.scales entry must be at least voxm.voxel and at most 10 (metres)".into());
         }
         if ![6, 18, 26].contains(&self.mscc.connectivity) {
-            return bad("mscc.connectivity must be 6, 18 or 26");
+            return bad(format!("mscc.connectivity = {} must be 6, 18 or 26", self.mscc.connectivity));
         }
-        if !(self.propagation.pose_translation >= 0.0 && self.propagation.pose_rotation_deg >= 0.0) {
-            return bad("propagation pose thresholds must be non-negative");
+        if self.lift.percentile_low >= self.lift.percentile_high {
+            return bad(format!(
+                "lift.percentile_low = {} must be below lift.percentile_high = {}",
+                self.lift.percentile_low, self.lift.percentile_high
+            ));
         }
-        if !(0.0..=1.0).contains(&self.lift.percentile_low)
-            || self.lift.percentile_low >= self.lift.percentile_high
-        {
-            return bad("lift percentiles must satisfy 0 <= low < high <= 1");
-        }
-        let positive = [
-            ("lift.depth_bin", self.lift.depth_bin),
-            ("support.distance", self.support.distance),
-            ("cloud.max_depth", self.cloud.max_depth),
-            ("support.room_outside", self.support.room_outside),
-        ];
-        for (key, v) in positive {
-            if !(v > 0.0 && v.is_finite()) {
-                return bad(&format!("{key} = {v} must be a positive number"));
-            }
-        }
-        let non_negative = [
-            ("lift.depth_jump", self.lift.depth_jump),
-            ("lift.depth_jump_rel", self.lift.depth_jump_rel),
-            ("support.distance_z2", self.support.distance_z2),
-            ("propagation.background_weight", self.propagation.background_weight),
-            ("cloud.min_depth", self.cloud.min_depth),
-            ("tsdf.min_weight", self.tsdf.min_weight),
-            ("tsdf.free_space", self.tsdf.free_space),
-            ("support.room_distance", self.support.room_distance),
-            ("support.floor_band", self.support.floor_band),
-        ];
-        for (key, v) in non_negative {
-            if !(v >= 0.0 && v.is_finite()) {
-                return bad(&format!("{key} = {v} must be a non-negative number"));
-            }
-        }
-        let fractions = [
-            ("lift.join_fraction", self.lift.join_fraction),
-            ("lift.shrink", self.lift.shrink * 2.0),
-            ("support.min_fraction", self.support.min_fraction),
-            ("support.outside_min", self.support.outside_min),
-            ("support.planar_keep", self.support.planar_keep),
-        ];
-        for (key, v) in fractions {
-            if !(0.0..=1.0).contains(&v) {
-                return bad(&format!("{key} is outside its range (a share: 0 to 1; lift.shrink: 0 to 0.5)"));
-            }
-        }
-        if !(self.tsdf.truncation >= self.tsdf.voxel && self.tsdf.truncation <= 1.0) {
-            return bad("tsdf.truncation must be at least tsdf.voxel and at most 1 (metres)");
-        }
-        if self.tsdf.free_space > 2.0 {
-            return bad("tsdf.free_space must be at most 2 (metres)");
+        if self.tsdf.truncation < self.tsdf.voxel {
+            return bad(format!(
+                "tsdf.truncation = {} must be at least tsdf.voxel = {}",
+                self.tsdf.truncation, self.tsdf.voxel
+            ));
         }
         if self.cloud.min_depth >= self.cloud.max_depth {
-            return bad("cloud.min_depth must be below cloud.max_depth");
+            return bad(format!(
+                "cloud.min_depth = {} must be below cloud.max_depth = {}",
+                self.cloud.min_depth, self.cloud.max_depth
+            ));
         }
         Ok(())
     }
+
+    /// Each numeric key with its value (integers as floats).
+    fn numeric_values(&self) -> Vec<(&'static str, f64)> {
+        let (c, t, l, s, v, m, f, p, k) = (
+            &self.cloud,
+            &self.tsdf,
+            &self.lift,
+            &self.support,
+            &self.voxm,
+            &self.mscc,
+            &self.fusion,
+            &self.propagation,
+            &self.keyframes,
+        );
+        vec![
+            ("cloud.pixel_stride", c.pixel_stride as f64),
+            ("cloud.min_depth", c.min_depth as f64),
+            ("cloud.max_depth", c.max_depth as f64),
+            ("cloud.point_voxel", c.point_voxel as f64),
+            ("cloud.edge_min_consistent", c.edge_min_consistent as f64),
+            ("cloud.edge_tolerance", c.edge_tolerance as f64),
+            ("tsdf.voxel", t.voxel as f64),
+            ("tsdf.truncation", t.truncation as f64),
+            ("tsdf.min_weight", t.min_weight as f64),
+            ("tsdf.free_space", t.free_space as f64),
+            ("lift.depth_jump", l.depth_jump as f64),
+            ("lift.depth_jump_rel", l.depth_jump_rel as f64),
+            ("lift.join_fraction", l.join_fraction as f64),
+            ("lift.depth_bin", l.depth_bin as f64),
+            ("lift.mode_keep", l.mode_keep as f64),
+            ("lift.percentile_low", l.percentile_low as f64),
+            ("lift.percentile_high", l.percentile_high as f64),
+            ("lift.stride", l.stride as f64),
+            ("lift.max_points", l.max_points as f64),
+            ("lift.shrink", l.shrink as f64),
+            ("lift.min_points", l.min_points as f64),
+            ("support.distance", s.distance as f64),
+            ("support.distance_z2", s.distance_z2 as f64),
+            ("support.max_planes", s.max_planes as f64),
+            ("support.iterations", s.iterations as f64),
+            ("support.score_samples", s.score_samples as f64),
+            ("support.min_fraction", s.min_fraction as f64),
+            ("support.min_segment", s.min_segment as f64),
+            ("support.outside_min", s.outside_min as f64),
+            ("support.planar_keep", s.planar_keep as f64),
+            ("support.room_outside", s.room_outside as f64),
+            ("support.room_angle_deg", s.room_angle_deg as f64),
+            ("support.room_distance", s.room_distance as f64),
+            ("support.floor_band", s.floor_band as f64),
+            ("voxm.voxel", v.voxel as f64),
+            ("voxm.max_box_distance", v.max_box_distance as f64),
+            ("mscc.connectivity", m.connectivity as f64),
+            ("mscc.colour_threshold", m.colour_threshold as f64),
+            ("mscc.normal_threshold_deg", m.normal_threshold_deg as f64),
+            ("mscc.absorb_max_voxels", m.absorb_max_voxels as f64),
+            ("mscc.min_label_fraction", m.min_label_fraction as f64),
+            ("fusion.merge_iou", f.merge_iou as f64),
+            ("fusion.merge_distance", f.merge_distance as f64),
+            ("fusion.other_threshold", f.other_threshold as f64),
+            ("fusion.min_observations", f.min_observations as f64),
+            ("propagation.background_weight", p.background_weight as f64),
+            ("propagation.evidence_radius", p.evidence_radius as f64),
+            ("propagation.pose_translation", p.pose_translation),
+            ("propagation.pose_rotation_deg", p.pose_rotation_deg),
+            ("keyframes.min_translation", k.min_translation),
+            ("keyframes.min_rotation_deg", k.min_rotation_deg),
+            ("keyframes.max_frames", k.max_frames as f64),
+            ("keyframes.detection_time_tolerance", k.detection_time_tolerance),
+        ]
+    }
+}
+
+/// The valid range (inclusive) of every numeric key of a mapping config, as docs/mapping.md
+/// lists it. Metres, degrees, shares (0 to 1), counts; below a millimetre a hashed grid would hold
+/// billions of cells for one room, above the ranges no room-scale run has a use for the value.
+pub const RANGES: &[(&str, f64, f64)] = &[
+    ("cloud.pixel_stride", 1.0, 64.0),
+    ("cloud.min_depth", 0.0, 100.0),
+    ("cloud.max_depth", 0.01, 100.0),
+    ("cloud.point_voxel", 0.001, 1.0),
+    ("cloud.edge_min_consistent", 0.0, 8.0),
+    ("cloud.edge_tolerance", 0.0, 1.0),
+    ("tsdf.voxel", 0.001, 1.0),
+    ("tsdf.truncation", 0.001, 1.0),
+    ("tsdf.min_weight", 0.0, 1e6),
+    ("tsdf.free_space", 0.0, 2.0),
+    ("lift.depth_jump", 0.0, 10.0),
+    ("lift.depth_jump_rel", 0.0, 10.0),
+    ("lift.join_fraction", 0.0, 1.0),
+    ("lift.depth_bin", 0.001, 1.0),
+    ("lift.mode_keep", 0.0, 1.0),
+    ("lift.percentile_low", 0.0, 1.0),
+    ("lift.percentile_high", 0.0, 1.0),
+    ("lift.stride", 1.0, 64.0),
+    ("lift.max_points", 1.0, 1e7),
+    ("lift.shrink", 0.0, 0.5),
+    ("lift.min_points", 0.0, 1e7),
+    ("support.distance", 1e-4, 1.0),
+    ("support.distance_z2", 0.0, 1.0),
+    ("support.max_planes", 0.0, 64.0),
+    ("support.iterations", 0.0, 1e6),
+    ("support.score_samples", 1.0, 1e7),
+    ("support.min_fraction", 0.0, 1.0),
+    ("support.min_segment", 0.0, 1e7),
+    ("support.outside_min", 0.0, 1.0),
+    ("support.planar_keep", 0.0, 1.0),
+    ("support.room_outside", 1e-6, 1000.0),
+    ("support.room_angle_deg", 0.0, 90.0),
+    ("support.room_distance", 0.0, 1.0),
+    ("support.floor_band", 0.0, 1.0),
+    ("voxm.voxel", 0.001, 1.0),
+    ("voxm.max_box_distance", 0.0, 1.0),
+    ("mscc.connectivity", 6.0, 26.0),
+    ("mscc.colour_threshold", 0.0, 442.0),
+    ("mscc.normal_threshold_deg", 0.0, 180.0),
+    ("mscc.absorb_max_voxels", 0.0, 1e9),
+    ("mscc.min_label_fraction", 0.0, 1.0),
+    ("fusion.merge_iou", 0.0, 1.0),
+    ("fusion.merge_distance", 0.0, 100.0),
+    ("fusion.other_threshold", 0.0, 1.0),
+    ("fusion.min_observations", 0.0, 1e6),
+    ("propagation.background_weight", 0.0, 1e6),
+    ("propagation.evidence_radius", 0.0, 8.0),
+    ("propagation.pose_translation", 0.0, 10.0),
+    ("propagation.pose_rotation_deg", 0.0, 180.0),
+    ("keyframes.min_translation", 0.0, 100.0),
+    ("keyframes.min_rotation_deg", 0.0, 180.0),
+    ("keyframes.max_frames", 1.0, 1e6),
+    ("keyframes.detection_time_tolerance", 0.0, 10.0),
+];
+
+/// The range of `key` in [`RANGES`].
+pub fn range_of(key: &str) -> Option<(f64, f64)> {
+    RANGES.iter().find(|(k, ..)| *k == key).map(|&(_, lo, hi)| (lo, hi))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_numeric_key_of_the_shipped_config_has_a_checked_range() {
+        fn leaves(prefix: &str, t: &toml::Table, out: &mut Vec<String>) {
+            for (k, v) in t {
+                let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                match v {
+                    toml::Value::Table(t) => leaves(&key, t, out),
+                    toml::Value::Integer(_) | toml::Value::Float(_) => out.push(key),
+                    _ => {}
+                }
+            }
+        }
+        let mut keys = Vec::new();
+        leaves("", &toml::from_str(DEFAULT_TOML).unwrap(), &mut keys);
+        let checked: Vec<&str> = MappingConfig::default().numeric_values().iter().map(|(k, _)| *k).collect();
+        for key in &keys {
+            assert!(range_of(key).is_some() && checked.contains(&key.as_str()), "{key} has no checked range");
+        }
+        assert_eq!(checked.len(), RANGES.len());
+        // And each range is enforced: below its low end, NaN and infinity are refused by name.
+        for &(key, lo, _) in RANGES {
+            for v in ["nan", "inf", &format!("{}", lo - 1.0)] {
+                let o = Overrides::parse(&[format!("{key}={v}")]).unwrap();
+                match MappingConfig::default_with(&o) {
+                    Err(e) => assert!(e.to_string().contains(key), "{key}={v}: {e}"),
+                    Ok(_) => panic!("{key}={v} accepted"),
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn mutated_configs_load_or_fail_naming_the_file_never_panic() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("mapping.toml");
+        for (k, bytes) in
+            matmap_data::mutate::mutations(DEFAULT_TOML.as_bytes(), 300, 0xC0F1).into_iter().enumerate()
+        {
+            std::fs::write(&path, &bytes).unwrap();
+            if let Err(e) = MappingConfig::load(&path) {
+                assert!(e.to_string().contains("mapping.toml"), "case {k}: {e}");
+            }
+        }
+    }
 
     #[test]
     fn shipped_default_parses_and_validation_rejects_bad_scales() {
