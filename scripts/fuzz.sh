@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Runs every cargo-fuzz target for SECONDS (default 600) each, seeded from the committed fixtures,
-# and prints one summary line per target (runs, seconds, crash or not).
+# Runs every cargo-fuzz target (or those in $ONLY) for SECONDS (default 600) each, seeded from the
+# committed fixtures, and prints one summary line per target (runs, seconds, crash or not); exits
+# 1 when any target crashed, with the panic and the artifact that reproduces it.
 # Needs `cargo install cargo-fuzz`; the stable toolchain is enough with RUSTC_BOOTSTRAP=1.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -26,12 +27,18 @@ for i, p in enumerate(sorted(glob.glob("tests/fixtures/tum_mini/rgb/*.png"))[:4]
     open(f"fuzz/corpus/orb_images/seed{i}", "wb").write(bytes([64, 48]) + im.tobytes())
 PY
 cd fuzz
-for t in $TARGETS; do
+failed=0
+for t in ${ONLY:-$TARGETS}; do
   cargo fuzz build -O "$t" >/dev/null
   log="$(mktemp)"
   status=ok
   cargo fuzz run -O "$t" "corpus/$t" -- -max_total_time="$SECONDS_EACH" -rss_limit_mb=2048 -timeout=10 >"$log" 2>&1 || status=CRASH
   runs=$(grep -oE '#[0-9]+' "$log" | tail -1 | tr -d '#')
   echo "$t: ${status}, ${runs:-0} runs in ${SECONDS_EACH} s ($(date -u +%F))"
-  [ "$status" = ok ] || tail -30 "$log"
+  if [ "$status" != ok ]; then
+    failed=1
+    grep -E "panicked at|ERROR: libFuzzer|SUMMARY|^assertion|left:|right:" "$log" | head -20
+    grep -A2 "Reproduce with" "$log"
+  fi
 done
+exit $failed

@@ -103,11 +103,14 @@ impl R<'_> {
         }
         Ok(n)
     }
+    // A state never holds NaN or infinity: a non-finite number is corruption.
     fn f64(&mut self) -> std::result::Result<f64, String> {
-        Ok(f64::from_le_bytes(self.take(8)?.try_into().expect("8 bytes")))
+        let v = f64::from_le_bytes(self.take(8)?.try_into().expect("8 bytes"));
+        if v.is_finite() { Ok(v) } else { Err("corrupt state: a non-finite number".into()) }
     }
     fn f32(&mut self) -> std::result::Result<f32, String> {
-        Ok(f32::from_le_bytes(self.take(4)?.try_into().expect("4 bytes")))
+        let v = f32::from_le_bytes(self.take(4)?.try_into().expect("4 bytes"));
+        if v.is_finite() { Ok(v) } else { Err("corrupt state: a non-finite number".into()) }
     }
     fn str(&mut self) -> std::result::Result<String, String> {
         let n = self.len(1)?;
@@ -118,7 +121,12 @@ impl R<'_> {
         for x in &mut v {
             *x = self.f64()?;
         }
-        let q = UnitQuaternion::from_quaternion(Quaternion::new(v[6], v[3], v[4], v[5]));
+        let q = Quaternion::new(v[6], v[3], v[4], v[5]);
+        if (q.norm() - 1.0).abs() > 1e-6 {
+            return Err(format!("corrupt state: a pose rotation of norm {} (not a unit quaternion)", q.norm()));
+        }
+        // Taken as written (already unit), so that a state decodes and re-encodes bit for bit.
+        let q = UnitQuaternion::new_unchecked(q);
         Ok(Isometry3::from_parts(Translation3::new(v[0], v[1], v[2]), q))
     }
     fn points(&mut self) -> std::result::Result<Vec<[f32; 3]>, String> {
@@ -473,5 +481,18 @@ mod tests {
         framed.extend(fnv1a64(&huge).to_le_bytes());
         framed.extend(&huge);
         assert!(MapState::decode(&framed).unwrap_err().contains("declared"));
+    }
+    #[test]
+    fn a_state_with_a_degenerate_pose_is_refused() {
+        // Found by the map_states fuzz target (a decoded state must re-encode to itself).
+        const FOUND: &[u8] = &[104, 0, 0, 0, 0, 0, 0, 0, 152, 104, 199, 199, 199, 199, 104, 104, 94, 104, 61, 33, 250, 0, 197, 255, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 10, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 234, 234, 234, 65, 48, 0, 0, 0, 0, 0, 61, 197, 61, 61, 104, 14, 33, 10, 255, 255, 255, 255, 255, 255, 255, 46, 255, 255];
+        let payload = lz4_flex::compress_prepend_size(FOUND);
+        let mut framed = MAGIC.to_vec();
+        framed.extend(fnv1a64(&payload).to_le_bytes());
+        framed.extend(&payload);
+        // Its poses had a zero quaternion, which decoding normalised into NaN, so the state did
+        // not re-encode to itself; such a state is corrupt and refused.
+        let err = MapState::decode(&framed).unwrap_err();
+        assert!(err.contains("unit quaternion"), "{err}");
     }
 }
