@@ -139,7 +139,7 @@ pub fn sample_frame(frame: &RgbdFrame, camera: &Camera, cfg: &CloudConfig) -> Fr
             let Some(z) = frame.depth_at(u, v).filter(|z| *z >= cfg.min_depth && *z <= cfg.max_depth) else {
                 continue;
             };
-            if !is_consistent(frame, u, v, z, cfg) {
+            if !is_consistent(frame, u, v, z, cfg, camera.fx as f32) {
                 continue;
             }
             let p = camera.back_project(u as f64, v as f64, z as f64);
@@ -151,21 +151,30 @@ pub fn sample_frame(frame: &RgbdFrame, camera: &Camera, cfg: &CloudConfig) -> Fr
     out
 }
 
+/// The focal length (px) `cloud.edge_tolerance` is stated for: TUM's Kinect at 640×480.
+pub const EDGE_REFERENCE_FOCAL: f32 = 525.0;
+
 /// Whether pixel `(u, v)` at depth `z` lies on a surface its neighbours share: at least
-/// `edge_min_consistent` of its 8 neighbours within `edge_tolerance · (1 + z²)` (the tolerance
-/// grows with z² as depth noise and disparity quantisation do). A flying pixel, mixed from the
-/// two sides of a depth edge, agrees with neither; a surface pixel at an object's silhouette still
-/// has the neighbours on its own side.
-pub fn is_consistent(frame: &RgbdFrame, u: u32, v: u32, z: f32, cfg: &CloudConfig) -> bool {
+/// `edge_min_consistent` of its 8 neighbours within `edge_tolerance · (1 + z²) · 525 / fx`. The
+/// tolerance grows with z² as depth noise and disparity quantisation do, and with the angle one
+/// pixel spans (a neighbour on a slanted surface lies further in depth at a lower resolution). A
+/// flying pixel, mixed from the two sides of a depth edge, agrees with neither; a surface pixel at
+/// an object's silhouette still has the neighbours on its own side.
+pub fn is_consistent(frame: &RgbdFrame, u: u32, v: u32, z: f32, cfg: &CloudConfig, fx: f32) -> bool {
     if cfg.edge_min_consistent == 0 {
         return true;
     }
-    let tolerance = cfg.edge_tolerance * (1.0 + z * z);
+    let tolerance = cfg.edge_tolerance * (1.0 + z * z) * EDGE_REFERENCE_FOCAL / fx;
     let mut agree = 0;
     for dv in -1i64..=1 {
         for du in -1i64..=1 {
             let (nu, nv) = (u as i64 + du, v as i64 + dv);
-            if (du, dv) == (0, 0) || nu < 0 || nv < 0 || nu >= frame.width() as i64 || nv >= frame.height() as i64 {
+            if (du, dv) == (0, 0)
+                || nu < 0
+                || nv < 0
+                || nu >= frame.width() as i64
+                || nv >= frame.height() as i64
+            {
                 continue;
             }
             if frame.depth_at(nu as u32, nv as u32).is_some_and(|n| (n - z).abs() <= tolerance) {
@@ -376,18 +385,32 @@ mod tests {
             }
             depth[(v * w + 9) as usize] = 1.5;
         }
-        let frame = RgbdFrame { timestamp: 0.0, depth_timestamp: 0.0, rgb: image::RgbImage::new(w, h), depth };
+        let frame =
+            RgbdFrame { timestamp: 0.0, depth_timestamp: 0.0, rgb: image::RgbImage::new(w, h), depth };
         let cfg = MappingConfig::default().cloud;
         assert!(cfg.edge_min_consistent > 0);
         for v in 0..h {
-            assert!(!is_consistent(&frame, 9, v, 1.5, &cfg), "flying pixel at row {v} kept");
+            assert!(
+                !is_consistent(&frame, 9, v, 1.5, &cfg, EDGE_REFERENCE_FOCAL),
+                "flying pixel at row {v} kept"
+            );
             // The object's silhouette column and the wall's first column keep their own side.
-            assert!(is_consistent(&frame, 8, v, 1.0, &cfg), "object edge at row {v} dropped");
-            assert!(is_consistent(&frame, 10, v, 2.0, &cfg), "wall edge at row {v} dropped");
+            assert!(
+                is_consistent(&frame, 8, v, 1.0, &cfg, EDGE_REFERENCE_FOCAL),
+                "object edge at row {v} dropped"
+            );
+            assert!(
+                is_consistent(&frame, 10, v, 2.0, &cfg, EDGE_REFERENCE_FOCAL),
+                "wall edge at row {v} dropped"
+            );
         }
         let off = CloudConfig { edge_min_consistent: 0, ..cfg.clone() };
-        assert!(is_consistent(&frame, 9, 5, 1.5, &off));
-        let camera = Camera { fx: 10.0, fy: 10.0, cx: 10.0, cy: 5.0, width: w, height: h, depth_scale: 1000.0 };
+        assert!(is_consistent(&frame, 9, 5, 1.5, &off, EDGE_REFERENCE_FOCAL));
+        // At a hundredth of the focal length the tolerance is a hundred times wider (0.8 m at
+        // 1.5 m): the mix agrees with both sides.
+        assert!(is_consistent(&frame, 9, 5, 1.5, &cfg, EDGE_REFERENCE_FOCAL / 100.0));
+        let camera =
+            Camera { fx: 10.0, fy: 10.0, cx: 10.0, cy: 5.0, width: w, height: h, depth_scale: 1000.0 };
         let kept = sample_frame(&frame, &camera, &CloudConfig { pixel_stride: 1, ..cfg });
         assert_eq!(kept.points.len(), ((w - 1) * h) as usize);
         assert!(kept.pixels.iter().all(|p| p[0] != 9));

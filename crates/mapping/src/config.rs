@@ -142,7 +142,7 @@ pub struct CloudConfig {
     pub max_depth: f32,
     pub point_voxel: f32,
     /// Flying-pixel filter (`cloud::sample_frame`): a pixel is kept only when at least this many of
-    /// its 8 neighbours have a depth within `edge_tolerance · (1 + z²)` metres of its own; 0 keeps
+    /// its 8 neighbours have a depth within `edge_tolerance · (1 + z²) · 525 / fx` metres of its own; 0 keeps
     /// every pixel.
     pub edge_min_consistent: u32,
     pub edge_tolerance: f32,

@@ -123,7 +123,10 @@ impl R<'_> {
         }
         let q = Quaternion::new(v[6], v[3], v[4], v[5]);
         if (q.norm() - 1.0).abs() > 1e-6 {
-            return Err(format!("corrupt state: a pose rotation of norm {} (not a unit quaternion)", q.norm()));
+            return Err(format!(
+                "corrupt state: a pose rotation of norm {} (not a unit quaternion)",
+                q.norm()
+            ));
         }
         // Taken as written (already unit), so that a state decodes and re-encodes bit for bit.
         let q = UnitQuaternion::new_unchecked(q);
@@ -485,7 +488,15 @@ mod tests {
     #[test]
     fn a_state_with_a_degenerate_pose_is_refused() {
         // Found by the map_states fuzz target (a decoded state must re-encode to itself).
-        const FOUND: &[u8] = &[104, 0, 0, 0, 0, 0, 0, 0, 152, 104, 199, 199, 199, 199, 104, 104, 94, 104, 61, 33, 250, 0, 197, 255, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 10, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 234, 234, 234, 65, 48, 0, 0, 0, 0, 0, 61, 197, 61, 61, 104, 14, 33, 10, 255, 255, 255, 255, 255, 255, 255, 46, 255, 255];
+        const FOUND: &[u8] = &[
+            104, 0, 0, 0, 0, 0, 0, 0, 152, 104, 199, 199, 199, 199, 104, 104, 94, 104, 61, 33, 250, 0, 197,
+            255, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+            0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+            0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+            0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 10, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0,
+            0, 0, 0, 0, 0, 234, 234, 234, 65, 48, 0, 0, 0, 0, 0, 61, 197, 61, 61, 104, 14, 33, 10, 255, 255,
+            255, 255, 255, 255, 255, 46, 255, 255,
+        ];
         let payload = lz4_flex::compress_prepend_size(FOUND);
         let mut framed = MAGIC.to_vec();
         framed.extend(fnv1a64(&payload).to_le_bytes());

@@ -72,7 +72,10 @@ impl MapJob {
                 // A map without any box can label nothing: said now, before the run.
                 return Err(matmap_data::DataError::format(
                     p,
-                    format!("holds no detection ({} frames, all empty): nothing to label the map with", frames.len()),
+                    format!(
+                        "holds no detection ({} frames, all empty): nothing to label the map with",
+                        frames.len()
+                    ),
                 )
                 .into());
             }
