@@ -191,13 +191,6 @@ pub fn last_complete_epoch(directory: &Path) -> Option<usize> {
     epochs.into_iter().rev().find(|&e| RECORDS.iter().all(|r| is_complete(&record_path(directory, r, e))))
 }
 
-/// Whether `directory` holds any epoch record, complete or not (a run was started there).
-pub fn has_records(directory: &Path) -> bool {
-    std::fs::read_dir(directory)
-        .map(|entries| entries.flatten().any(|e| e.file_name().to_string_lossy().ends_with(".bpk")))
-        .unwrap_or(false)
-}
-
 /// Reads back the records of `epoch` that `--resume` will start from (`kinds` of [`RECORDS`]):
 /// each must match its check file and this run's identity, and parse as its record kind, so
 /// that a damaged or foreign file is one error naming it instead of a failure inside the
@@ -292,6 +285,5 @@ mod tests {
         assert_eq!(last_complete_epoch(dir.path()), Some(2));
         std::fs::remove_file(check_path(&record_path(dir.path(), "scheduler", 2))).unwrap();
         assert_eq!(last_complete_epoch(dir.path()), Some(1));
-        assert!(has_records(dir.path()));
     }
 }

@@ -22,8 +22,7 @@ use matmap_data::sample::{MaterialDataset, Split};
 use serde::Serialize;
 
 use crate::checkpointer::{
-    AtomicFileCheckpointer, RECORDS, has_records, last_complete_epoch, read_checked, record_path,
-    verify_records,
+    AtomicFileCheckpointer, RECORDS, last_complete_epoch, read_checked, record_path, verify_records,
 };
 use crate::config::{ClassBalance, TrainConfig};
 use crate::data::{data_hash, hold_out_validation, inverse_frequency_weights, load_dataset, loaders};
@@ -159,7 +158,7 @@ pub fn train_on_devices(
             )
         })?)
     } else {
-        if has_records(&ckpt_dir) {
+        if last_complete_epoch(&ckpt_dir).is_some() {
             return Err(TrainError::invalid(
                 &ckpt_dir,
                 "holds checkpoints of an earlier run: pass --resume to continue it, or choose another --out",

@@ -233,14 +233,14 @@ pub fn train_detector(
                 "--resume: no complete epoch checkpoint (model, optim, state, each with its check file)",
             ));
         }
-        (false, _) if crate::checkpointer::has_records(&ckpt_dir) => {
+        (false, Some(_)) => {
             return Err(TrainError::invalid(
                 &ckpt_dir,
                 "holds checkpoints of an earlier run: pass --resume to continue it, or choose another --out",
             ));
         }
         (true, Some(e)) => e.min(f.epochs),
-        (false, _) => 0,
+        (false, None) => 0,
     };
 
     let size = config.model.input_size as u32;
