@@ -158,8 +158,44 @@ impl<D: Dataset<CropItem>> Dataset<CropItem> for EpochShuffled<D> {
     }
 }
 
+/// The first sample a loader could not read, kept for the run to report: burn-train's loaders
+/// end an epoch early on a dataset error instead of returning it.
+#[derive(Clone, Default)]
+pub struct DataErrors(Arc<std::sync::Mutex<Option<String>>>);
+
+impl DataErrors {
+    pub fn first(&self) -> Option<String> {
+        self.0.lock().unwrap_or_else(|p| p.into_inner()).clone()
+    }
+    fn record(&self, e: &DatasetError) {
+        let mut slot = self.0.lock().unwrap_or_else(|p| p.into_inner());
+        if slot.is_none() {
+            *slot = Some(e.to_string());
+        }
+    }
+}
+
+/// A dataset whose read errors are also recorded in [`DataErrors`].
+#[derive(Clone)]
+pub struct Recorded<D> {
+    inner: D,
+    errors: DataErrors,
+}
+
+impl<D: Dataset<CropItem>> Dataset<CropItem> for Recorded<D> {
+    fn get(&self, index: usize) -> std::result::Result<CropItem, DatasetError> {
+        self.inner.get(index).inspect_err(|e| self.errors.record(e))
+    }
+
+    fn len(&self) -> usize {
+        self.inner.len()
+    }
+}
+
 /// The loaders of one training run and the handles a resume needs.
 pub struct Loaders {
+    /// What the loaders could not read (check after training).
+    pub errors: DataErrors,
     pub train: Arc<dyn DataLoader<CropBatch>>,
     pub valid: Arc<dyn DataLoader<CropBatch>>,
     pub train_items: usize,
@@ -188,6 +224,7 @@ pub fn loaders(
     let valid_crops = CropDataset::new(ds, &split.validate, crops, CropMode::Eval)?;
     let train_order = EpochShuffled::new(train_crops.clone(), seed);
     let (train_items, valid_items) = (train_crops.len(), valid_crops.len());
+    let errors = DataErrors::default();
     let builder = || {
         DataLoaderBuilder::new(CropBatcher)
             .batch_size(crops.loader.batch_size)
@@ -195,8 +232,9 @@ pub fn loaders(
             .set_device(device.clone())
     };
     Ok(Loaders {
-        train: builder().build(train_order.clone()),
-        valid: builder().build(valid_crops),
+        train: builder().build(Recorded { inner: train_order.clone(), errors: errors.clone() }),
+        valid: builder().build(Recorded { inner: valid_crops, errors: errors.clone() }),
+        errors,
         train_items,
         valid_items,
         train_crops,

@@ -272,6 +272,13 @@ pub fn train_on_devices(
         .map_err(|e| TrainError::invalid(&config.path, format!("lr_schedule: {e}")))?;
     let result = training.launch(Learner::new(learner_model, optim, scheduler));
     let train_seconds = t0.elapsed().as_secs_f64();
+    if let Some(message) = loaders.errors.first() {
+        // burn-train ends the epoch early on a sample it cannot read; the run must not go on.
+        return Err(TrainError::invalid(
+            &data_root,
+            format!("a training or validation sample could not be read: {message}"),
+        ));
+    }
     let model = result.model.model;
     if let Some(epoch) = guard.diverged_at() {
         // Its records hold non-finite weights: gone, so `--resume` restarts from the epoch before.

@@ -268,3 +268,21 @@ fn a_diverging_run_fails_and_keeps_nothing_of_the_diverged_epoch() {
     let ckpt = out.join(matmap_train::train::EPOCH_CHECKPOINTS);
     assert_eq!(matmap_train::checkpointer::last_complete_epoch(&ckpt), None);
 }
+
+#[test]
+fn a_damaged_crop_in_the_middle_of_a_run_fails_it_naming_the_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = write_washington_like(&tmp.path().join("data"), 30, 16).unwrap();
+    let victim = ds.samples[7].rgb.clone();
+    let bytes = std::fs::read(&victim).unwrap();
+    std::fs::write(&victim, &bytes[..bytes.len() / 3]).unwrap();
+    let out = tmp.path().join("run");
+    let err =
+        train_on(&tiny_config(1), &ds, &options(&out), &Device::flex().autodiff()).unwrap_err().to_string();
+    let name = victim.file_name().unwrap().to_string_lossy().into_owned();
+    assert!(err.contains(&name), "{err}");
+    assert!(!out.join(BEST_DIR).exists() && !out.join("manifest.json").exists());
+    // Nothing of the interrupted epoch counts as trained.
+    let ckpt = out.join(matmap_train::train::EPOCH_CHECKPOINTS);
+    assert_eq!(matmap_train::checkpointer::last_complete_epoch(&ckpt), None);
+}
