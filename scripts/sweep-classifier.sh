@@ -29,6 +29,7 @@ VARIANTS=(
   "no crop jitter|crops.augment.crop_jitter=0.0"
   "12 epochs|epochs=12"
   "96 px crops|crops.crop_size=96"
+  "RGB blur|crops.augment.blur_prob=0.5"
 )
 mkdir -p "$OUT"
 echo "| variant | overrides | kept epoch | validation accuracy | held-out accuracy | held-out macro F1 | worst material (held-out) | train s |"

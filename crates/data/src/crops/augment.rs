@@ -39,6 +39,8 @@ pub struct AugmentDraw {
     pub patches: Vec<[usize; 4]>,
     /// Seed of the per-pixel depth noise.
     pub noise_seed: u64,
+    /// σ (input pixels) of the RGB blur, when this item is blurred.
+    pub blur_sigma: Option<f32>,
 }
 
 impl AugmentDraw {
@@ -64,7 +66,40 @@ impl AugmentDraw {
             }
         }
         let noise_seed = rng.next_u64();
-        AugmentDraw { flip, brightness, contrast, saturation, patches, noise_seed }
+        // Drawn only when enabled, so configs without blur keep their random streams.
+        let blur_sigma = (cfg.blur_prob > 0.0 && rng.random::<f32>() < cfg.blur_prob)
+            .then(|| rng.random_range(0.5..=cfg.blur_sigma_max.max(0.5)));
+        AugmentDraw { flip, brightness, contrast, saturation, patches, noise_seed, blur_sigma }
+    }
+}
+
+/// Blurs each `size × size` plane of a planar buffer with a Gaussian of `sigma` pixels
+/// (separable, radius ⌈3σ⌉, edges clamped).
+pub fn blur_planes(planes: &mut [f32], size: usize, sigma: f32) {
+    let radius = (3.0 * sigma).ceil() as isize;
+    let kernel: Vec<f32> =
+        (-radius..=radius).map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp()).collect();
+    let total: f32 = kernel.iter().sum();
+    let kernel: Vec<f32> = kernel.iter().map(|k| k / total).collect();
+    let clamp = |i: isize| i.clamp(0, size as isize - 1) as usize;
+    let mut tmp = vec![0.0f32; size * size];
+    for plane in planes.chunks_exact_mut(size * size) {
+        for y in 0..size {
+            for x in 0..size {
+                tmp[y * size + x] = (-radius..=radius)
+                    .zip(&kernel)
+                    .map(|(d, k)| k * plane[y * size + clamp(x as isize + d)])
+                    .sum();
+            }
+        }
+        for y in 0..size {
+            for x in 0..size {
+                plane[y * size + x] = (-radius..=radius)
+                    .zip(&kernel)
+                    .map(|(d, k)| k * tmp[clamp(y as isize + d) * size + x])
+                    .sum();
+            }
+        }
     }
 }
 
@@ -195,6 +230,7 @@ mod tests {
             saturation: 1.0,
             patches: vec![],
             noise_seed: 0,
+            blur_sigma: None,
         };
         colour_jitter(&mut rgb, &inside, &id);
         for (a, b) in rgb.iter().zip(&orig) {
@@ -207,5 +243,22 @@ mod tests {
         for i in 0..4 {
             assert!((rgb[i] - rgb[4 + i]).abs() < 1e-6 && (rgb[i] - rgb[8 + i]).abs() < 1e-6);
         }
+    }
+
+    #[test]
+    fn blur_keeps_the_mean_and_spreads_an_impulse() {
+        let size = 9;
+        let mut plane = vec![0.0f32; size * size];
+        plane[4 * size + 4] = 81.0;
+        blur_planes(&mut plane, size, 1.0);
+        let sum: f32 = plane.iter().sum();
+        assert!((sum - 81.0).abs() < 1e-3, "{sum}");
+        assert!(
+            plane[4 * size + 4] < 81.0
+                && plane[4 * size + 5] > 0.0
+                && plane[4 * size + 5] < plane[4 * size + 4]
+        );
+        // Symmetric.
+        assert!((plane[4 * size + 3] - plane[4 * size + 5]).abs() < 1e-5);
     }
 }

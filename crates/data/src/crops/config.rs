@@ -146,6 +146,10 @@ pub struct AugmentConfig {
     /// are each drawn from [1 − j, 1] of the crop's, at a random position, as a detector's box
     /// is loose or tight around the object at run time. 0 (default) keeps the whole crop.
     pub crop_jitter: f32,
+    /// Probability that an item's RGB is blurred (motion and defocus of a hand-held camera), with a
+    /// Gaussian of σ drawn from [0.5, `blur_sigma_max`] input pixels. 0 (default) never blurs.
+    pub blur_prob: f32,
+    pub blur_sigma_max: f32,
 }
 
 /// Data-loader settings (Burn's `DataLoaderBuilder`).
@@ -217,6 +221,8 @@ impl Default for AugmentConfig {
             dropout_min_frac: 0.05,
             dropout_max_frac: 0.25,
             crop_jitter: 0.0,
+            blur_prob: 0.0,
+            blur_sigma_max: 1.5,
         }
     }
 }
@@ -317,6 +323,15 @@ impl CropConfig {
             && a.dropout_max_frac <= 1.0)
         {
             return bad("augment: need 0 < dropout_min_frac <= dropout_max_frac <= 1".into());
+        }
+        if !(0.0..=1.0).contains(&a.blur_prob) {
+            return bad(format!("augment.blur_prob must be in [0, 1], got {}", a.blur_prob));
+        }
+        if !(0.5..=8.0).contains(&a.blur_sigma_max) {
+            return bad(format!(
+                "augment.blur_sigma_max must be in [0.5, 8] pixels, got {}",
+                a.blur_sigma_max
+            ));
         }
         if !(0.0..=0.9).contains(&a.crop_jitter) {
             return bad(format!("augment.crop_jitter must be in [0, 0.9], got {}", a.crop_jitter));

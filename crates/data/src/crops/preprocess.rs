@@ -8,7 +8,7 @@ use std::path::Path;
 use image::RgbImage;
 use rand_chacha::ChaCha8Rng;
 
-use super::augment::{AugmentDraw, colour_jitter, depth_dropout, depth_noise, flip_planes};
+use super::augment::{AugmentDraw, blur_planes, colour_jitter, depth_dropout, depth_noise, flip_planes};
 use super::config::CropConfig;
 use super::depth_map::{CropIntrinsics, DepthMap};
 use super::encoding::encode_depth;
@@ -98,6 +98,9 @@ impl CropPreprocessor {
                     flip_planes(d, size);
                 }
                 k.cx = size as f32 - 1.0 - k.cx;
+            }
+            if let Some(sigma) = draw.blur_sigma {
+                blur_planes(&mut rgb, size, sigma);
             }
             colour_jitter(&mut rgb, &inside, &draw);
             if let Some(d) = depth.as_mut() {
