@@ -20,15 +20,12 @@ gives #Detections and the mapped objects and says what is missing. Writes OUT/ta
 OUT/table3.csv and prints the Markdown.
 """
 
-import argparse
 import csv
 import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+from common import ground_truth, parser, run, score, sequence_tag
 # The paper's Table III: sequence -> (#objects, #detections, IoU, mAP), ours and its baseline's.
 PAPER = {
     "fr2_desk": {"objects": 10, "ours": (598, 0.776, 0.734), "baseline": (581, 0.567, 0.671)},
@@ -44,23 +41,10 @@ def paper_key(seq: Path):
     return None
 
 
-def run(cmd, log):
-    with open(log, "w") as f:
-        return subprocess.run([str(c) for c in cmd], stdout=subprocess.PIPE, stderr=f, text=True)
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("out", type=Path)
-    ap.add_argument("sequences", nargs="+", type=Path)
-    target = os.environ.get("CARGO_TARGET_DIR", str(ROOT / "target"))
-    ap.add_argument("--matmap", default=os.environ.get("MATMAP", f"{target}/debug/matmap"))
-    ap.add_argument("--poses", default="slam", choices=["slam", "groundtruth"])
-    ap.add_argument("--detections", help="detections file inside each sequence folder, instead of checkpoints")
-    ap.add_argument("--detector", type=Path)
-    ap.add_argument("--classifier", type=Path)
-    ap.add_argument("--ground-truth", dest="ground_truth",
-                    help="labelled PLY inside each sequence folder (default: the sequence's own)")
+    ap = parser(__doc__, None)
     a = ap.parse_args()
     if bool(a.detections) == bool(a.detector and a.classifier):
         sys.exit("table3-tum: pass either --detections NAME or --detector DIR --classifier DIR")
@@ -68,7 +52,7 @@ def main():
 
     rows = []
     for seq in a.sequences:
-        tag = seq.resolve().parent.name + "-" + seq.resolve().name
+        tag = sequence_tag(seq)
         work = a.out / tag
         work.mkdir(parents=True, exist_ok=True)
         if a.detections:
@@ -92,17 +76,12 @@ def main():
             rows.append(row)
             continue
         row["mapped"] = json.loads(p.stdout)["objects"]
-        gt = seq / a.ground_truth if a.ground_truth else seq
-        has_gt = gt.is_file() if a.ground_truth else (seq / "ground_truth.ply").is_file() or (seq / "labels").is_dir()
+        gt, has_gt = ground_truth(seq, a.ground_truth)
         if not has_gt:
             row["missing"] = ("no ground truth: IoU and mAP need a labelled cloud (--ground-truth NAME, "
                               "map.ply's layout) in " + str(seq))
         else:
-            p = run([a.matmap, "eval", "map", map_dir, "--ground-truth", gt, "--align", "poses", "--json"],
-                    work / "eval.log")
-            if p.returncode != 0:
-                sys.exit(f"table3-tum: scoring {seq} failed; see {work / 'eval.log'}")
-            row["scores"] = json.loads(p.stdout)
+            row["scores"] = score(a.matmap, map_dir, gt, work / "eval.log", "table3-tum")
         rows.append(row)
 
     f = lambda v: "–" if v is None else f"{v:.3f}"

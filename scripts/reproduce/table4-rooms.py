@@ -17,15 +17,11 @@ its threshold). Average row: total objects, the mean IoU and mean AP over the ma
 Writes OUT/table4.md and OUT/table4.csv and prints the Markdown.
 """
 
-import argparse
 import csv
 import json
-import os
-import subprocess
 import sys
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+from common import ground_truth, parser, run, score, sequence_tag
 MATERIALS = ["cardboard", "ceramic", "cloth", "glass", "metal", "paper", "plastic", "rubber", "sponge",
              "wood", "other"]
 # The paper's Table IV (real robot rooms): material -> room -> (#objects, IoU, mAP); and averages.
@@ -35,25 +31,10 @@ PAPER_AVERAGE = {"Kitchen": (22, 0.801, 0.642), "Office Room 1": (24, 0.778, 0.6
                  "Conference Room": (25, 0.799, 0.675)}
 
 
-def run(cmd, log):
-    with open(log, "w") as f:
-        p = subprocess.run([str(c) for c in cmd], stdout=subprocess.PIPE, stderr=f, text=True)
-    return p
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("out", type=Path)
-    ap.add_argument("sequences", nargs="+", type=Path)
-    target = os.environ.get("CARGO_TARGET_DIR", str(ROOT / "target"))
-    ap.add_argument("--matmap", default=os.environ.get("MATMAP", f"{target}/debug/matmap"))
-    ap.add_argument("--poses", default="slam", choices=["slam", "groundtruth"])
-    ap.add_argument("--detections", default="detections.jsonl",
-                    help="detections file inside each sequence folder (default: the synthetic ground truth)")
-    ap.add_argument("--detector", type=Path)
-    ap.add_argument("--classifier", type=Path)
-    ap.add_argument("--ground-truth", dest="ground_truth",
-                    help="labelled PLY inside each sequence folder (default: the sequence folder)")
+    ap = parser(__doc__, "detections.jsonl")
     a = ap.parse_args()
     if (a.detector is None) != (a.classifier is None):
         sys.exit("table4-rooms: --detector and --classifier go together")
@@ -61,7 +42,7 @@ def main():
 
     rooms = []
     for seq in a.sequences:
-        tag = seq.resolve().parent.name + "-" + seq.resolve().name
+        tag = sequence_tag(seq)
         room = {"name": tag, "scores": None, "missing": None, "objects_mapped": None}
         map_dir = a.out / tag / "map"
         cmd = [a.matmap, "map", "--sequence", seq, "--poses", a.poses, "--out", map_dir, "--json"]
@@ -77,16 +58,11 @@ def main():
         if p.returncode != 0:
             sys.exit(f"table4-rooms: mapping {seq} failed; see {a.out / tag / 'map.log'}")
         room["objects_mapped"] = json.loads(p.stdout)["objects"]
-        gt = seq / a.ground_truth if a.ground_truth else seq
-        has_gt = gt.is_file() if a.ground_truth else (seq / "ground_truth.ply").is_file() or (seq / "labels").is_dir()
+        gt, has_gt = ground_truth(seq, a.ground_truth)
         if not has_gt:
             room["missing"] = f"no ground truth ({gt if a.ground_truth else seq / 'ground_truth.ply'})"
         else:
-            p = run([a.matmap, "eval", "map", map_dir, "--ground-truth", gt, "--align", "poses", "--json"],
-                    a.out / tag / "eval.log")
-            if p.returncode != 0:
-                sys.exit(f"table4-rooms: scoring {seq} failed; see {a.out / tag / 'eval.log'}")
-            room["scores"] = json.loads(p.stdout)
+            room["scores"] = score(a.matmap, map_dir, gt, a.out / tag / "eval.log", "table4-rooms")
         rooms.append(room)
 
     scored = [r for r in rooms if r["scores"]]
