@@ -251,12 +251,11 @@ impl MappingConfig {
         Ok(c)
     }
 
-    /// Every numeric key against its range ([`RANGES`]), then the relations between keys. The
-    /// error names the key, the value and the range.
+    /// Every numeric key against its range ([`MappingConfig::checked_values`]), then the relations
+    /// between keys. The error names the key, the value and the range.
     fn validate(&self) -> Result<()> {
         let bad = |m: String| Err(MappingError::Config(m));
-        for (key, v) in self.numeric_values() {
-            let (lo, hi) = range_of(key).expect("every numeric key has a range (tested)");
+        for (key, v, lo, hi) in self.checked_values() {
             if !(lo..=hi).contains(&v) {
                 return bad(format!("{key} = {v} is outside its range [{lo}, {hi}]"));
             }
@@ -291,8 +290,11 @@ impl MappingConfig {
         Ok(())
     }
 
-    /// Each numeric key with its value (integers as floats).
-    fn numeric_values(&self) -> Vec<(&'static str, f64)> {
+    /// Every numeric key with its value (integers as floats) and its valid range, inclusive, as
+    /// docs/mapping.md lists it: metres, degrees, shares (0 to 1), counts. Below a millimetre a
+    /// hashed grid would hold billions of cells for one room; above the ranges no room-scale run
+    /// has a use for the value.
+    fn checked_values(&self) -> Vec<(&'static str, f64, f64, f64)> {
         let (c, t, l, s, v, m, f, p, k) = (
             &self.cloud,
             &self.tsdf,
@@ -305,125 +307,61 @@ impl MappingConfig {
             &self.keyframes,
         );
         vec![
-            ("cloud.pixel_stride", c.pixel_stride as f64),
-            ("cloud.min_depth", c.min_depth as f64),
-            ("cloud.max_depth", c.max_depth as f64),
-            ("cloud.point_voxel", c.point_voxel as f64),
-            ("cloud.edge_min_consistent", c.edge_min_consistent as f64),
-            ("cloud.edge_tolerance", c.edge_tolerance as f64),
-            ("tsdf.voxel", t.voxel as f64),
-            ("tsdf.truncation", t.truncation as f64),
-            ("tsdf.min_weight", t.min_weight as f64),
-            ("tsdf.free_space", t.free_space as f64),
-            ("lift.depth_jump", l.depth_jump as f64),
-            ("lift.depth_jump_rel", l.depth_jump_rel as f64),
-            ("lift.join_fraction", l.join_fraction as f64),
-            ("lift.depth_bin", l.depth_bin as f64),
-            ("lift.mode_keep", l.mode_keep as f64),
-            ("lift.percentile_low", l.percentile_low as f64),
-            ("lift.percentile_high", l.percentile_high as f64),
-            ("lift.stride", l.stride as f64),
-            ("lift.max_points", l.max_points as f64),
-            ("lift.shrink", l.shrink as f64),
-            ("lift.min_points", l.min_points as f64),
-            ("support.distance", s.distance as f64),
-            ("support.distance_z2", s.distance_z2 as f64),
-            ("support.max_planes", s.max_planes as f64),
-            ("support.iterations", s.iterations as f64),
-            ("support.score_samples", s.score_samples as f64),
-            ("support.min_fraction", s.min_fraction as f64),
-            ("support.min_segment", s.min_segment as f64),
-            ("support.outside_min", s.outside_min as f64),
-            ("support.planar_keep", s.planar_keep as f64),
-            ("support.room_outside", s.room_outside as f64),
-            ("support.room_angle_deg", s.room_angle_deg as f64),
-            ("support.room_distance", s.room_distance as f64),
-            ("support.floor_band", s.floor_band as f64),
-            ("voxm.voxel", v.voxel as f64),
-            ("voxm.max_box_distance", v.max_box_distance as f64),
-            ("mscc.connectivity", m.connectivity as f64),
-            ("mscc.colour_threshold", m.colour_threshold as f64),
-            ("mscc.normal_threshold_deg", m.normal_threshold_deg as f64),
-            ("mscc.absorb_max_voxels", m.absorb_max_voxels as f64),
-            ("mscc.min_label_fraction", m.min_label_fraction as f64),
-            ("fusion.merge_iou", f.merge_iou as f64),
-            ("fusion.merge_distance", f.merge_distance as f64),
-            ("fusion.other_threshold", f.other_threshold as f64),
-            ("fusion.min_observations", f.min_observations as f64),
-            ("propagation.background_weight", p.background_weight as f64),
-            ("propagation.evidence_radius", p.evidence_radius as f64),
-            ("propagation.pose_translation", p.pose_translation),
-            ("propagation.pose_rotation_deg", p.pose_rotation_deg),
-            ("keyframes.min_translation", k.min_translation),
-            ("keyframes.min_rotation_deg", k.min_rotation_deg),
-            ("keyframes.max_frames", k.max_frames as f64),
-            ("keyframes.detection_time_tolerance", k.detection_time_tolerance),
+            ("cloud.pixel_stride", c.pixel_stride as f64, 1.0, 64.0),
+            ("cloud.min_depth", c.min_depth as f64, 0.0, 100.0),
+            ("cloud.max_depth", c.max_depth as f64, 0.01, 100.0),
+            ("cloud.point_voxel", c.point_voxel as f64, 0.001, 1.0),
+            ("cloud.edge_min_consistent", c.edge_min_consistent as f64, 0.0, 8.0),
+            ("cloud.edge_tolerance", c.edge_tolerance as f64, 0.0, 1.0),
+            ("tsdf.voxel", t.voxel as f64, 0.001, 1.0),
+            ("tsdf.truncation", t.truncation as f64, 0.001, 1.0),
+            ("tsdf.min_weight", t.min_weight as f64, 0.0, 1e6),
+            ("tsdf.free_space", t.free_space as f64, 0.0, 2.0),
+            ("lift.depth_jump", l.depth_jump as f64, 0.0, 10.0),
+            ("lift.depth_jump_rel", l.depth_jump_rel as f64, 0.0, 10.0),
+            ("lift.join_fraction", l.join_fraction as f64, 0.0, 1.0),
+            ("lift.depth_bin", l.depth_bin as f64, 0.001, 1.0),
+            ("lift.mode_keep", l.mode_keep as f64, 0.0, 1.0),
+            ("lift.percentile_low", l.percentile_low as f64, 0.0, 1.0),
+            ("lift.percentile_high", l.percentile_high as f64, 0.0, 1.0),
+            ("lift.stride", l.stride as f64, 1.0, 64.0),
+            ("lift.max_points", l.max_points as f64, 1.0, 1e7),
+            ("lift.shrink", l.shrink as f64, 0.0, 0.5),
+            ("lift.min_points", l.min_points as f64, 0.0, 1e7),
+            ("support.distance", s.distance as f64, 1e-4, 1.0),
+            ("support.distance_z2", s.distance_z2 as f64, 0.0, 1.0),
+            ("support.max_planes", s.max_planes as f64, 0.0, 64.0),
+            ("support.iterations", s.iterations as f64, 0.0, 1e6),
+            ("support.score_samples", s.score_samples as f64, 1.0, 1e7),
+            ("support.min_fraction", s.min_fraction as f64, 0.0, 1.0),
+            ("support.min_segment", s.min_segment as f64, 0.0, 1e7),
+            ("support.outside_min", s.outside_min as f64, 0.0, 1.0),
+            ("support.planar_keep", s.planar_keep as f64, 0.0, 1.0),
+            ("support.room_outside", s.room_outside as f64, 1e-6, 1000.0),
+            ("support.room_angle_deg", s.room_angle_deg as f64, 0.0, 90.0),
+            ("support.room_distance", s.room_distance as f64, 0.0, 1.0),
+            ("support.floor_band", s.floor_band as f64, 0.0, 1.0),
+            ("voxm.voxel", v.voxel as f64, 0.001, 1.0),
+            ("voxm.max_box_distance", v.max_box_distance as f64, 0.0, 1.0),
+            ("mscc.connectivity", m.connectivity as f64, 6.0, 26.0),
+            ("mscc.colour_threshold", m.colour_threshold as f64, 0.0, 442.0),
+            ("mscc.normal_threshold_deg", m.normal_threshold_deg as f64, 0.0, 180.0),
+            ("mscc.absorb_max_voxels", m.absorb_max_voxels as f64, 0.0, 1e9),
+            ("mscc.min_label_fraction", m.min_label_fraction as f64, 0.0, 1.0),
+            ("fusion.merge_iou", f.merge_iou as f64, 0.0, 1.0),
+            ("fusion.merge_distance", f.merge_distance as f64, 0.0, 100.0),
+            ("fusion.other_threshold", f.other_threshold as f64, 0.0, 1.0),
+            ("fusion.min_observations", f.min_observations as f64, 0.0, 1e6),
+            ("propagation.background_weight", p.background_weight as f64, 0.0, 1e6),
+            ("propagation.evidence_radius", p.evidence_radius as f64, 0.0, 8.0),
+            ("propagation.pose_translation", p.pose_translation, 0.0, 10.0),
+            ("propagation.pose_rotation_deg", p.pose_rotation_deg, 0.0, 180.0),
+            ("keyframes.min_translation", k.min_translation, 0.0, 100.0),
+            ("keyframes.min_rotation_deg", k.min_rotation_deg, 0.0, 180.0),
+            ("keyframes.max_frames", k.max_frames as f64, 1.0, 1e6),
+            ("keyframes.detection_time_tolerance", k.detection_time_tolerance, 0.0, 10.0),
         ]
     }
-}
-
-/// The valid range (inclusive) of every numeric key of a mapping config, as docs/mapping.md
-/// lists it. Metres, degrees, shares (0 to 1), counts; below a millimetre a hashed grid would hold
-/// billions of cells for one room, above the ranges no room-scale run has a use for the value.
-pub const RANGES: &[(&str, f64, f64)] = &[
-    ("cloud.pixel_stride", 1.0, 64.0),
-    ("cloud.min_depth", 0.0, 100.0),
-    ("cloud.max_depth", 0.01, 100.0),
-    ("cloud.point_voxel", 0.001, 1.0),
-    ("cloud.edge_min_consistent", 0.0, 8.0),
-    ("cloud.edge_tolerance", 0.0, 1.0),
-    ("tsdf.voxel", 0.001, 1.0),
-    ("tsdf.truncation", 0.001, 1.0),
-    ("tsdf.min_weight", 0.0, 1e6),
-    ("tsdf.free_space", 0.0, 2.0),
-    ("lift.depth_jump", 0.0, 10.0),
-    ("lift.depth_jump_rel", 0.0, 10.0),
-    ("lift.join_fraction", 0.0, 1.0),
-    ("lift.depth_bin", 0.001, 1.0),
-    ("lift.mode_keep", 0.0, 1.0),
-    ("lift.percentile_low", 0.0, 1.0),
-    ("lift.percentile_high", 0.0, 1.0),
-    ("lift.stride", 1.0, 64.0),
-    ("lift.max_points", 1.0, 1e7),
-    ("lift.shrink", 0.0, 0.5),
-    ("lift.min_points", 0.0, 1e7),
-    ("support.distance", 1e-4, 1.0),
-    ("support.distance_z2", 0.0, 1.0),
-    ("support.max_planes", 0.0, 64.0),
-    ("support.iterations", 0.0, 1e6),
-    ("support.score_samples", 1.0, 1e7),
-    ("support.min_fraction", 0.0, 1.0),
-    ("support.min_segment", 0.0, 1e7),
-    ("support.outside_min", 0.0, 1.0),
-    ("support.planar_keep", 0.0, 1.0),
-    ("support.room_outside", 1e-6, 1000.0),
-    ("support.room_angle_deg", 0.0, 90.0),
-    ("support.room_distance", 0.0, 1.0),
-    ("support.floor_band", 0.0, 1.0),
-    ("voxm.voxel", 0.001, 1.0),
-    ("voxm.max_box_distance", 0.0, 1.0),
-    ("mscc.connectivity", 6.0, 26.0),
-    ("mscc.colour_threshold", 0.0, 442.0),
-    ("mscc.normal_threshold_deg", 0.0, 180.0),
-    ("mscc.absorb_max_voxels", 0.0, 1e9),
-    ("mscc.min_label_fraction", 0.0, 1.0),
-    ("fusion.merge_iou", 0.0, 1.0),
-    ("fusion.merge_distance", 0.0, 100.0),
-    ("fusion.other_threshold", 0.0, 1.0),
-    ("fusion.min_observations", 0.0, 1e6),
-    ("propagation.background_weight", 0.0, 1e6),
-    ("propagation.evidence_radius", 0.0, 8.0),
-    ("propagation.pose_translation", 0.0, 10.0),
-    ("propagation.pose_rotation_deg", 0.0, 180.0),
-    ("keyframes.min_translation", 0.0, 100.0),
-    ("keyframes.min_rotation_deg", 0.0, 180.0),
-    ("keyframes.max_frames", 1.0, 1e6),
-    ("keyframes.detection_time_tolerance", 0.0, 10.0),
-];
-
-/// The range of `key` in [`RANGES`].
-pub fn range_of(key: &str) -> Option<(f64, f64)> {
-    RANGES.iter().find(|(k, ..)| *k == key).map(|&(_, lo, hi)| (lo, hi))
 }
 
 #[cfg(test)]
@@ -444,13 +382,12 @@ mod tests {
         }
         let mut keys = Vec::new();
         leaves("", &toml::from_str(DEFAULT_TOML).unwrap(), &mut keys);
-        let checked: Vec<&str> = MappingConfig::default().numeric_values().iter().map(|(k, _)| *k).collect();
+        let checked = MappingConfig::default().checked_values();
         for key in &keys {
-            assert!(range_of(key).is_some() && checked.contains(&key.as_str()), "{key} has no checked range");
+            assert!(checked.iter().any(|(k, ..)| k == key), "{key} has no checked range");
         }
-        assert_eq!(checked.len(), RANGES.len());
         // And each range is enforced: below its low end, NaN and infinity are refused by name.
-        for &(key, lo, _) in RANGES {
+        for &(key, _, lo, _) in &checked {
             for v in ["nan", "inf", &format!("{}", lo - 1.0)] {
                 let o = Overrides::parse(&[format!("{key}={v}")]).unwrap();
                 match MappingConfig::default_with(&o) {
