@@ -5,7 +5,10 @@
 #   paper      points geometry, depth-mode lift, VOXM + MSCC        (the paper's pipeline as before)
 #   +support   points geometry, segment lift,    VOXM + MSCC        (support separation)
 #   +evidence  points geometry, segment lift,    per-point evidence (background votes)
-#   +fused     TSDF geometry,   segment lift,    per-point evidence (the shipped default)
+#   +room      +evidence with the learnt floor as support sample by sample (earlier keyframes
+#              rechecked once it is found) and planar classes split from their wall by colour
+#              (the shipped default)
+#   +fused     +room on TSDF geometry
 # Prints (and writes to OUT/ablation.md) the mean ± std over the sequences of mean IoU, material
 # accuracy, coverage, AP@0.25, the ceiling and the geometric agreement per variant, and the paper's
 # Table IV layout (per material: #objects, IoU, AP@0.25) averaged over the sequences.
@@ -37,13 +40,15 @@ config=()
 if [[ -n "${MATMAP_MAP_CONFIG:-}" ]]; then
   config=(--config "$MATMAP_MAP_CONFIG")
 fi
+no_room="support.room_samples=none support.planar_classes=[]"
 declare -A variants=(
-  [paper]="cloud.geometry=points lift.method=depth-mode propagation.mode=mscc"
-  [+support]="cloud.geometry=points lift.method=segment propagation.mode=mscc"
-  [+evidence]="cloud.geometry=points lift.method=segment propagation.mode=evidence"
+  [paper]="cloud.geometry=points lift.method=depth-mode propagation.mode=mscc $no_room"
+  [+support]="cloud.geometry=points lift.method=segment propagation.mode=mscc $no_room"
+  [+evidence]="cloud.geometry=points lift.method=segment propagation.mode=evidence $no_room"
+  [+room]="cloud.geometry=points lift.method=segment propagation.mode=evidence"
   [+fused]="cloud.geometry=tsdf lift.method=segment propagation.mode=evidence"
 )
-names="${MATMAP_ABLATION_VARIANTS:-paper +support +evidence +fused}"
+names="${MATMAP_ABLATION_VARIANTS:-paper +support +evidence +room +fused}"
 for seq in "$@"; do
   [[ -f "$seq/$dets" && -f "$seq/ground_truth.ply" ]] || {
     echo "map-ablation: $seq has no $dets or no ground_truth.ply (made by matmap synth)" >&2

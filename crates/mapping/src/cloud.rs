@@ -314,6 +314,15 @@ impl KeyframeCloud {
         }
     }
 
+    /// Gives keyframe `i` new point labels: its points leave the map with their old votes and
+    /// come back with the new ones (cells appended to `changed`).
+    pub fn relabel(&mut self, i: usize, labels: Vec<u32>, changed: &mut Vec<VoxelKey>) {
+        self.place(i, -1.0, changed);
+        self.keyframes[i].labels = labels;
+        self.place(i, 1.0, changed);
+        self.refresh_surface(changed);
+    }
+
     /// Adds a keyframe; the cells its points fall into are appended to `changed`. Returns its
     /// index.
     pub fn add(&mut self, keyframe: MappedKeyframe, changed: &mut Vec<VoxelKey>) -> usize {
@@ -414,5 +423,28 @@ mod tests {
         let kept = sample_frame(&frame, &camera, &CloudConfig { pixel_stride: 1, ..cfg });
         assert_eq!(kept.points.len(), ((w - 1) * h) as usize);
         assert!(kept.pixels.iter().all(|p| p[0] != 9));
+    }
+
+    #[test]
+    fn relabelled_keyframes_move_their_votes() {
+        let keyframe = |labels: Vec<u32>| MappedKeyframe {
+            timestamp: 0.0,
+            world_from_camera: Isometry3::identity(),
+            points_cam: vec![[0.01, 0.01, 1.01], [0.01, 0.01, 1.01], [0.5, 0.01, 1.01]],
+            colours: vec![[10, 10, 10]; 3],
+            labels,
+        };
+        let mut cloud = KeyframeCloud::new(0.02);
+        let mut changed = Vec::new();
+        cloud.add(keyframe(vec![3, 3, 3]), &mut changed);
+        cloud.add(keyframe(vec![BACKGROUND, 3, 3]), &mut changed);
+        let cell = crate::voxel::key_of([0.01, 0.01, 1.01], 0.02);
+        assert_eq!(cloud.votes[&cell], CellVotes { background: 1, objects: vec![(3, 3)] });
+        changed.clear();
+        cloud.relabel(0, vec![BACKGROUND, BACKGROUND, 3], &mut changed);
+        assert_eq!(cloud.votes[&cell], CellVotes { background: 3, objects: vec![(3, 1)] });
+        assert_eq!(cloud.keyframes[0].labels, vec![BACKGROUND, BACKGROUND, 3]);
+        assert!(changed.contains(&cell));
+        assert_eq!(cloud.len(), 2, "the points stay: two cells");
     }
 }

@@ -101,6 +101,23 @@ pub struct SupportConfig {
     /// A plane within `room_angle_deg` of perpendicular to up (found from the camera poses) and
     /// at most this high (m) above the lowest such plane seen is the floor, support for every box.
     pub floor_band: f32,
+    /// Which known room surfaces are support sample by sample, not only as planes of the keyframe.
+    pub room_samples: RoomSamples,
+    /// Detection classes whose objects lie in the surface they hang on (doors, posters): the
+    /// object is the plane piece filling most of the box.
+    pub planar_classes: Vec<String>,
+    /// A planar object's box centre and border differing in mean colour by at least this much
+    /// (RGB 0–255) split its plane piece by colour.
+    pub planar_colour: f32,
+}
+
+/// Samples within the inlier distance of these learnt room surfaces are support in every box.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RoomSamples {
+    None,
+    Floor,
+    Room,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -341,6 +358,7 @@ impl MappingConfig {
             ("support.room_angle_deg", s.room_angle_deg as f64, 0.0, 90.0),
             ("support.room_distance", s.room_distance as f64, 0.0, 1.0),
             ("support.floor_band", s.floor_band as f64, 0.0, 1.0),
+            ("support.planar_colour", s.planar_colour as f64, 0.0, 1000.0),
             ("voxm.voxel", v.voxel as f64, 0.001, 1.0),
             ("voxm.max_box_distance", v.max_box_distance as f64, 0.0, 1.0),
             ("mscc.connectivity", m.connectivity as f64, 6.0, 26.0),

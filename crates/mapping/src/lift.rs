@@ -15,7 +15,7 @@ use nalgebra::{Isometry3, Point3};
 use super::aabb::Aabb;
 use super::config::{LiftConfig, LiftMethod, SupportConfig};
 use super::planes::KeyframePlanes;
-use super::segment::{box_samples, central_half, segment_object};
+use super::segment::{BoxContext, box_samples, central_half, segment_object};
 
 /// Inlier points of one detection, in the camera frame (kept so the box follows pose corrections).
 #[derive(Debug, Clone)]
@@ -53,7 +53,7 @@ pub struct Lift {
 pub fn lift_detection(
     grid: &KeyframePlanes,
     bbox: [f32; 4],
-    room: &[bool],
+    ctx: BoxContext<'_>,
     cfg: &LiftConfig,
     support: &SupportConfig,
 ) -> Option<Lift> {
@@ -69,7 +69,7 @@ pub fn lift_detection(
     }
     let samples = match cfg.method {
         LiftMethod::DepthMode => depth_mode(grid, &inside, cfg)?,
-        LiftMethod::Segment => segment_object(grid, &inside, room, cfg, support),
+        LiftMethod::Segment => segment_object(grid, &inside, ctx, cfg, support),
     };
     if samples.len() < cfg.min_points {
         return None;

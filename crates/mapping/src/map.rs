@@ -28,6 +28,8 @@ use super::cloud::{BACKGROUND, KeyframeCloud, sample_frame};
 use super::config::{LiftMethod, MappingConfig, PropagationMode};
 use super::fusion::{BoxCache, FusedMaterial, ObjectTrack, Observation, associate};
 use super::lift::{Lift, lift_detection};
+use super::room_planes::on_surfaces;
+use super::segment::BoxContext;
 use super::mscc::Mscc;
 use super::planes::{find_planes, sample_grid};
 use super::room_planes::RoomPlanes;
@@ -187,12 +189,23 @@ impl SemanticMap {
             LiftMethod::DepthMode => sample_grid(frame, &self.camera, self.config.lift.stride, depth_range),
         };
         let boxes: Vec<[f32; 4]> = detections.iter().map(|d| d.bbox).collect();
+        let surfaces_before = self.room_planes.sample_surfaces(&self.config.support);
         let room =
             self.room_planes.observe(&planes, &boxes, &pose, up_from_cameras(&poses), &self.config.support);
+        if self.room_surfaces_moved(&surfaces_before) {
+            self.recheck_room_surfaces();
+        }
+        let on_room = self.room_planes.on_room(&planes, &pose, &self.config.support);
         let lifted: Vec<Option<(Lift, Aabb)>> = detections
             .par_iter()
             .map(|d| {
-                let lift = lift_detection(&planes, d.bbox, &room, &self.config.lift, &self.config.support)?;
+                let ctx = BoxContext {
+                    room: &room,
+                    on_room: &on_room,
+                    planar: self.config.support.planar_classes.contains(&d.class),
+                    rgb: Some(&frame.rgb),
+                };
+                let lift = lift_detection(&planes, d.bbox, ctx, &self.config.lift, &self.config.support)?;
                 let world_box = lift.detection.world_box(&pose, &self.config.lift)?;
                 Some((lift, world_box))
             })
@@ -255,6 +268,62 @@ impl SemanticMap {
         };
         self.cloud.add(keyframe, &mut self.changed_cells);
         self.pending.cloud_ms += ms(t3.elapsed());
+    }
+
+    /// Whether the learnt room surfaces that are support sample by sample differ from `before` by
+    /// a surface that was not there (the floor found, a wall learnt) or moved past
+    /// `room_distance`: the keyframes taken before may have labelled it as an object.
+    fn room_surfaces_moved(&self, before: &[([f64; 3], f64)]) -> bool {
+        let cfg = &self.config.support;
+        let cos_max = (cfg.room_angle_deg as f64).to_radians().cos();
+        self.room_planes.sample_surfaces(cfg).iter().any(|(n, d)| {
+            !before.iter().any(|(m, e)| {
+                let dot: f64 = (0..3).map(|k| n[k] * m[k]).sum();
+                let (dot, e) = if dot < 0.0 { (-dot, -e) } else { (dot, *e) };
+                dot >= cos_max && (d - e).abs() <= cfg.room_distance as f64
+            })
+        })
+    }
+
+    /// The keyframes taken before a room surface was known saw it inside boxes without knowing it
+    /// for support (the floor is found only once the camera poses say where up is): their points
+    /// on it that carried an object label become background, and their observations lose the
+    /// points on it (an observation left with fewer than `[lift] min_points` keeps its own).
+    fn recheck_room_surfaces(&mut self) {
+        let surfaces = self.room_planes.sample_surfaces(&self.config.support);
+        if surfaces.is_empty() {
+            return;
+        }
+        for i in 0..self.cloud.keyframes.len() {
+            let k = &self.cloud.keyframes[i];
+            let on = on_surfaces(&surfaces, &k.world_from_camera, &self.config.support);
+            let labels: Vec<u32> = k
+                .labels
+                .iter()
+                .zip(&k.points_cam)
+                .map(|(&l, p)| if l != BACKGROUND && on(p) { BACKGROUND } else { l })
+                .collect();
+            if labels != k.labels {
+                self.cloud.relabel(i, labels, &mut self.changed_cells);
+            }
+        }
+        let poses = self.cloud.poses();
+        self.box_caches.resize_with(self.tracks.len(), BoxCache::default);
+        for (t, cache) in self.tracks.iter_mut().zip(&mut self.box_caches) {
+            let mut changed = false;
+            for o in &mut t.observations {
+                let on = on_surfaces(&surfaces, &poses[o.keyframe], &self.config.support);
+                let kept: Vec<[f32; 3]> = o.lifted.points_cam.iter().copied().filter(|p| !on(p)).collect();
+                if kept.len() < o.lifted.points_cam.len() && kept.len() >= self.config.lift.min_points {
+                    o.lifted.points_cam = kept;
+                    changed = true;
+                }
+            }
+            if changed {
+                *cache = BoxCache::default();
+                t.recompute_box(&poses, &self.config.lift, cache);
+            }
+        }
     }
 
     /// Replaces keyframe poses after SLAM optimised them: the points of every keyframe whose pose

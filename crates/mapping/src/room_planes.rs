@@ -6,7 +6,7 @@
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
-use super::config::SupportConfig;
+use super::config::{RoomSamples, SupportConfig};
 use super::planes::{KeyframePlanes, NO_SEGMENT};
 
 /// A plane `n · p + d = 0` in the map frame.
@@ -94,6 +94,29 @@ impl RoomPlanes {
             .collect()
     }
 
+    /// The learnt surfaces `cfg.room_samples` names, as map-frame planes `(n, d)`.
+    pub fn sample_surfaces(&self, cfg: &SupportConfig) -> Vec<([f64; 3], f64)> {
+        let mut planes: Vec<([f64; 3], f64)> = Vec::new();
+        if cfg.room_samples != RoomSamples::None {
+            planes.extend(self.floor);
+        }
+        if cfg.room_samples == RoomSamples::Room {
+            planes.extend(self.planes.iter().map(|p| (p.normal, p.d)));
+        }
+        planes
+    }
+
+    /// Per sample of `grid`, whether it lies on one of [`RoomPlanes::sample_surfaces`] (see
+    /// [`on_surfaces`]). Empty when none is known or asked.
+    pub fn on_room(&self, grid: &KeyframePlanes, world_from_camera: &Isometry3<f64>, cfg: &SupportConfig) -> Vec<bool> {
+        let surfaces = self.sample_surfaces(cfg);
+        if surfaces.is_empty() {
+            return Vec::new();
+        }
+        let test = on_surfaces(&surfaces, world_from_camera, cfg);
+        grid.points.iter().map(|p| p.is_some_and(|p| test(&p))).collect()
+    }
+
     fn matching(&self, normal: [f64; 3], d: f64, cfg: &SupportConfig) -> Option<usize> {
         let cos_max = (cfg.room_angle_deg as f64).to_radians().cos();
         self.planes.iter().position(|r| {
@@ -101,6 +124,30 @@ impl RoomPlanes {
             let (dot, d) = if dot < 0.0 { (-dot, -d) } else { (dot, d) };
             dot >= cos_max && (r.d - d).abs() <= cfg.room_distance as f64
         })
+    }
+}
+
+/// Whether a camera-frame point lies on one of the map-frame planes `surfaces`: within the RANSAC
+/// inlier distance `distance + distance_z2 · z²` of it, the tolerance the keyframe's own planes use.
+pub fn on_surfaces(
+    surfaces: &[([f64; 3], f64)],
+    world_from_camera: &Isometry3<f64>,
+    cfg: &SupportConfig,
+) -> impl Fn(&[f32; 3]) -> bool + use<> {
+    // n_w · (R p_c + t) + d_w = (Rᵀ n_w) · p_c + (n_w · t + d_w).
+    let (r, t) = (world_from_camera.rotation, world_from_camera.translation.vector);
+    let in_camera: Vec<([f32; 3], f32)> = surfaces
+        .iter()
+        .map(|&(n, d)| {
+            let nw = Vector3::from(n);
+            let nc = r.inverse() * nw;
+            ([nc.x as f32, nc.y as f32, nc.z as f32], (nw.dot(&t) + d) as f32)
+        })
+        .collect();
+    let (distance, distance_z2) = (cfg.distance, cfg.distance_z2);
+    move |p: &[f32; 3]| {
+        let tolerance = distance + distance_z2 * p[2] * p[2];
+        in_camera.iter().any(|(n, d)| (n[0] * p[0] + n[1] * p[1] + n[2] * p[2] + d).abs() <= tolerance)
     }
 }
 
@@ -172,5 +219,28 @@ mod tests {
         assert_eq!(flags, vec![true, false, true, true]);
         let mut no_up = RoomPlanes::default();
         assert_eq!(no_up.observe(&grid(None), &boxes, &pose(), None, &cfg), vec![true, false, false]);
+    }
+
+    #[test]
+    fn samples_on_the_learnt_floor_or_walls_are_found_point_by_point() {
+        let base = MappingConfig::default().support;
+        let mut room = RoomPlanes::default();
+        room.observe(&grid(None), &[[0.0, 40.0, 100.0, 100.0]], &pose(), Some(Vector3::z()), &base);
+        // Camera 1.5 m above the floor, looking along +y (camera y is down): a point 1.49 m below
+        // it is on the floor, one 1.3 m below is not; one 3 m ahead is on the wall.
+        let (floor, high, wall) = ([0.0f32, 1.49, 2.0], [0.0f32, 1.3, 2.0], [0.5f32, -0.5, 3.0]);
+        let at = |samples: RoomSamples| {
+            let cfg = SupportConfig { room_samples: samples, ..base.clone() };
+            let test = on_surfaces(&room.sample_surfaces(&cfg), &pose(), &cfg);
+            [test(&floor), test(&high), test(&wall)]
+        };
+        assert_eq!(at(RoomSamples::None), [false, false, false]);
+        assert_eq!(at(RoomSamples::Floor), [true, false, false]);
+        assert_eq!(at(RoomSamples::Room), [true, false, true]);
+        let mut g = grid(None);
+        g.points = vec![Some(floor), Some(high), None, Some(wall)];
+        let cfg = SupportConfig { room_samples: RoomSamples::Floor, ..base };
+        assert_eq!(room.on_room(&g, &pose(), &cfg), vec![true, false, false, false]);
+        assert!(RoomPlanes::default().on_room(&g, &pose(), &cfg).is_empty(), "nothing known yet");
     }
 }

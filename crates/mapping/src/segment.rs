@@ -7,7 +7,13 @@
 //!    and its samples leave the box. When that leaves less than `planar_keep` of the box, the
 //!    object is itself a thin planar one on that surface (a poster or a window on a wall, a door in
 //!    it), which the box bounds exactly: the box keeps the in-box samples of the support segment
-//!    that fills most of it.
+//!    that fills most of it. A box of a planar class (`[support] planar_classes`: a door, a poster)
+//!    is taken that way whatever else its box holds: such an object lies in the wall it hangs on,
+//!    so no plane or depth edge parts it from the wall, and a chair in front of a door must not
+//!    make the door the chair.
+//!    Samples on the room's own floor and walls (`on_room`, [`super::room_planes`]) are support
+//!    one by one, also where this keyframe's planes missed the surface (the floor between a
+//!    desk's legs, in pieces too small to be a plane here).
 //! 2. **Foreground.** What is left splits into 4-connected grid components wherever neighbouring
 //!    depths jump by more than `[lift] depth_jump + depth_jump_rel · z`. The object is the component
 //!    with the most samples, those in the box's central half counted twice (an object fills the
@@ -38,16 +44,30 @@ pub fn box_samples(grid: &KeyframePlanes, bbox: [f32; 4], shrink: f32) -> Vec<us
     out
 }
 
+/// What a keyframe knows of the room around one box.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct BoxContext<'a> {
+    /// `room[p]`: plane p of the grid is one of the room's ([`super::room_planes`]), support for
+    /// every box.
+    pub room: &'a [bool],
+    /// `on_room[i]`: grid sample i lies on the room's floor or a wall (empty: none known).
+    pub on_room: &'a [bool],
+    /// The detection's class is a planar one (`[support] planar_classes`).
+    pub planar: bool,
+    /// The keyframe's colour image, for telling a planar object from the surface around it.
+    pub rgb: Option<&'a image::RgbImage>,
+}
+
 /// The samples of `inside` (box samples) that are the object, by support removal and depth
 /// discontinuities; empty when nothing is left.
-/// `room[p]`: plane p of `grid` is one of the room's ([`super::room_planes`]), support for every box.
 pub fn segment_object(
     grid: &KeyframePlanes,
     inside: &[usize],
-    room: &[bool],
+    ctx: BoxContext<'_>,
     cfg: &LiftConfig,
     support: &SupportConfig,
 ) -> Vec<usize> {
+    let room = ctx.room;
     if inside.is_empty() {
         return Vec::new();
     }
@@ -70,17 +90,24 @@ pub fn segment_object(
         .copied()
         .filter(|&i| {
             let s = grid.segment_of[i];
-            s == NO_SEGMENT || !is_support(s)
+            !ctx.on_room.get(i).copied().unwrap_or(false) && (s == NO_SEGMENT || !is_support(s))
         })
         .collect();
-    let candidates = if (off_support.len() as f32) < support.planar_keep * inside.len() as f32 {
-        // A thin planar object on its support: the support segment filling most of the box.
-        let Some((&seg, _)) =
-            in_box.iter().filter(|(s, _)| is_support(**s)).max_by_key(|(s, n)| (**n, std::cmp::Reverse(**s)))
+    let candidates = if ctx.planar || (off_support.len() as f32) < support.planar_keep * inside.len() as f32 {
+        // A thin planar object on its support: the support segment filling most of the box (for a
+        // planar class, the segment filling most of it, support or not).
+        let Some((&seg, _)) = in_box
+            .iter()
+            .filter(|(s, _)| ctx.planar || is_support(**s))
+            .max_by_key(|(s, n)| (**n, std::cmp::Reverse(**s)))
         else {
             return off_support;
         };
-        inside.iter().copied().filter(|&i| grid.segment_of[i] == seg).collect()
+        let piece: Vec<usize> = inside.iter().copied().filter(|&i| grid.segment_of[i] == seg).collect();
+        match ctx.rgb {
+            Some(rgb) if ctx.planar => colour_split(grid, &piece, inside, rgb, support.planar_colour),
+            _ => piece,
+        }
     } else {
         off_support
     };
@@ -102,6 +129,59 @@ pub(crate) fn central_half(grid: &KeyframePlanes, inside: &[usize]) -> impl Fn(u
         (cmin + qc..=cmax.saturating_sub(qc)).contains(&c)
             && (rmin + qr..=rmax.saturating_sub(qr)).contains(&r)
     }
+}
+
+/// A planar object's samples among `piece` (the plane piece filling its box `inside`): no depth
+/// edge parts a mat from the floor it lies on, but its colour does. The box's central half is
+/// mostly the object and its outer eighth on each side mostly the surface around it (a box bounds
+/// its object, and a mat or door seen at an angle leaves floor or wall in its box's corners); when
+/// their mean colours differ by at least `min_contrast` (RGB 0–255, Euclidean), a sample stays when
+/// it is nearer the centre's colour. Otherwise the object fills the box and all of `piece` stays.
+fn colour_split(
+    grid: &KeyframePlanes,
+    piece: &[usize],
+    inside: &[usize],
+    rgb: &image::RgbImage,
+    min_contrast: f32,
+) -> Vec<usize> {
+    let cols = grid.cols as usize;
+    let colour = |i: usize| {
+        let (u, v) = ((i % cols) as u32 * grid.stride, (i / cols) as u32 * grid.stride);
+        rgb.get_pixel(u.min(rgb.width() - 1), v.min(rgb.height() - 1)).0.map(|c| c as f32)
+    };
+    let (mut cmin, mut cmax, mut rmin, mut rmax) = (usize::MAX, 0, usize::MAX, 0);
+    for &i in inside {
+        let (c, r) = (i % cols, i / cols);
+        (cmin, cmax, rmin, rmax) = (cmin.min(c), cmax.max(c), rmin.min(r), rmax.max(r));
+    }
+    let (ec, er) = ((cmax - cmin) / 8, (rmax - rmin) / 8);
+    let in_ring = |i: usize| {
+        let (c, r) = (i % cols, i / cols);
+        c < cmin + ec || c > cmax - ec || r < rmin + er || r > rmax - er
+    };
+    let central = central_half(grid, inside);
+    let (mut centre, mut ring) = (([0f32; 3], 0f32), ([0f32; 3], 0f32));
+    for &i in piece {
+        let target = if central(i) {
+            &mut centre
+        } else if in_ring(i) {
+            &mut ring
+        } else {
+            continue;
+        };
+        let c = colour(i);
+        (0..3).for_each(|k| target.0[k] += c[k]);
+        target.1 += 1.0;
+    }
+    if centre.1 == 0.0 || ring.1 == 0.0 {
+        return piece.to_vec();
+    }
+    let (a, b) = (centre.0.map(|x| x / centre.1), ring.0.map(|x| x / ring.1));
+    let dist = |x: [f32; 3], y: [f32; 3]| (0..3).map(|k| (x[k] - y[k]).powi(2)).sum::<f32>().sqrt();
+    if dist(a, b) < min_contrast {
+        return piece.to_vec();
+    }
+    piece.iter().copied().filter(|&i| dist(colour(i), a) <= dist(colour(i), b)).collect()
 }
 
 /// Step 2: the depth-connected component that is the object, and the pieces that join it.
@@ -216,7 +296,7 @@ mod tests {
         // The box reaches 6 px beyond the object on every side: wall above, floor below.
         let inside = box_samples(&grid, [24.0, 19.0, 56.0, 51.0], lift.shrink);
         assert_eq!(inside.len(), 32 * 32);
-        let object = segment_object(&grid, &inside, &[], &lift, &support);
+        let object = segment_object(&grid, &inside, BoxContext::default(), &lift, &support);
         assert!(object.len() >= 380 && object.len() <= 400, "{} samples", object.len());
         assert!(object.iter().all(|&i| (grid.points[i].unwrap()[2] - 1.8).abs() < 1e-4));
     }
@@ -227,7 +307,7 @@ mod tests {
         let grid = find_planes(&frame(), &camera(), 1, (0.1, 10.0), &support);
         // A poster on the wall: every sample of its box is wall.
         let inside = box_samples(&grid, [2.0, 2.0, 20.0, 14.0], lift.shrink);
-        let object = segment_object(&grid, &inside, &[], &lift, &support);
+        let object = segment_object(&grid, &inside, BoxContext::default(), &lift, &support);
         assert_eq!(object.len(), inside.len());
         // With the depth-histogram lift it is the same set; with support separation off (no
         // planes) too. What support separation changes is the object box above.
@@ -236,7 +316,7 @@ mod tests {
         let whole = segment_object(
             &no_planes,
             &box_samples(&grid, [24.0, 19.0, 56.0, 51.0], lift.shrink),
-            &[],
+            BoxContext::default(),
             &lift,
             &support,
         );
@@ -256,14 +336,66 @@ mod tests {
         let level = |flag: &dyn Fn(&Plane) -> bool| grid.planes.iter().map(flag).collect::<Vec<bool>>();
         let floor = level(&|p| p.normal[1].abs() > 0.9);
         assert_eq!(floor.iter().filter(|f| **f).count(), 1, "one floor plane: {:?}", grid.planes);
-        let with = segment_object(&grid, &inside, &floor, &lift, &support);
+        let with = segment_object(&grid, &inside, BoxContext { room: &floor, ..Default::default() }, &lift, &support);
         assert!(with.len() >= 380 && with.iter().all(on_face), "{} samples", with.len());
         // A room plane's segment leaves even when it lies wholly inside the box: flagging the
         // face's own plane as the room's takes the face out, and nothing of the floor comes back.
         let face = level(&|p| (p.d + 1.8).abs() < 1e-3 && p.normal[2].abs() > 0.9);
         assert_eq!(face.iter().filter(|f| **f).count(), 1, "{:?}", grid.planes);
         let both: Vec<bool> = floor.iter().zip(&face).map(|(a, b)| *a || *b).collect();
-        let left = segment_object(&grid, &inside, &both, &lift, &support);
+        let left = segment_object(&grid, &inside, BoxContext { room: &both, ..Default::default() }, &lift, &support);
         assert!(!left.iter().any(on_face), "the face left with its plane");
+    }
+
+    /// The wall at 3 m (rows above the horizon) holding a red poster (u 6..20, v 4..14) on grey,
+    /// and, in front of the poster, a near object (u 9..17, v 6..16) at 1 m.
+    fn poster_frame() -> RgbdFrame {
+        let mut f = frame();
+        for v in 0..60u32 {
+            for u in 0..80u32 {
+                let i = (v * 80 + u) as usize;
+                if v < 25 {
+                    f.depth[i] = 3.0;
+                }
+                let poster = (6..20).contains(&u) && (4..14).contains(&v);
+                f.rgb.put_pixel(u, v, image::Rgb(if poster { [200, 30, 30] } else { [120, 120, 120] }));
+                if (9..17).contains(&u) && (6..16).contains(&v) {
+                    f.depth[i] = 1.0;
+                }
+            }
+        }
+        f
+    }
+
+    #[test]
+    fn a_planar_class_keeps_its_plane_piece_split_from_the_wall_by_colour() {
+        let (lift, support) = configs();
+        let f = poster_frame();
+        let grid = find_planes(&f, &camera(), 1, (0.1, 10.0), &support);
+        // The poster's box with two pixels of wall around it; the near object fills 8 × 8 of it.
+        let inside = box_samples(&grid, [4.0, 2.0, 22.0, 16.0], lift.shrink);
+        let pixel = |i: usize| ((i % grid.cols as usize) as u32, (i / grid.cols as usize) as u32);
+        let is_poster = |i: &usize| {
+            let (u, v) = pixel(*i);
+            (6..20).contains(&u) && (4..14).contains(&v)
+        };
+        let near = |i: &usize| (grid.points[*i].unwrap()[2] - 1.0).abs() < 1e-4;
+        // As any object, the box is what stands in front of the wall.
+        let object = segment_object(&grid, &inside, BoxContext::default(), &lift, &support);
+        assert!(!object.is_empty() && object.iter().all(near), "{} samples", object.len());
+        // As a planar class it is the wall piece, and by colour only its poster part.
+        let planar = BoxContext { planar: true, rgb: Some(&f.rgb), ..Default::default() };
+        let poster = segment_object(&grid, &inside, planar, &lift, &support);
+        let expected = inside.iter().filter(|i| is_poster(i) && !near(i)).count();
+        assert_eq!(poster.len(), expected, "the poster's wall samples");
+        assert!(poster.iter().all(|i| is_poster(i) && !near(i)));
+        // Without the colour image, the whole wall piece of the box.
+        let whole = segment_object(&grid, &inside, BoxContext { planar: true, ..Default::default() }, &lift, &support);
+        assert!(whole.len() > expected && whole.iter().all(|i| !near(i)), "{} samples", whole.len());
+        // Samples known to lie on the room's surfaces are support one by one.
+        let on_room: Vec<bool> = (0..grid.points.len()).map(|i| grid.points[i].is_some_and(|p| p[2] > 2.0)).collect();
+        let ctx = BoxContext { on_room: &on_room, ..Default::default() };
+        let left = segment_object(&grid, &inside, ctx, &lift, &support);
+        assert!(!left.is_empty() && left.iter().all(near));
     }
 }
