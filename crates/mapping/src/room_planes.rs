@@ -108,7 +108,12 @@ impl RoomPlanes {
 
     /// Per sample of `grid`, whether it lies on one of [`RoomPlanes::sample_surfaces`] (see
     /// [`on_surfaces`]). Empty when none is known or asked.
-    pub fn on_room(&self, grid: &KeyframePlanes, world_from_camera: &Isometry3<f64>, cfg: &SupportConfig) -> Vec<bool> {
+    pub fn on_room(
+        &self,
+        grid: &KeyframePlanes,
+        world_from_camera: &Isometry3<f64>,
+        cfg: &SupportConfig,
+    ) -> Vec<bool> {
         let surfaces = self.sample_surfaces(cfg);
         if surfaces.is_empty() {
             return Vec::new();

@@ -336,14 +336,21 @@ mod tests {
         let level = |flag: &dyn Fn(&Plane) -> bool| grid.planes.iter().map(flag).collect::<Vec<bool>>();
         let floor = level(&|p| p.normal[1].abs() > 0.9);
         assert_eq!(floor.iter().filter(|f| **f).count(), 1, "one floor plane: {:?}", grid.planes);
-        let with = segment_object(&grid, &inside, BoxContext { room: &floor, ..Default::default() }, &lift, &support);
+        let with = segment_object(
+            &grid,
+            &inside,
+            BoxContext { room: &floor, ..Default::default() },
+            &lift,
+            &support,
+        );
         assert!(with.len() >= 380 && with.iter().all(on_face), "{} samples", with.len());
         // A room plane's segment leaves even when it lies wholly inside the box: flagging the
         // face's own plane as the room's takes the face out, and nothing of the floor comes back.
         let face = level(&|p| (p.d + 1.8).abs() < 1e-3 && p.normal[2].abs() > 0.9);
         assert_eq!(face.iter().filter(|f| **f).count(), 1, "{:?}", grid.planes);
         let both: Vec<bool> = floor.iter().zip(&face).map(|(a, b)| *a || *b).collect();
-        let left = segment_object(&grid, &inside, BoxContext { room: &both, ..Default::default() }, &lift, &support);
+        let left =
+            segment_object(&grid, &inside, BoxContext { room: &both, ..Default::default() }, &lift, &support);
         assert!(!left.iter().any(on_face), "the face left with its plane");
     }
 
@@ -390,10 +397,17 @@ mod tests {
         assert_eq!(poster.len(), expected, "the poster's wall samples");
         assert!(poster.iter().all(|i| is_poster(i) && !near(i)));
         // Without the colour image, the whole wall piece of the box.
-        let whole = segment_object(&grid, &inside, BoxContext { planar: true, ..Default::default() }, &lift, &support);
+        let whole = segment_object(
+            &grid,
+            &inside,
+            BoxContext { planar: true, ..Default::default() },
+            &lift,
+            &support,
+        );
         assert!(whole.len() > expected && whole.iter().all(|i| !near(i)), "{} samples", whole.len());
         // Samples known to lie on the room's surfaces are support one by one.
-        let on_room: Vec<bool> = (0..grid.points.len()).map(|i| grid.points[i].is_some_and(|p| p[2] > 2.0)).collect();
+        let on_room: Vec<bool> =
+            (0..grid.points.len()).map(|i| grid.points[i].is_some_and(|p| p[2] > 2.0)).collect();
         let ctx = BoxContext { on_room: &on_room, ..Default::default() };
         let left = segment_object(&grid, &inside, ctx, &lift, &support);
         assert!(!left.is_empty() && left.iter().all(near));
