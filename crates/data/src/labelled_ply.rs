@@ -22,10 +22,40 @@ pub const LAYOUT: VertexLayout = VertexLayout(&[
     (Scalar::Int, "instance"),
     (Scalar::Ushort, "class"),
     (Scalar::Float, "confidence"),
+    (Scalar::Uchar, "top1_material"),
+    (Scalar::Float, "top1_probability"),
+    (Scalar::Uchar, "top2_material"),
+    (Scalar::Float, "top2_probability"),
+    (Scalar::Uchar, "top3_material"),
+    (Scalar::Float, "top3_probability"),
 ]);
+
+/// The record of files written before the top-3 materials existed: read with each point's own
+/// material at its confidence as the first (see [`own_top`]).
+pub const LAYOUT_WITHOUT_TOP: VertexLayout = VertexLayout(LAYOUT.0.split_at(10).0);
 
 /// The record of files written before `confidence` existed: read with confidence 1.
 pub const LAYOUT_WITHOUT_CONFIDENCE: VertexLayout = VertexLayout(LAYOUT.0.split_at(9).0);
+
+/// How many of a point's most probable materials a record holds.
+pub const TOP: usize = 3;
+
+/// A point's most probable materials, most probable first: (material index, probability that
+/// the point is an object of that material); 255 with 0 where there are fewer.
+pub type TopMaterials = [(u8, f32); TOP];
+
+/// No material at all.
+pub const NO_TOP: TopMaterials = [(255, 0.0); TOP];
+
+/// The top materials of a point that knows only its own label: that material at `confidence`
+/// (ground truth, and files written before the top-3 existed); none for an unlabelled point.
+pub fn own_top(material: u8, confidence: f32) -> TopMaterials {
+    let mut top = NO_TOP;
+    if material != Material::Unlabeled.index() {
+        top[0] = (material, confidence);
+    }
+    top
+}
 
 const CLASSES_COMMENT: &str = "classes: ";
 
@@ -43,6 +73,8 @@ pub struct LabelledView<'a> {
     pub classes: &'a [String],
     /// Probability of the point's label (its object, or background when it has none), in [0, 1].
     pub confidence: &'a [f32],
+    /// Per point its most probable materials; empty: each point's [`own_top`].
+    pub top: &'a [TopMaterials],
 }
 
 /// Owned columns of a labelled cloud, as read back.
@@ -55,6 +87,7 @@ pub struct LabelledVertices {
     pub class: Vec<u16>,
     pub classes: Vec<String>,
     pub confidence: Vec<f32>,
+    pub top: Vec<TopMaterials>,
 }
 
 /// A class name as it stands in the `comment classes:` list: `%`, `,` and every control
@@ -120,6 +153,11 @@ pub fn encode(v: &LabelledView) -> Vec<u8> {
         out.extend_from_slice(&v.instance[i].to_le_bytes());
         out.extend_from_slice(&v.class[i].to_le_bytes());
         out.extend_from_slice(&v.confidence[i].to_le_bytes());
+        let top = v.top.get(i).copied().unwrap_or_else(|| own_top(m, v.confidence[i]));
+        for (material, p) in top {
+            out.push(material);
+            out.extend_from_slice(&p.to_le_bytes());
+        }
     })
 }
 
@@ -134,10 +172,12 @@ pub fn read(path: &Path) -> Result<LabelledVertices> {
     let mut r = BufReader::new(f);
     let bad = |m: String| DataError::parse(path, m);
     let header = ply::read_header(&mut r, path)?;
-    let with_confidence = if header.properties == LAYOUT.property_lines() {
-        true
+    let layout = if header.properties == LAYOUT.property_lines() {
+        LAYOUT
+    } else if header.properties == LAYOUT_WITHOUT_TOP.property_lines() {
+        LAYOUT_WITHOUT_TOP
     } else if header.properties == LAYOUT_WITHOUT_CONFIDENCE.property_lines() {
-        false
+        LAYOUT_WITHOUT_CONFIDENCE
     } else {
         return Err(bad(format!(
             "unexpected vertex properties {:?} (not a labelled cloud in map.ply's layout)",
@@ -151,7 +191,9 @@ pub fn read(path: &Path) -> Result<LabelledVertices> {
         .find_map(|c| c.strip_prefix(CLASSES_COMMENT))
         .map(|rest| rest.split(',').map(decode_class).collect())
         .unwrap_or_default();
-    let record = if with_confidence { LAYOUT.record_size() } else { LAYOUT_WITHOUT_CONFIDENCE.record_size() };
+    let with_confidence = layout != LAYOUT_WITHOUT_CONFIDENCE;
+    let with_top = layout == LAYOUT;
+    let record = layout.record_size();
     let n = header.vertices;
     let mut body = Vec::new();
     r.read_to_end(&mut body).map_err(|e| DataError::io(path, e))?;
@@ -176,6 +218,31 @@ pub fn read(path: &Path) -> Result<LabelledVertices> {
             return Err(bad(format!("vertex {}: confidence {c} is outside [0, 1]", cloud.points.len() - 1)));
         }
         cloud.confidence.push(c);
+        let vertex = cloud.points.len() - 1;
+        let top = if with_top {
+            let mut top = NO_TOP;
+            for (k, t) in top.iter_mut().enumerate() {
+                let at = 26 + 5 * k;
+                let (m, p) = (rec[at], f32::from_le_bytes(rec[at + 1..at + 5].try_into().expect("4 bytes")));
+                if m != Material::Unlabeled.index() && Material::from_index(m).is_none() {
+                    return Err(bad(format!(
+                        "vertex {vertex}: top{} material {m} is no material index",
+                        k + 1
+                    )));
+                }
+                if !(0.0..=1.0).contains(&p) {
+                    return Err(bad(format!(
+                        "vertex {vertex}: top{} probability {p} is outside [0, 1]",
+                        k + 1
+                    )));
+                }
+                *t = (m, p);
+            }
+            top
+        } else {
+            own_top(rec[15], c)
+        };
+        cloud.top.push(top);
     }
     Ok(cloud)
 }

@@ -46,6 +46,7 @@ fn readers_answer_mutated_files_without_panicking() {
         class: &[1, 0],
         classes: &classes,
         confidence: &[0.9, 0.5],
+        top: &[[(1, 0.7), (4, 0.2), (255, 0.0)], crate::labelled_ply::NO_TOP],
     };
     fuzz_file(d, "map.ply", &crate::labelled_ply::encode(&view), crate::labelled_ply::read);
 

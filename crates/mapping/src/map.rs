@@ -18,6 +18,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use matmap_data::detections::Detection;
+use matmap_data::labelled_ply::{NO_TOP, TopMaterials};
 use matmap_data::{Camera, Material, RgbdFrame};
 use nalgebra::Isometry3;
 use serde::Serialize;
@@ -71,6 +72,11 @@ pub struct LabelledCloud {
     /// around it that went to its object (to background when it has none); 1 otherwise, where no
     /// per-point evidence is kept.
     pub confidence: Vec<f32>,
+    /// Per point its three most probable materials (`map.ply`'s `top1_material` …): with
+    /// `evidence` propagation, P(m) = Σ over the objects voted for around the point of their share
+    /// of the votes × their fused probability of m; otherwise its object's fused distribution.
+    /// Empty: each point's own material at its confidence.
+    pub top: Vec<TopMaterials>,
     pub objects: Vec<MapObject>,
 }
 
@@ -451,9 +457,17 @@ impl SemanticMap {
         }
     }
 
-    /// The object (track index) the last update gave to the dense-map cell `cell`, and the
-    /// probability of that label (of background when there is no object).
-    fn object_of_cell(&self, cell: &VoxelKey) -> (Option<usize>, f32) {
+    /// The object (track index) the last update gave to the dense-map cell `cell`, the
+    /// probability of that label (of background when there is no object), and the cell's material
+    /// probabilities over [`Material::WITH_OTHER`] (see [`LabelledCloud::top`]; `fused` per track).
+    fn object_of_cell(
+        &self,
+        cell: &VoxelKey,
+        fused: &[Option<FusedMaterial>],
+    ) -> (Option<usize>, f32, [f32; 11]) {
+        let own = |object: Option<usize>| {
+            object.and_then(|o| fused.get(o).cloned().flatten()).map_or([0.0; 11], |f| f.distribution)
+        };
         match self.config.propagation.mode {
             PropagationMode::Mscc => {
                 let key = key_of(centre_of(*cell, self.cloud.grid.size), self.voxels.size);
@@ -462,9 +476,12 @@ impl SemanticMap {
                     .index
                     .get(&key)
                     .and_then(|&vi| self.mscc.voxel_object.get(vi).copied().flatten());
-                (object, 1.0)
+                (object, 1.0, own(object))
             }
-            PropagationMode::PerBox => (self.per_box.get(cell).copied(), 1.0),
+            PropagationMode::PerBox => {
+                let object = self.per_box.get(cell).copied();
+                (object, 1.0, own(object))
+            }
             PropagationMode::Evidence => {
                 let votes = self.cloud.votes_near(cell, self.config.propagation.evidence_radius);
                 let object = votes.winner(self.config.propagation.background_weight, |t| {
@@ -475,7 +492,17 @@ impl SemanticMap {
                     None if votes.is_empty() => 1.0,
                     None => votes.background_share(),
                 };
-                (object, p)
+                let mut materials = [0f32; 11];
+                for &(label, _) in &votes.objects {
+                    let track = label as usize - 1;
+                    if let Some(Some(f)) = fused.get(track) {
+                        let share = votes.share(track);
+                        for (m, q) in materials.iter_mut().zip(f.distribution) {
+                            *m += share * q;
+                        }
+                    }
+                }
+                (object, p, materials)
             }
         }
     }
@@ -509,6 +536,7 @@ impl SemanticMap {
             class: vec![0; n],
             classes: self.classes.clone(),
             confidence: vec![1.0; n],
+            top: vec![NO_TOP; n],
             objects: Vec::new(),
         };
         let mut members: Vec<Vec<usize>> = vec![Vec::new(); self.tracks.len()];
@@ -516,8 +544,9 @@ impl SemanticMap {
             let cell = &self.cloud.grid.cells[k];
             cloud.points.push(cell.mean());
             cloud.colours.push(cell.colour());
-            let (object, p) = self.object_of_cell(k);
+            let (object, p, materials) = self.object_of_cell(k, &fused);
             cloud.confidence[i] = p;
+            cloud.top[i] = top_materials(&materials);
             if let Some(o) = object
                 && let Some(f) = &fused[o]
             {
@@ -554,6 +583,18 @@ impl SemanticMap {
         let times = self.update();
         (self.cloud(), times)
     }
+}
+
+/// The three most probable of `p` (over [`Material::WITH_OTHER`]), most probable first (ties: the
+/// lower index); zero probabilities are left out.
+fn top_materials(p: &[f32; 11]) -> TopMaterials {
+    let mut order: Vec<usize> = (0..p.len()).filter(|&m| p[m] > 0.0).collect();
+    order.sort_by(|&a, &b| p[b].total_cmp(&p[a]).then(a.cmp(&b)));
+    let mut top = NO_TOP;
+    for (slot, &m) in top.iter_mut().zip(&order) {
+        *slot = (Material::WITH_OTHER[m].index(), p[m].clamp(0.0, 1.0));
+    }
+    top
 }
 
 fn ms(d: std::time::Duration) -> f64 {

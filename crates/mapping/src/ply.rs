@@ -22,6 +22,7 @@ fn view(cloud: &LabelledCloud) -> LabelledView<'_> {
         class: &cloud.class,
         classes: &cloud.classes,
         confidence: &cloud.confidence,
+        top: &cloud.top,
     }
 }
 
@@ -63,6 +64,7 @@ pub fn read_ply(path: &Path) -> Result<LabelledCloud> {
         class: v.class,
         classes: v.classes,
         confidence: v.confidence,
+        top: v.top,
         objects: Vec::new(),
     })
 }
@@ -71,6 +73,7 @@ pub fn read_ply(path: &Path) -> Result<LabelledCloud> {
 mod tests {
     use super::*;
     use matmap_data::Material;
+    use matmap_data::labelled_ply::NO_TOP;
 
     #[test]
     fn round_trip_and_truncation() {
@@ -82,6 +85,7 @@ mod tests {
             class: vec![1, 0],
             classes: vec!["none".into(), "chair".into()],
             confidence: vec![0.75, 1.0],
+            top: vec![[(Material::Wood.index(), 0.6), (Material::Paper.index(), 0.1), (255, 0.0)], NO_TOP],
             objects: vec![],
         };
         let dir = tempfile::tempdir().unwrap();
@@ -93,12 +97,39 @@ mod tests {
         assert_eq!(back.instance, cloud.instance);
         assert_eq!(back.classes, cloud.classes);
         assert_eq!(back.confidence, cloud.confidence);
+        assert_eq!(back.top, cloud.top);
         assert_eq!(back.colours[0], Material::Wood.colour());
         assert_eq!(back.colours[1], [4, 5, 6]);
         let bytes = std::fs::read(&p).unwrap();
         std::fs::write(&p, &bytes[..bytes.len() - 5]).unwrap();
         let e = read_ply(&p).unwrap_err().to_string();
         assert!(e.contains("map.ply") && e.contains("truncated"), "{e}");
+    }
+
+    #[test]
+    fn older_layouts_read_with_their_own_material_on_top_and_bad_probabilities_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("map.ply");
+        // A file from before the top-3: the point's own material at its confidence.
+        let layout = matmap_data::labelled_ply::LAYOUT_WITHOUT_TOP;
+        let bytes = matmap_data::ply::encode(&[], 2, &layout, |i, out| {
+            [0f32, 1.0, 2.0].iter().for_each(|c| out.extend_from_slice(&c.to_le_bytes()));
+            out.extend_from_slice(&[9, 9, 9]);
+            out.push([Material::Glass.index(), 255][i]);
+            out.extend_from_slice(&1i32.to_le_bytes());
+            out.extend_from_slice(&0u16.to_le_bytes());
+            out.extend_from_slice(&0.5f32.to_le_bytes());
+        });
+        std::fs::write(&p, &bytes).unwrap();
+        let back = read_ply(&p).unwrap();
+        assert_eq!(back.top, vec![matmap_data::labelled_ply::own_top(Material::Glass.index(), 0.5), NO_TOP]);
+        assert_eq!(back.top[0][0], (Material::Glass.index(), 0.5));
+        // A top probability above 1 is refused, naming the vertex.
+        let mut cloud = read_ply(&p).unwrap();
+        cloud.top[1][0] = (Material::Metal.index(), 1.5);
+        write_ply(&p, &cloud).unwrap();
+        let e = read_ply(&p).unwrap_err().to_string();
+        assert!(e.contains("map.ply") && e.contains("vertex 1") && e.contains("top1 probability"), "{e}");
     }
 
     #[test]
@@ -112,6 +143,7 @@ mod tests {
             class: vec![1],
             classes: names.iter().map(|s| s.to_string()).collect(),
             confidence: vec![1.0],
+            top: vec![],
             objects: vec![],
         };
         let bytes = encode_ply(&cloud);

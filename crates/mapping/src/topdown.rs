@@ -276,6 +276,7 @@ mod tests {
             class: vec![0; n],
             classes: vec![],
             confidence: vec![1.0; n],
+            top: vec![],
             objects: vec![],
         }
     }

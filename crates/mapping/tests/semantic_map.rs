@@ -483,6 +483,22 @@ fn evidence_outvotes_a_box_seen_in_one_view_only() {
     let precision =
         labelled.iter().filter(|&&i| on_box(&evidence.points[i])).count() as f32 / labelled.len() as f32;
     assert!(precision > 0.95, "precision {precision}");
+    // The top materials: a box point's first is wood at its share of the votes (the box's
+    // material is certain), and floor the ghost lost keeps the ghost's metal with the minority of
+    // its votes, so a planner sees the doubt.
+    for &i in &labelled {
+        let (m, p) = evidence.top[i][0];
+        assert_eq!(m, Material::Wood.index());
+        assert!((p - evidence.confidence[i]).abs() < 1e-6, "{p} vs {}", evidence.confidence[i]);
+    }
+    let doubted: Vec<f32> = (0..evidence.points.len())
+        .filter(|&i| evidence.instance[i] == 0 && evidence.top[i][0].0 == Material::Metal.index())
+        .map(|i| evidence.top[i][0].1)
+        .collect();
+    assert!(!doubted.is_empty() && doubted.iter().all(|&p| p > 0.0 && p < 0.5), "{doubted:?}");
+    let unseen =
+        (0..evidence.points.len()).filter(|&i| evidence.top[i] == matmap_data::labelled_ply::NO_TOP).count();
+    assert!(unseen > 0, "floor no box covered has no material at all");
 }
 
 /// The fused geometry follows a pose correction: the keyframe is taken out of the TSDF at its old

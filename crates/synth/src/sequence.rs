@@ -153,6 +153,7 @@ fn write_ground_truth_ply(path: &Path, cells: SurfaceCells, scene: &Scene) -> Re
             class: &class,
             classes: &classes,
             confidence: &vec![1.0; cells.len()],
+            top: &[],
         },
     )
 }
