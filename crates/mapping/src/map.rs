@@ -198,7 +198,7 @@ impl SemanticMap {
         let surfaces_before = self.room_planes.sample_surfaces(&self.config.support);
         let room =
             self.room_planes.observe(&planes, &boxes, &pose, up_from_cameras(&poses), &self.config.support);
-        if self.room_surfaces_moved(&surfaces_before) {
+        if self.room_planes.sample_surfaces_moved(&surfaces_before, &self.config.support) {
             self.recheck_room_surfaces();
         }
         let on_room = self.room_planes.on_room(&planes, &pose, &self.config.support);
@@ -274,21 +274,6 @@ impl SemanticMap {
         };
         self.cloud.add(keyframe, &mut self.changed_cells);
         self.pending.cloud_ms += ms(t3.elapsed());
-    }
-
-    /// Whether the learnt room surfaces that are support sample by sample differ from `before` by
-    /// a surface that was not there (the floor found, a wall learnt) or moved past
-    /// `room_distance`: the keyframes taken before may have labelled it as an object.
-    fn room_surfaces_moved(&self, before: &[([f64; 3], f64)]) -> bool {
-        let cfg = &self.config.support;
-        let cos_max = (cfg.room_angle_deg as f64).to_radians().cos();
-        self.room_planes.sample_surfaces(cfg).iter().any(|(n, d)| {
-            !before.iter().any(|(m, e)| {
-                let dot: f64 = (0..3).map(|k| n[k] * m[k]).sum();
-                let (dot, e) = if dot < 0.0 { (-dot, -e) } else { (dot, *e) };
-                dot >= cos_max && (d - e).abs() <= cfg.room_distance as f64
-            })
-        })
     }
 
     /// The keyframes taken before a room surface was known saw it inside boxes without knowing it

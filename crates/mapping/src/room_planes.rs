@@ -123,13 +123,24 @@ impl RoomPlanes {
     }
 
     fn matching(&self, normal: [f64; 3], d: f64, cfg: &SupportConfig) -> Option<usize> {
-        let cos_max = (cfg.room_angle_deg as f64).to_radians().cos();
-        self.planes.iter().position(|r| {
-            let dot: f64 = (0..3).map(|k| r.normal[k] * normal[k]).sum();
-            let (dot, d) = if dot < 0.0 { (-dot, -d) } else { (dot, d) };
-            dot >= cos_max && (r.d - d).abs() <= cfg.room_distance as f64
-        })
+        self.planes.iter().position(|r| same_plane((r.normal, r.d), (normal, d), cfg))
     }
+
+    /// Whether the surfaces [`RoomPlanes::sample_surfaces`] names now hold one that `before`
+    /// (an earlier call's result) did not: the floor found, a wall learnt, or one moved past
+    /// `room_distance`. Keyframes taken before may have labelled it as an object.
+    pub fn sample_surfaces_moved(&self, before: &[([f64; 3], f64)], cfg: &SupportConfig) -> bool {
+        self.sample_surfaces(cfg).iter().any(|&now| !before.iter().any(|&b| same_plane(b, now, cfg)))
+    }
+}
+
+/// Whether two map-frame planes `(n, d)` are one: normals within `room_angle_deg` (either sign)
+/// and offsets within `room_distance`.
+fn same_plane(a: ([f64; 3], f64), b: ([f64; 3], f64), cfg: &SupportConfig) -> bool {
+    let cos_max = (cfg.room_angle_deg as f64).to_radians().cos();
+    let dot: f64 = (0..3).map(|k| a.0[k] * b.0[k]).sum();
+    let (dot, d) = if dot < 0.0 { (-dot, -b.1) } else { (dot, b.1) };
+    dot >= cos_max && (a.1 - d).abs() <= cfg.room_distance as f64
 }
 
 /// Whether a camera-frame point lies on one of the map-frame planes `surfaces`: within the RANSAC

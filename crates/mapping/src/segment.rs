@@ -118,11 +118,7 @@ pub fn segment_object(
 /// where an object is most likely to be in its box.
 pub(crate) fn central_half(grid: &KeyframePlanes, inside: &[usize]) -> impl Fn(usize) -> bool {
     let cols = grid.cols as usize;
-    let (mut cmin, mut cmax, mut rmin, mut rmax) = (usize::MAX, 0, usize::MAX, 0);
-    for &i in inside {
-        let (c, r) = (i % cols, i / cols);
-        (cmin, cmax, rmin, rmax) = (cmin.min(c), cmax.max(c), rmin.min(r), rmax.max(r));
-    }
+    let [cmin, cmax, rmin, rmax] = grid_bounds(grid, inside);
     let (qc, qr) = ((cmax.saturating_sub(cmin)) / 4, (rmax.saturating_sub(rmin)) / 4);
     move |i: usize| {
         let (c, r) = (i % cols, i / cols);
@@ -149,11 +145,7 @@ fn colour_split(
         let (u, v) = ((i % cols) as u32 * grid.stride, (i / cols) as u32 * grid.stride);
         rgb.get_pixel(u.min(rgb.width() - 1), v.min(rgb.height() - 1)).0.map(|c| c as f32)
     };
-    let (mut cmin, mut cmax, mut rmin, mut rmax) = (usize::MAX, 0, usize::MAX, 0);
-    for &i in inside {
-        let (c, r) = (i % cols, i / cols);
-        (cmin, cmax, rmin, rmax) = (cmin.min(c), cmax.max(c), rmin.min(r), rmax.max(r));
-    }
+    let [cmin, cmax, rmin, rmax] = grid_bounds(grid, inside);
     let (ec, er) = ((cmax - cmin) / 8, (rmax - rmin) / 8);
     let in_ring = |i: usize| {
         let (c, r) = (i % cols, i / cols);
@@ -182,6 +174,17 @@ fn colour_split(
         return piece.to_vec();
     }
     piece.iter().copied().filter(|&i| dist(colour(i), a) <= dist(colour(i), b)).collect()
+}
+
+/// The grid columns and rows `[c_min, c_max, r_min, r_max]` that the samples `inside` span.
+fn grid_bounds(grid: &KeyframePlanes, inside: &[usize]) -> [usize; 4] {
+    let cols = grid.cols as usize;
+    let (mut cmin, mut cmax, mut rmin, mut rmax) = (usize::MAX, 0, usize::MAX, 0);
+    for &i in inside {
+        let (c, r) = (i % cols, i / cols);
+        (cmin, cmax, rmin, rmax) = (cmin.min(c), cmax.max(c), rmin.min(r), rmax.max(r));
+    }
+    [cmin, cmax, rmin, rmax]
 }
 
 /// Step 2: the depth-connected component that is the object, and the pieces that join it.
