@@ -23,6 +23,7 @@ pub enum DatasetFormat {
     Washington,
     Tum,
     Rosbag,
+    Rosbag2,
 }
 
 impl DatasetFormat {
@@ -33,11 +34,15 @@ impl DatasetFormat {
             DatasetFormat::Washington => "washington",
             DatasetFormat::Tum => "tum",
             DatasetFormat::Rosbag => "rosbag",
+            DatasetFormat::Rosbag2 => "rosbag2",
         }
     }
 
     /// Recognises a dataset by the files its original release always has.
     pub fn detect(path: &Path) -> Result<DatasetFormat> {
+        if crate::rosbag2::is_rosbag2(path) {
+            return Ok(DatasetFormat::Rosbag2);
+        }
         if path.is_file() {
             let mut magic = [0u8; 13];
             use std::io::Read;
@@ -49,7 +54,7 @@ impl DatasetFormat {
             }
             return Err(DataError::format(
                 path,
-                "not a dataset folder and not a ROS1 v2.0 bag (no `#ROSBAG V2.0` magic)",
+                "not a dataset folder, not a ROS 1 v2.0 bag (no `#ROSBAG V2.0` magic) and not a ROS 2 bag file (MCAP or SQLite)",
             ));
         }
         if !path.is_dir() {
@@ -68,7 +73,7 @@ impl DatasetFormat {
             Err(DataError::format(
                 path,
                 "cannot tell the dataset format (expected MINC-2500 categories.txt+images/+labels/, FMD image/+mask/, \
-                 Washington rgbd-dataset/, TUM rgb.txt+depth.txt, or a .bag); pass --format",
+                 Washington rgbd-dataset/, TUM rgb.txt+depth.txt, a ROS 2 bag's metadata.yaml, or a .bag); pass --format",
             ))
         }
     }
@@ -99,7 +104,8 @@ impl FromStr for DatasetFormat {
             "washington" => Ok(DatasetFormat::Washington),
             "tum" => Ok(DatasetFormat::Tum),
             "rosbag" | "bag" => Ok(DatasetFormat::Rosbag),
-            _ => Err(format!("unknown format `{s}` (auto, minc, fmd, washington, tum, rosbag)")),
+            "rosbag2" => Ok(DatasetFormat::Rosbag2),
+            _ => Err(format!("unknown format `{s}` (auto, minc, fmd, washington, tum, rosbag, rosbag2)")),
         }
     }
 }
@@ -171,6 +177,11 @@ pub struct InspectReport {
     pub end: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub indexed: Option<bool>,
+    /// ROS 2 bags: the storage plugin (`mcap`, `sqlite3`) and the number of storage files.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub storage: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub files: Option<usize>,
 }
 
 impl InspectReport {
@@ -233,6 +244,14 @@ impl fmt::Display for InspectReport {
                 100.0 * d.invalid_fraction
             )?;
         }
+        if let Some(s) = &self.storage {
+            writeln!(
+                f,
+                "storage: {s} ({} file{})",
+                self.files.unwrap_or(1),
+                if self.files == Some(1) { "" } else { "s" }
+            )?;
+        }
         if let Some(t) = &self.topics {
             writeln!(f, "topics:")?;
             for ti in t {
@@ -284,5 +303,6 @@ pub fn inspect_with(
         DatasetFormat::Fmd => image_inspect::inspect_fmd(path, opts),
         DatasetFormat::Washington => image_inspect::inspect_washington(path, opts),
         DatasetFormat::Rosbag => crate::rosbag::inspect(path),
+        DatasetFormat::Rosbag2 => crate::rosbag2::inspect(path),
     }
 }

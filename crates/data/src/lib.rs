@@ -25,6 +25,7 @@ pub mod profile;
 pub mod progress;
 pub mod raster;
 pub mod rosbag;
+pub mod rosbag2;
 pub mod sample;
 pub mod splits;
 pub mod taxonomy;

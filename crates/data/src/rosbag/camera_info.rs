@@ -7,7 +7,9 @@ use std::path::Path;
 use crate::error::Result;
 use crate::frame::Camera;
 
+use super::cdr::CdrReader;
 use super::ros1::{Ros1Reader, RosHeader};
+use super::wire::Wire;
 
 pub const CAMERA_INFO_TYPE: &str = "sensor_msgs/CameraInfo";
 
@@ -27,8 +29,18 @@ pub struct CameraInfo {
 }
 
 impl CameraInfo {
+    /// Decodes a ROS 1 message.
     pub fn decode(data: &[u8], origin: &Path, what: &str) -> Result<CameraInfo> {
-        let mut r = Ros1Reader::new(data, origin, what);
+        Self::decode_from(&mut Ros1Reader::new(data, origin, what))
+    }
+
+    /// Decodes a ROS 2 (CDR) `sensor_msgs/msg/CameraInfo` (the same fields, lower-case `d`,
+    /// `k`, `r`, `p`).
+    pub fn decode_cdr(data: &[u8], origin: &Path, what: &str) -> Result<CameraInfo> {
+        Self::decode_from(&mut CdrReader::new(data, origin, what)?)
+    }
+
+    fn decode_from<'a>(r: &mut impl Wire<'a>) -> Result<CameraInfo> {
         let info = CameraInfo {
             header: r.header()?,
             height: r.u32("height")?,

@@ -27,8 +27,10 @@ use image::{DynamicImage, RgbImage, RgbaImage};
 use crate::error::{DataError, Result};
 use crate::image_io::{Depth16, Gray8, decode};
 
+use super::cdr::CdrReader;
 use super::reader::BagMessage;
 use super::ros1::{Ros1Reader, RosHeader, check_md5};
+use super::wire::Wire;
 
 pub const IMAGE_TYPE: &str = "sensor_msgs/Image";
 pub const COMPRESSED_IMAGE_TYPE: &str = "sensor_msgs/CompressedImage";
@@ -131,9 +133,17 @@ fn bytes_per_pixel(encoding: &str) -> Option<usize> {
     })
 }
 
-/// Decodes a `sensor_msgs/Image`; `what` names the message in errors.
+/// Decodes a ROS 1 `sensor_msgs/Image`; `what` names the message in errors.
 pub fn decode_image(data: &[u8], origin: &Path, what: &str) -> Result<RosImage> {
-    let mut r = Ros1Reader::new(data, origin, what);
+    image_from(&mut Ros1Reader::new(data, origin, what))
+}
+
+/// Decodes a ROS 2 (CDR) `sensor_msgs/msg/Image`.
+pub fn decode_image_cdr(data: &[u8], origin: &Path, what: &str) -> Result<RosImage> {
+    image_from(&mut CdrReader::new(data, origin, what)?)
+}
+
+fn image_from<'a>(r: &mut impl Wire<'a>) -> Result<RosImage> {
     let header = r.header()?;
     let height = r.u32("height")?;
     let width = r.u32("width")?;
@@ -224,9 +234,17 @@ fn rvl_image(data: &[u8]) -> std::result::Result<Depth16, String> {
     Ok(Depth16::from_raw(width, height, px).expect("decode returns width*height pixels"))
 }
 
-/// Decodes a `sensor_msgs/CompressedImage` (JPEG, PNG, or compressedDepth PNG or RVL).
+/// Decodes a ROS 1 `sensor_msgs/CompressedImage` (JPEG, PNG, or compressedDepth PNG or RVL).
 pub fn decode_compressed(data: &[u8], origin: &Path, what: &str) -> Result<RosImage> {
-    let mut r = Ros1Reader::new(data, origin, what);
+    compressed_from(&mut Ros1Reader::new(data, origin, what), origin, what)
+}
+
+/// Decodes a ROS 2 (CDR) `sensor_msgs/msg/CompressedImage`.
+pub fn decode_compressed_cdr(data: &[u8], origin: &Path, what: &str) -> Result<RosImage> {
+    compressed_from(&mut CdrReader::new(data, origin, what)?, origin, what)
+}
+
+fn compressed_from<'a>(r: &mut impl Wire<'a>, origin: &Path, what: &str) -> Result<RosImage> {
     let header = r.header()?;
     let format = r.string("format")?;
     let bytes = r.byte_array("data")?;

@@ -8,21 +8,26 @@
 //! against what remains before anything is allocated.
 
 pub mod camera_info;
+pub mod cdr;
 pub mod chunk;
 pub mod image;
 mod index;
+pub mod poses;
 pub mod reader;
 pub mod record;
 pub mod rgbd;
 pub mod ros1;
 pub mod rvl;
+pub mod store;
+pub mod wire;
 
 pub use camera_info::CameraInfo;
 pub use chunk::Compression;
 pub use image::{Pixels, RosImage, decode_compressed, decode_image, decode_message};
 pub use reader::{Bag, BagMessage, ChunkInfo, Connection, IndexEntry, Messages, WalkSummary, walk_bytes};
 pub use record::Time;
-pub use rgbd::{BagRgbdSource, BagTopics};
+pub use rgbd::{BagRgbdSource, BagTopics, RgbdBag};
+pub use store::{MessageStore, Serialization};
 
 use std::path::Path;
 

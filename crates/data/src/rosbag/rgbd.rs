@@ -1,4 +1,4 @@
-//! An [`RgbdSource`] over a bag: an RGB topic and a depth topic (Image or CompressedImage),
+//! An [`RgbdSource`] over a bag (ROS 1 or ROS 2): an RGB topic and a depth topic (Image or CompressedImage),
 //! paired by header stamp with TUM's association rule (greedy, max 0.02 s), and the camera from
 //! a CameraInfo topic. Defaults are the TUM RGB-D bag topics.
 //!
@@ -6,17 +6,20 @@
 //! at a time; each frame's two images are decoded when the frame is asked for.
 
 use std::fs::File;
-use std::io::{BufReader, Read, Seek};
+use std::io::BufReader;
 use std::path::Path;
 
 use crate::associate::associate;
 use crate::error::{DataError, Result};
 use crate::frame::{Camera, RgbdFrame, RgbdSource};
 
-use super::camera_info::{CAMERA_INFO_TYPE, CameraInfo};
-use super::image::{COMPRESSED_IMAGE_TYPE, IMAGE_TYPE, decode_message};
-use super::reader::{Bag, IndexEntry};
-use super::ros1::{check_md5, read_header};
+use super::camera_info::CAMERA_INFO_TYPE;
+use super::cdr::CdrReader;
+use super::image::{COMPRESSED_IMAGE_TYPE, IMAGE_TYPE};
+use super::reader::Bag;
+use super::ros1::read_header;
+use super::store::{MessageStore, Serialization};
+use super::wire::Wire;
 
 /// TUM's association window (`associate.py --max_difference`).
 pub const MAX_DIFFERENCE_S: f64 = 0.02;
@@ -43,65 +46,44 @@ impl Default for BagTopics {
 
 /// One RGB/depth pair: the two messages and their header stamps (seconds).
 #[derive(Debug, Clone, Copy)]
-struct Pair {
-    rgb: IndexEntry,
+struct Pair<E> {
+    rgb: E,
     rgb_stamp: f64,
-    depth: IndexEntry,
+    depth: E,
     depth_stamp: f64,
 }
 
-/// RGB-D frames from a bag, in RGB stamp order.
-pub struct BagRgbdSource<R = BufReader<File>> {
-    bag: Bag<R>,
+/// RGB-D frames from a bag of any container ([`MessageStore`]), in RGB stamp order.
+pub struct RgbdBag<S: MessageStore> {
+    bag: S,
+    topics: BagTopics,
     camera: Camera,
-    pairs: Vec<Pair>,
+    pairs: Vec<Pair<S::Entry>>,
     next: usize,
 }
 
-impl BagRgbdSource<BufReader<File>> {
-    /// Opens `path`; `camera` overrides the bag's CameraInfo.
+/// RGB-D frames from a ROS 1 bag.
+pub type BagRgbdSource<R = BufReader<File>> = RgbdBag<Bag<R>>;
+
+impl RgbdBag<Bag<BufReader<File>>> {
+    /// Opens the ROS 1 bag at `path`; `camera` overrides the bag's CameraInfo.
     pub fn open(path: &Path, topics: &BagTopics, camera: Option<Camera>) -> Result<Self> {
-        BagRgbdSource::new(Bag::open(path)?, topics, camera)
+        RgbdBag::new(Bag::open(path)?, topics, camera)
     }
 }
 
-impl<R: Read + Seek> BagRgbdSource<R> {
-    pub fn new(mut bag: Bag<R>, topics: &BagTopics, camera: Option<Camera>) -> Result<Self> {
-        let path = bag.path().to_path_buf();
+impl<S: MessageStore> RgbdBag<S> {
+    pub fn new(mut bag: S, topics: &BagTopics, camera: Option<Camera>) -> Result<Self> {
         for (topic, role) in [(&topics.rgb, "RGB"), (&topics.depth, "depth")] {
-            let conns = bag.connections_on(topic);
-            if conns.is_empty() {
-                let have: Vec<String> =
-                    bag.topics().into_iter().map(|t| format!("{} ({})", t.topic, t.msg_type)).collect();
-                return Err(DataError::format(
-                    &path,
-                    format!(
-                        "no {role} topic `{topic}` in the bag (it has: {}); pass the topic",
-                        have.join(", ")
-                    ),
-                ));
-            }
-            if let Some(c) =
-                conns.iter().find(|c| c.msg_type != IMAGE_TYPE && c.msg_type != COMPRESSED_IMAGE_TYPE)
-            {
-                return Err(DataError::format(
-                    &path,
-                    format!(
-                        "{role} topic `{topic}` carries {}, not {IMAGE_TYPE} or {COMPRESSED_IMAGE_TYPE}",
-                        c.msg_type
-                    ),
-                ));
-            }
+            bag.require_topic(role, topic, &[IMAGE_TYPE, COMPRESSED_IMAGE_TYPE])?;
         }
-        // Header stamps of every image, in one pass over the chunks.
+        // Header stamps of every image, in one pass over the bag.
         let (mut rgb, mut depth) = (Vec::new(), Vec::new());
-        let entries = bag.entries_on(&[&topics.rgb, &topics.depth]);
-        for e in entries {
-            let (topic, stamp) = bag.with_message(&e, |c, _, data| {
-                let what = format!("{} on {}", c.msg_type, c.topic);
-                (c.topic.clone(), read_header(data, &path, &what).map(|h| h.stamp.as_secs_f64()))
-            })?;
-            let stamp = stamp?;
+        let ser = bag.serialization();
+        let origin = bag.origin().to_path_buf();
+        for (e, topic) in bag.entries(&[&topics.rgb, &topics.depth]) {
+            let what = format!("image on {topic}");
+            let stamp = bag.with_data(&e, |data| header_stamp(ser, data, &origin, &what))??;
             if topic == topics.rgb {
                 rgb.push((e, stamp));
             }
@@ -111,7 +93,7 @@ impl<R: Read + Seek> BagRgbdSource<R> {
         }
         let rgb_t: Vec<f64> = rgb.iter().map(|x| x.1).collect();
         let depth_t: Vec<f64> = depth.iter().map(|x| x.1).collect();
-        let pairs: Vec<Pair> = associate(&rgb_t, &depth_t, 0.0, MAX_DIFFERENCE_S)
+        let pairs: Vec<Pair<S::Entry>> = associate(&rgb_t, &depth_t, 0.0, MAX_DIFFERENCE_S)
             .into_iter()
             .map(|(i, j)| Pair {
                 rgb: rgb[i].0,
@@ -122,57 +104,19 @@ impl<R: Read + Seek> BagRgbdSource<R> {
             .collect();
         let camera = match camera {
             Some(c) => c,
-            None => Self::camera_from_bag(&mut bag, topics, depth.first().map(|d| d.0))?,
+            None => camera_from_bag(&mut bag, topics, depth.first().map(|d| d.0))?,
         };
-        Ok(BagRgbdSource { bag, camera, pairs, next: 0 })
+        Ok(RgbdBag { bag, topics: topics.clone(), camera, pairs, next: 0 })
     }
 
-    /// The first CameraInfo on the camera-info topic; the depth scale follows the depth
-    /// encoding of the first depth image (1000 for millimetres, 1 for metres).
-    fn camera_from_bag(
-        bag: &mut Bag<R>,
-        topics: &BagTopics,
-        first_depth: Option<IndexEntry>,
-    ) -> Result<Camera> {
-        let path = bag.path().to_path_buf();
-        let Some(topic) = &topics.camera_info else {
-            return Err(DataError::format(&path, "no camera-info topic given and no camera: pass --camera"));
-        };
-        if let Some(c) = bag.connections_on(topic).iter().find(|c| c.msg_type != CAMERA_INFO_TYPE) {
-            return Err(DataError::format(
-                &path,
-                format!("camera-info topic `{topic}` carries {}, not {CAMERA_INFO_TYPE}", c.msg_type),
-            ));
-        }
-        let Some(entry) = bag.entries_on(&[topic]).first().copied() else {
-            return Err(DataError::format(
-                &path,
-                format!("no CameraInfo message on `{topic}`: pass --camera-info-topic or --camera"),
-            ));
-        };
-        let m = bag.read(&entry)?;
-        check_md5(&m.connection, &path)?;
-        let info = CameraInfo::decode(&m.data, &path, &format!("{CAMERA_INFO_TYPE} on {topic}"))?;
-        let scale = match first_depth {
-            Some(e) => {
-                let m = bag.read(&e)?;
-                decode_message(&m, &path)?.depth_scale().unwrap_or(1000.0)
-            }
-            None => 1000.0,
-        };
-        info.to_camera(scale, &path)
-    }
-
-    pub fn bag(&self) -> &Bag<R> {
+    pub fn bag(&self) -> &S {
         &self.bag
     }
 
-    fn frame(&mut self, p: Pair) -> Result<RgbdFrame> {
-        let path = self.bag.path().to_path_buf();
-        let rgb_msg = self.bag.read(&p.rgb)?;
-        let rgb = decode_message(&rgb_msg, &path)?;
-        let depth_msg = self.bag.read(&p.depth)?;
-        let depth = decode_message(&depth_msg, &path)?;
+    fn frame(&mut self, p: Pair<S::Entry>) -> Result<RgbdFrame> {
+        let path = self.bag.origin().to_path_buf();
+        let rgb = self.bag.image(&p.rgb, &self.topics.rgb)?;
+        let depth = self.bag.image(&p.depth, &self.topics.depth)?;
         if (rgb.width, rgb.height) != (depth.width, depth.height) {
             return Err(DataError::format(
                 &path,
@@ -200,7 +144,48 @@ impl<R: Read + Seek> BagRgbdSource<R> {
     }
 }
 
-impl<R: Read + Seek> RgbdSource for BagRgbdSource<R> {
+/// The header stamp (seconds) of a stamped message, read without decoding the rest.
+pub(crate) fn header_stamp(ser: Serialization, data: &[u8], origin: &Path, what: &str) -> Result<f64> {
+    let h = match ser {
+        Serialization::Ros1 => read_header(data, origin, what)?,
+        Serialization::Cdr => CdrReader::new(data, origin, what)?.header()?,
+    };
+    Ok(h.stamp.as_secs_f64())
+}
+
+/// The first CameraInfo on the camera-info topic; the depth scale follows the depth encoding
+/// of the first depth image (1000 for millimetres, 1 for metres).
+fn camera_from_bag<S: MessageStore>(
+    bag: &mut S,
+    topics: &BagTopics,
+    first_depth: Option<S::Entry>,
+) -> Result<Camera> {
+    let path = bag.origin().to_path_buf();
+    let Some(topic) = &topics.camera_info else {
+        return Err(DataError::format(&path, "no camera-info topic given and no camera: pass --camera"));
+    };
+    if let Some(t) = bag.types_on(topic).iter().find(|t| t.as_str() != CAMERA_INFO_TYPE) {
+        return Err(DataError::format(
+            &path,
+            format!("camera-info topic `{topic}` carries {t}, not {CAMERA_INFO_TYPE}"),
+        ));
+    }
+    bag.check_definitions(topic)?;
+    let Some((entry, _)) = bag.entries(&[topic]).first().cloned() else {
+        return Err(DataError::format(
+            &path,
+            format!("no CameraInfo message on `{topic}`: pass --camera-info-topic or --camera"),
+        ));
+    };
+    let info = bag.camera_info(&entry, topic)?;
+    let scale = match first_depth {
+        Some(e) => bag.image(&e, &topics.depth)?.depth_scale().unwrap_or(1000.0),
+        None => 1000.0,
+    };
+    info.to_camera(scale, &path)
+}
+
+impl<S: MessageStore> RgbdSource for RgbdBag<S> {
     fn camera(&self) -> Camera {
         self.camera
     }

@@ -117,21 +117,46 @@ impl<'a> Ros1Reader<'a> {
         (0..n).map(|_| self.f64(field)).collect()
     }
 
-    /// A `float64[N]` (fixed length, no count).
-    pub fn f64_fixed<const N: usize>(&mut self, field: &str) -> Result<[f64; N], DataError> {
-        let mut a = [0.0; N];
-        for v in a.iter_mut() {
-            *v = self.f64(field)?;
-        }
-        Ok(a)
-    }
-
     pub fn header(&mut self) -> Result<RosHeader, DataError> {
         Ok(RosHeader {
             seq: self.u32("header.seq")?,
             stamp: self.time("header.stamp")?,
             frame_id: self.string("header.frame_id")?,
         })
+    }
+}
+
+impl<'a> super::wire::Wire<'a> for Ros1Reader<'a> {
+    fn err(&self, message: impl std::fmt::Display) -> DataError {
+        Ros1Reader::err(self, message)
+    }
+    fn u8(&mut self, field: &str) -> Result<u8, DataError> {
+        Ros1Reader::u8(self, field)
+    }
+    fn u32(&mut self, field: &str) -> Result<u32, DataError> {
+        Ros1Reader::u32(self, field)
+    }
+    fn f64(&mut self, field: &str) -> Result<f64, DataError> {
+        Ros1Reader::f64(self, field)
+    }
+    fn byte_array(&mut self, field: &str) -> Result<&'a [u8], DataError> {
+        Ros1Reader::byte_array(self, field)
+    }
+    fn string(&mut self, field: &str) -> Result<String, DataError> {
+        Ros1Reader::string(self, field)
+    }
+    fn f64_array(&mut self, field: &str) -> Result<Vec<f64>, DataError> {
+        Ros1Reader::f64_array(self, field)
+    }
+    fn sequence_len(&mut self, field: &str, min_bytes: usize) -> Result<usize, DataError> {
+        let n = Ros1Reader::u32(self, field)? as usize;
+        if n > self.remaining() / min_bytes.max(1) {
+            return Err(self.err(format!("`{field}` claims {n} elements, more than the message holds")));
+        }
+        Ok(n)
+    }
+    fn header(&mut self) -> Result<RosHeader, DataError> {
+        Ros1Reader::header(self)
     }
 }
 
