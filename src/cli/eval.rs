@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::{Args, Subcommand};
+use matmap_data::rosbag::poses::{PoseSource, read_bag_poses};
 use matmap_data::trajectory::read_trajectory;
 use matmap_eval::{AteOptions, DeltaUnit, ErrorStats, RpeOptions, ate, rpe};
 
@@ -59,10 +60,34 @@ pub struct ClassifyArgs {
     pub json: bool,
 }
 
+/// Where the ground truth of `eval ate` / `eval rpe` is: a TUM file, or a bag with a pose
+/// topic or TF chain.
+#[derive(Args, Debug)]
+pub struct GroundTruthArgs {
+    /// GT is a bag (ROS 1 or ROS 2): read its geometry_msgs PoseStamped topic.
+    #[arg(long, value_name = "TOPIC", conflicts_with = "gt_tf")]
+    pub gt_topic: Option<String>,
+    /// GT is a bag: read the /tf and /tf_static chain PARENT:CHILD.
+    #[arg(long, value_name = "PARENT:CHILD", value_parser = PoseSource::tf)]
+    pub gt_tf: Option<PoseSource>,
+}
+
+impl GroundTruthArgs {
+    fn read(&self, gt: &Path) -> anyhow::Result<Vec<matmap_data::trajectory::StampedPose>> {
+        match self.gt_topic.clone().map(PoseSource::Topic).or_else(|| self.gt_tf.clone()) {
+            Some(src) => Ok(read_bag_poses(gt, &src)?),
+            None => Ok(read_trajectory(gt)?),
+        }
+    }
+}
+
 #[derive(Args, Debug)]
 pub struct AteArgs {
-    /// Ground-truth trajectory (TUM format: timestamp tx ty tz qx qy qz qw).
+    /// Ground-truth trajectory (TUM format: timestamp tx ty tz qx qy qz qw), or a bag with
+    /// --gt-topic / --gt-tf.
     pub gt: PathBuf,
+    #[command(flatten)]
+    pub source: GroundTruthArgs,
     /// Estimated trajectory (TUM format).
     pub est: PathBuf,
     /// Print one JSON object {pairs, rmse, mean, median, std, min, max} instead of text.
@@ -78,8 +103,10 @@ pub struct AteArgs {
 
 #[derive(Args, Debug)]
 pub struct RpeArgs {
-    /// Ground-truth trajectory (TUM format).
+    /// Ground-truth trajectory (TUM format), or a bag with --gt-topic / --gt-tf.
     pub gt: PathBuf,
+    #[command(flatten)]
+    pub source: GroundTruthArgs,
     /// Estimated trajectory (TUM format).
     pub est: PathBuf,
     /// Print one JSON object {pairs, translation: {...}, rotation: {...}} instead of text.
@@ -149,7 +176,7 @@ pub fn run(cmd: EvalCommand, backend: matmap_model::BackendKind) -> anyhow::Resu
             Ok(())
         }
         EvalCommand::Ate(a) => {
-            let (gt, est) = read_both(&a.gt, &a.est)?;
+            let (gt, est) = (a.source.read(&a.gt)?, read_trajectory(&a.est)?);
             let opts = AteOptions { offset: a.offset, max_difference: a.max_difference };
             let r = ate(&gt, &est, &opts).map_err(|e| e.with_files(&a.gt, &a.est))?;
             if a.json {
@@ -165,7 +192,7 @@ pub fn run(cmd: EvalCommand, backend: matmap_model::BackendKind) -> anyhow::Resu
             Ok(())
         }
         EvalCommand::Rpe(a) => {
-            let (gt, est) = read_both(&a.gt, &a.est)?;
+            let (gt, est) = (a.source.read(&a.gt)?, read_trajectory(&a.est)?);
             let delta_unit: DeltaUnit = a.delta_unit.parse()?;
             let opts = RpeOptions {
                 fixed_delta: !a.all_pairs,
@@ -195,13 +222,6 @@ pub fn run(cmd: EvalCommand, backend: matmap_model::BackendKind) -> anyhow::Resu
             Ok(())
         }
     }
-}
-
-fn read_both(
-    gt: &Path,
-    est: &Path,
-) -> anyhow::Result<(Vec<matmap_data::trajectory::StampedPose>, Vec<matmap_data::trajectory::StampedPose>)> {
-    Ok((read_trajectory(gt)?, read_trajectory(est)?))
 }
 
 fn print_stats(s: &ErrorStats, unit: &str) {

@@ -74,7 +74,8 @@ pub struct MapArgs {
 pub enum PoseSourceArg {
     /// matmap's RGB-D SLAM (keyframes and bundle-adjusted poses).
     Slam,
-    /// The sequence's groundtruth.txt or --groundtruth FILE (nearest pose within 0.02 s).
+    /// The sequence's groundtruth.txt, --groundtruth FILE, or a bag's --groundtruth-topic /
+    /// --groundtruth-tf (nearest pose within 0.02 s).
     Groundtruth,
 }
 
@@ -98,7 +99,8 @@ pub fn run(a: MapArgs, backend: BackendKind) -> anyhow::Result<()> {
         PoseSourceArg::Groundtruth => match opened.groundtruth.take() {
             Some(gt) if !gt.is_empty() => PoseInput::GroundTruth(gt),
             _ => bail!(
-                "{}: no groundtruth.txt poses (needed for --poses groundtruth)",
+                "{}: no ground-truth poses (needed for --poses groundtruth): give --groundtruth FILE, \
+                 or for a bag --groundtruth-topic TOPIC or --groundtruth-tf PARENT:CHILD",
                 a.sequence.sequence.display()
             ),
         },

@@ -1,13 +1,16 @@
-//! `--sequence PATH` for the commands that read RGB-D streams: a TUM folder or a ROS1 bag (docs/datasets.md).
+//! `--sequence PATH` for the commands that read RGB-D streams: a TUM folder, a ROS 1 bag or a
+//! ROS 2 bag (docs/datasets.md).
 
 use std::path::PathBuf;
 
 use clap::Args;
+use matmap_data::rosbag::poses::PoseSource;
 use matmap_pipeline::{OpenedSequence, SequenceInput, open_sequence};
 
 #[derive(Args, Debug, Clone)]
 pub struct SequenceArgs {
-    /// TUM RGB-D sequence folder (rgb.txt, depth.txt, rgb/, depth/) or a ROS1 `.bag`.
+    /// TUM RGB-D sequence folder (rgb.txt, depth.txt, rgb/, depth/), a ROS 1 `.bag`, or a ROS 2
+    /// bag (folder with metadata.yaml, or one `.mcap` / `.db3` file).
     #[arg(long)]
     pub sequence: PathBuf,
     /// Camera intrinsics JSON (`{"fx","fy","cx","cy","width","height","depth_scale"}`), overriding
@@ -15,8 +18,15 @@ pub struct SequenceArgs {
     #[arg(long)]
     pub camera: Option<PathBuf>,
     /// Ground-truth trajectory (TUM format); default: the folder's groundtruth.txt.
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["groundtruth_topic", "groundtruth_tf"])]
     pub groundtruth: Option<PathBuf>,
+    /// Bags: ground truth from a geometry_msgs PoseStamped topic of the bag.
+    #[arg(long, value_name = "TOPIC", conflicts_with = "groundtruth_tf")]
+    pub groundtruth_topic: Option<String>,
+    /// Bags: ground truth from the /tf and /tf_static chain PARENT:CHILD (e.g.
+    /// world:camera_rgb_optical_frame).
+    #[arg(long, value_name = "PARENT:CHILD", value_parser = PoseSource::tf)]
+    pub groundtruth_tf: Option<PoseSource>,
     /// Bag topic of the colour images.
     #[arg(long, default_value = "/camera/rgb/image_color")]
     pub rgb_topic: String,
@@ -34,6 +44,11 @@ impl SequenceArgs {
             path: self.sequence.clone(),
             camera: self.camera.clone(),
             groundtruth: self.groundtruth.clone(),
+            groundtruth_poses: self
+                .groundtruth_topic
+                .clone()
+                .map(PoseSource::Topic)
+                .or_else(|| self.groundtruth_tf.clone()),
             rgb_topic: self.rgb_topic.clone(),
             depth_topic: self.depth_topic.clone(),
             camera_info_topic: self.camera_info_topic.clone(),

@@ -51,6 +51,8 @@ pub fn run(a: VocabArgs) -> anyhow::Result<()> {
             sequence: path.clone(),
             camera: None,
             groundtruth: None,
+            groundtruth_topic: None,
+            groundtruth_tf: None,
             rgb_topic: "/camera/rgb/image_color".into(),
             depth_topic: "/camera/depth/image".into(),
             camera_info_topic: "/camera/rgb/camera_info".into(),
