@@ -90,3 +90,63 @@ fn vocab_refuses_featureless_input_and_slam_loads_vocabulary_files() {
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(j["frames"], 4);
 }
+
+/// `--save-map`, then `--load-map --localize` on the same synthetic sequence: every frame is
+/// tracked in the saved map and no keyframe is added; a map from another room relocalises
+/// nothing and fails saying so; `--localize` needs `--load-map`.
+#[test]
+fn save_map_then_localize_tracks_every_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let os = |s: &str| std::ffi::OsString::from(s);
+    let synth = |out: &Path, seed: &str| {
+        let o = matmap(&[
+            "synth".as_ref(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--parts".as_ref(),
+            "sequence".as_ref(),
+            "--seed".as_ref(),
+            seed.as_ref(),
+            "--set".as_ref(),
+            "sequence.duration_s=2".as_ref(),
+            "--set".as_ref(),
+            "textures.use_gimp=false".as_ref(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        out.join("sequence")
+    };
+    let seq = synth(&dir.path().join("a"), "3");
+    let map = dir.path().join("room.slammap");
+    let slam = |seq: &Path, extra: &[std::ffi::OsString]| {
+        let mut args = vec![
+            os("slam"),
+            os("--sequence"),
+            seq.as_os_str().to_owned(),
+            os("--out"),
+            dir.path().join("t.txt").into_os_string(),
+            os("--json"),
+        ];
+        args.extend_from_slice(extra);
+        let refs: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+        matmap(&refs)
+    };
+    let o = slam(&seq, &[os("--save-map"), map.clone().into_os_string()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let built: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(map.is_file());
+    let o = slam(&seq, &[os("--load-map"), map.clone().into_os_string(), os("--localize")]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["tracked_frames"], j["frames"], "{j}");
+    assert_eq!((j["keyframes_created"].as_u64(), j["localize"].as_bool()), (Some(0), Some(true)), "{j}");
+    assert_eq!(j["loaded_keyframes"], built["keyframes"]);
+    assert!(j["relocalisations"].as_u64() >= Some(1));
+
+    let other = synth(&dir.path().join("b"), "4");
+    let o = slam(&other, &[os("--load-map"), map.clone().into_os_string(), os("--localize")]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("relocalised in the map") && err.contains("room.slammap"), "{err}");
+    let o = slam(&seq, &[os("--localize")]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--load-map"));
+}

@@ -42,6 +42,18 @@ pub struct SlamArgs {
     /// (or the shipped defaults).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Write the SLAM map (keyframes, map points, descriptors, covisibility, the vocabulary's
+    /// identity) to FILE at the end, for --load-map (docs/slam.md).
+    #[arg(long, value_name = "FILE")]
+    pub save_map: Option<PathBuf>,
+    /// Start from a map saved by --save-map: the first frame relocalises in it. It must have
+    /// been built with the same vocabulary, ORB settings and camera.
+    #[arg(long, value_name = "FILE")]
+    pub load_map: Option<PathBuf>,
+    /// Localisation only: track against the loaded map (relocalising when lost) without adding
+    /// keyframes or map points.
+    #[arg(long, requires = "load_map")]
+    pub localize: bool,
     /// Print the summary as one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
@@ -57,10 +69,15 @@ pub fn run(a: SlamArgs) -> anyhow::Result<()> {
     let source = opened.source.as_mut();
     let n = source.len_hint();
     let progress = Terminal::new();
-    let mut slam = match &a.vocabulary {
-        Some(p) => Slam::with_vocabulary(&config, source.camera(), Arc::new(Vocabulary::load(p)?)),
-        None => Slam::new(&config, source.camera()),
+    let vocabulary = match &a.vocabulary {
+        Some(p) => Arc::new(Vocabulary::load(p)?),
+        None => matmap_slam::bow::shipped(),
     };
+    let mut slam = match &a.load_map {
+        Some(p) => Slam::from_saved_map(&config, source.camera(), vocabulary, p)?,
+        None => Slam::with_vocabulary(&config, source.camera(), vocabulary),
+    };
+    slam.set_localize(a.localize);
     let mut lost_run = 0usize;
     let cloud_config = a.cloud.as_ref().map(|_| MappingConfig::default().cloud);
     let run = run_slam(&mut slam, source, cloud_config.as_ref(), |i, out| {
@@ -86,6 +103,16 @@ pub fn run(a: SlamArgs) -> anyhow::Result<()> {
         if a.json {
             super::print_json(&summary)?;
         }
+        if let Some(map) = &a.load_map {
+            anyhow::bail!(
+                "{}: no frame of {} relocalised in the map {}, so no trajectory was written to {} \
+                 (is it the same place, seen from views like those the map was built from?)",
+                a.sequence.sequence.display(),
+                summary.frames,
+                map.display(),
+                a.out.display()
+            );
+        }
         anyhow::bail!(
             "{}: tracked 0 of {} frames, so no trajectory was written to {} (too few ORB features: \
              too little texture, too small images or no valid depth; docs/slam.md)",
@@ -95,6 +122,17 @@ pub fn run(a: SlamArgs) -> anyhow::Result<()> {
         );
     }
     write_trajectory(&a.out, &trajectory)?;
+    if let Some(p) = &a.save_map {
+        slam.save_map(p)?;
+        if !a.json {
+            eprintln!(
+                "wrote the SLAM map ({} keyframes, {} map points) to {}",
+                summary.keyframes,
+                summary.map_points,
+                p.display()
+            );
+        }
+    }
     let keyframes_path = a.out.with_file_name(KEYFRAME_TRAJECTORY);
     write_trajectory(&keyframes_path, &run.keyframe_trajectory)?;
     if let (Some(path), Some(cloud)) = (&a.cloud, &run.cloud) {

@@ -8,6 +8,8 @@ pub enum SlamError {
     Config(PathBuf, String),
     #[error("{0}: invalid BoW vocabulary: {1}")]
     Vocabulary(PathBuf, String),
+    #[error("{0}: SLAM map file: {1}")]
+    MapFile(PathBuf, String),
     #[error("frame at t={timestamp}: {message}")]
     Frame { timestamp: f64, message: String },
     #[error("local mapping: {0}")]

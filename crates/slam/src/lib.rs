@@ -12,6 +12,7 @@ pub mod local_ba;
 pub mod local_mapping;
 pub mod loop_closing;
 pub mod map;
+pub mod map_file;
 pub mod mapping_thread;
 pub mod orb;
 pub mod pose_graph;

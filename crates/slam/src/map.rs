@@ -10,6 +10,7 @@ use std::collections::{BTreeMap, HashMap};
 
 use matmap_data::frame::Camera;
 use nalgebra::{Isometry3, Point3, Vector3};
+use serde::{Deserialize, Serialize};
 
 use super::bow::{BowVector, FeatureVector};
 use super::frame::{Frame, KeyPointGrid};
@@ -19,7 +20,9 @@ use super::orb::{Descriptor, KeyPoint, ScalePyramid, hamming};
 pub type KeyframeId = usize;
 pub type MapPointId = usize;
 
-#[derive(Debug, Clone)]
+/// Saved in map files (`map_file.rs`) without the fields rebuilt on load: the keypoint grid and
+/// the BoW vectors.
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Keyframe {
     pub id: KeyframeId,
     pub frame_id: usize,
@@ -33,6 +36,7 @@ pub struct Keyframe {
     pub depth: Vec<f32>,
     pub u_right: Vec<f32>,
     pub map_points: Vec<Option<MapPointId>>,
+    #[serde(skip)]
     pub grid: KeyPointGrid,
     /// Covisibility weights: shared map points with each connected keyframe.
     pub covisible: HashMap<KeyframeId, usize>,
@@ -41,7 +45,9 @@ pub struct Keyframe {
     pub bad: bool,
     /// For an erased keyframe: its pose relative to its parent, `T_c,parent`.
     pub t_cp: Option<Isometry3<f64>>,
+    #[serde(skip)]
     pub bow: BowVector,
+    #[serde(skip)]
     pub features: FeatureVector,
 }
 
@@ -67,7 +73,7 @@ impl Keyframe {
     }
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MapPoint {
     pub id: MapPointId,
     pub position: Vector3<f64>,

@@ -53,9 +53,9 @@ pub struct Shared {
 }
 
 impl Shared {
-    pub fn new(map: Map) -> Shared {
+    pub fn new(map: Map, database: KeyframeDatabase) -> Shared {
         Shared {
-            state: RwLock::new(MapState { map, database: KeyframeDatabase::default() }),
+            state: RwLock::new(MapState { map, database }),
             abort_ba: AtomicBool::new(false),
             queued: AtomicUsize::new(0),
         }

@@ -7,6 +7,7 @@
 //! takes the map out of the lock (an O(1) swap of the arenas into `Tracker::map`, so tracking's
 //! code is the same in both modes), tracks, and puts it back before it queues new keyframes.
 
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -21,6 +22,7 @@ use super::error::SlamError;
 use super::frame::Frame;
 use super::geometry::renormalised;
 use super::map::{KeyframeId, Map};
+use super::map_file::{LoadedMap, load_map, save_map};
 use super::mapping_thread::{MappingThread, WorkerConfig};
 use super::orb::OrbExtractor;
 use super::tracking::{FrameOutcome, Tracker, TrackingState};
@@ -40,6 +42,12 @@ pub struct SlamSummary {
     pub map_points: usize,
     pub ms_per_frame: f64,
     pub ms_orb_per_frame: f64,
+    /// Keyframes of the map the run started from (`--load-map`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub loaded_keyframes: Option<usize>,
+    /// Localisation only: no keyframes or map points were added.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub localize: bool,
     /// Why local mapping runs in the tracking thread although the config asks for its own
     /// thread (the thread could not be started).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -74,6 +82,44 @@ impl Slam {
     ///
     /// Falls back to synchronous local mapping when the thread cannot be started.
     pub fn with_vocabulary(config: &SlamConfig, camera: Camera, vocabulary: Arc<Vocabulary>) -> Slam {
+        Slam::build(config, camera, vocabulary, None)
+    }
+
+    /// A SLAM system that starts from the map saved at `path` ([`Slam::save_map`]): the first
+    /// frame relocalises in it. The map must have been built with `vocabulary`, the same ORB
+    /// pyramid and the same camera intrinsics.
+    pub fn from_saved_map(
+        config: &SlamConfig,
+        camera: Camera,
+        vocabulary: Arc<Vocabulary>,
+        path: &Path,
+    ) -> Result<Slam, SlamError> {
+        let pyramid = config.orb.init().pyramid;
+        let loaded = load_map(path, &vocabulary, &pyramid, &camera, config.loop_closing.direct_level)?;
+        Ok(Slam::build(config, camera, vocabulary, Some(loaded)))
+    }
+
+    /// Localisation only: tracks (and relocalises) against the map without adding keyframes or
+    /// map points, so local mapping and loop closing have nothing to do.
+    pub fn set_localize(&mut self, on: bool) {
+        self.tracker.localize_only = on;
+        self.summary.localize = on;
+    }
+
+    /// Writes the map (after local mapping has caught up) for [`Slam::from_saved_map`].
+    pub fn save_map(&mut self, path: &Path) -> Result<(), SlamError> {
+        self.flush()?;
+        let vocabulary = Arc::clone(&self.tracker.vocabulary);
+        let camera = self.camera;
+        self.with_map(|map| save_map(path, map, &camera, &vocabulary))
+    }
+
+    fn build(
+        config: &SlamConfig,
+        camera: Camera,
+        vocabulary: Arc<Vocabulary>,
+        start: Option<LoadedMap>,
+    ) -> Slam {
         let extractor = config.orb.init();
         let mut tracker = Tracker::new(
             config.tracking.clone(),
@@ -82,11 +128,20 @@ impl Slam {
             vocabulary,
             extractor.pyramid.clone(),
         );
+        let loaded_keyframes = start.map(|l| {
+            tracker.map = l.map;
+            tracker.database = l.database;
+            // Nothing to initialise from: the first frame relocalises in the loaded map.
+            tracker.state = TrackingState::Lost;
+            tracker.map.n_keyframes()
+        });
         let mut inline_reason = None;
         let thread = config.local_mapping.threaded.then(|| {
             let empty = Map::new(tracker.map.pyramid.clone(), tracker.map.covisibility_min_weight);
-            let shared =
-                Arc::new(super::mapping_thread::Shared::new(std::mem::replace(&mut tracker.map, empty)));
+            let shared = Arc::new(super::mapping_thread::Shared::new(
+                std::mem::replace(&mut tracker.map, empty),
+                std::mem::take(&mut tracker.database),
+            ));
             let cfg = WorkerConfig {
                 mapping: config.mapping.clone(),
                 loop_closing: config.loop_closing.clone(),
@@ -98,6 +153,7 @@ impl Slam {
                     inline_reason = Some(format!("{e}; local mapping runs in the tracking thread"));
                     let mut st = shared.write().expect("just created");
                     std::mem::swap(&mut tracker.map, &mut st.map);
+                    std::mem::swap(&mut tracker.database, &mut st.database);
                     None
                 }
             }
@@ -110,7 +166,11 @@ impl Slam {
             tracker,
             records: Vec::new(),
             thread,
-            summary: SlamSummary { local_mapping_inline: inline_reason, ..SlamSummary::default() },
+            summary: SlamSummary {
+                local_mapping_inline: inline_reason,
+                loaded_keyframes,
+                ..SlamSummary::default()
+            },
             total_ms: 0.0,
             orb_ms: 0.0,
         }

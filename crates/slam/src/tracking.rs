@@ -133,6 +133,8 @@ pub struct Tracker {
     /// (the local-mapping thread): they are queued in `pending_keyframes` instead, each with the
     /// map points it created.
     pub defer_mapping: bool,
+    /// Localisation mode: track against the map, never insert keyframes (or map points).
+    pub localize_only: bool,
     pub pending_keyframes: Vec<(KeyframeId, Vec<MapPointId>)>,
 }
 
@@ -165,6 +167,7 @@ impl Tracker {
             last_relative: None,
             mapping_ms: 0.0,
             defer_mapping: false,
+            localize_only: false,
             pending_keyframes: Vec::new(),
         }
     }
@@ -174,7 +177,8 @@ impl Tracker {
         frame.compute_bow(&self.vocabulary, self.loop_cfg.direct_level);
         let mut out = FrameOutcome::empty(self.state);
         if self.state == TrackingState::NotInitialized {
-            if frame.n_with_depth() >= self.cfg.min_init_points {
+            // Localisation has no map of its own to start: it needs a loaded one.
+            if frame.n_with_depth() >= self.cfg.min_init_points && !self.localize_only {
                 frame.camera_from_world = Some(Isometry3::identity());
                 let (kf, mapping, _) = self.insert_keyframe(&mut frame, true);
                 self.state = TrackingState::Ok;
@@ -202,9 +206,14 @@ impl Tracker {
         let mut ok = if self.state == TrackingState::Ok {
             let recently_relocalised = self.last_reloc_frame.is_some_and(|r| frame.id < r + 2);
             if self.velocity.is_none() || recently_relocalised {
+                // Right after a relocalisation the reference keyframe can hold few of the points
+                // the frame was located by (in a loaded map it is often an old, culled one): then
+                // the last frame's matches, searched around its pose, carry the track.
                 self.track_reference_keyframe(&mut frame)
+                    || self.track_from_last_frame(&mut frame, Isometry3::identity())
             } else {
-                self.track_motion_model(&mut frame) || self.track_reference_keyframe(&mut frame)
+                let v = self.velocity.expect("checked above");
+                self.track_from_last_frame(&mut frame, v) || self.track_reference_keyframe(&mut frame)
             }
         } else {
             let r = self.relocalise(&mut frame);
@@ -316,9 +325,10 @@ impl Tracker {
         n
     }
 
-    /// §V-B: constant-velocity prediction and guided search from the last frame.
-    fn track_motion_model(&mut self, frame: &mut Frame) -> bool {
-        let (Some(last), Some(v)) = (self.last.as_ref(), self.velocity) else { return false };
+    /// §V-B: prediction by the motion `v` (the constant-velocity model) and guided search from
+    /// the last frame's matches.
+    fn track_from_last_frame(&mut self, frame: &mut Frame, v: Isometry3<f64>) -> bool {
+        let Some(last) = self.last.as_ref() else { return false };
         let Some(last_pose) = last.camera_from_world else { return false };
         frame.camera_from_world = Some(renormalised(&(v * last_pose)));
         frame.map_points.iter_mut().for_each(|m| *m = None);
@@ -524,6 +534,9 @@ impl Tracker {
 
     /// ORB-SLAM2's keyframe decision for RGB-D (§III-D of the 2017 paper, `NeedNewKeyFrame`).
     fn need_new_keyframe(&self, frame: &Frame, inliers: usize) -> bool {
+        if self.localize_only {
+            return false;
+        }
         let n_kfs = self.map.n_keyframes();
         let max_frames = self.cfg.max_frames_between_kf;
         if self.last_reloc_frame.is_some_and(|r| frame.id < r + max_frames) && n_kfs > max_frames {

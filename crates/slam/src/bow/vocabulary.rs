@@ -183,6 +183,18 @@ impl Vocabulary {
 
     /// Writes the vocabulary in the format of the module docs, atomically.
     pub fn save(&self, path: &Path) -> Result<(), SlamError> {
+        matmap_data::fsutil::write_atomic(path, &self.to_bytes())?;
+        Ok(())
+    }
+
+    /// The SHA-256 of the vocabulary's file bytes: its identity, which saved SLAM maps record.
+    pub fn digest(&self) -> [u8; 32] {
+        use sha2::Digest;
+        sha2::Sha256::digest(self.to_bytes()).into()
+    }
+
+    /// The file format of the module docs.
+    pub fn to_bytes(&self) -> Vec<u8> {
         let mut out = Vec::with_capacity(24 + self.nodes.len() * 40);
         out.extend_from_slice(MAGIC);
         for v in [VERSION, self.k as u32, self.levels as u32, self.nodes.len() as u32] {
@@ -202,8 +214,7 @@ impl Vocabulary {
             let idf = n.word.map_or(0.0, |w| self.idf[w as usize]);
             out.extend_from_slice(&idf.to_le_bytes());
         }
-        matmap_data::fsutil::write_atomic(path, &out)?;
-        Ok(())
+        out
     }
 
     pub fn load(path: &Path) -> Result<Vocabulary, SlamError> {

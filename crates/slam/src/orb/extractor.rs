@@ -41,7 +41,7 @@ pub struct OrbConfig {
 }
 
 /// One ORB keypoint. Coordinates are in level-0 pixels; `angle` in degrees.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct KeyPoint {
     pub x: f32,
     pub y: f32,
