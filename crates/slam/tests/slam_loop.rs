@@ -8,19 +8,10 @@ mod support;
 
 use matmap_slam::geometry::camera_centre;
 use matmap_slam::loop_closing::{correct_loop, verify_loop};
-use matmap_slam::{Slam, SlamConfig};
+use matmap_slam::Slam;
 use nalgebra::{Isometry3, Point3, Vector3};
 use support::room::{Room, SyntheticSequence, small_camera};
-
-fn small_config() -> SlamConfig {
-    let mut c = SlamConfig::default();
-    c.orb.n_features = 400;
-    c.orb.n_levels = 5;
-    c.tracking.min_init_points = 150;
-    c.tracking.min_new_points = 50;
-    c.local_mapping.threaded = false;
-    c
-}
+use support::small_config;
 
 #[test]
 fn verified_loop_corrects_a_drifted_map() {

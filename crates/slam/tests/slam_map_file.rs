@@ -9,16 +9,7 @@ use std::sync::Arc;
 use matmap_slam::bow::{Vocabulary, VocabularyParams, shipped};
 use matmap_slam::{Slam, SlamConfig, SlamError, TrackingState};
 use support::room::{Room, SyntheticSequence, small_camera};
-
-fn small_config() -> SlamConfig {
-    let mut c = SlamConfig::default();
-    c.orb.n_features = 400;
-    c.orb.n_levels = 5;
-    c.tracking.min_init_points = 150;
-    c.tracking.min_new_points = 50;
-    c.local_mapping.threaded = false;
-    c
-}
+use support::small_config;
 
 fn mapped(
     dir: &std::path::Path,

@@ -6,19 +6,10 @@ mod support;
 
 use image::{Rgb, RgbImage};
 use matmap_data::frame::RgbdFrame;
-use matmap_slam::{Slam, SlamConfig, SlamError, TrackingState};
+use matmap_slam::{Slam, SlamError, TrackingState};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use support::room::{Room, SyntheticSequence, ate_rmse, path_pose, small_camera};
-
-fn small_config() -> SlamConfig {
-    let mut c = SlamConfig::default();
-    c.orb.n_features = 400;
-    c.orb.n_levels = 5;
-    c.tracking.min_init_points = 150;
-    c.tracking.min_new_points = 50;
-    c.local_mapping.threaded = false;
-    c
-}
+use support::small_config;
 
 fn blank(ts: f64) -> RgbdFrame {
     let cam = small_camera();

@@ -2,21 +2,10 @@
 
 mod support;
 
-use matmap_slam::{Slam, SlamConfig, TrackingState};
+use matmap_slam::{Slam, TrackingState};
 use nalgebra::Vector3;
 use support::room::{Room, SyntheticSequence, ate_rmse, small_camera};
-
-/// Settings for 160×120 frames: the 640×480 defaults with the feature budget scaled to the
-/// smaller image and the initialisation threshold to match.
-pub fn small_config() -> SlamConfig {
-    let mut c = SlamConfig::default();
-    c.orb.n_features = 400;
-    c.orb.n_levels = 5;
-    c.tracking.min_init_points = 150;
-    c.tracking.min_new_points = 50;
-    c.local_mapping.threaded = false;
-    c
-}
+use support::small_config;
 
 #[test]
 fn tracks_the_room_sequence_with_small_ate() {
