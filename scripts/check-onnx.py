@@ -7,7 +7,7 @@ Usage: scripts/check-onnx.py MODEL.onnx EXPORT.json [--tolerance 1e-4]
 EXPORT.json is the output of `matmap export --json` for MODEL.onnx: it holds the graph's input
 shapes and Burn's logits (`reference_logits`) on the check inputs
 rgb[i] = (i*7919 mod 1000)/500 - 1 and depth[i] = (i*104729 mod 997)/997 (row-major flat index).
-The script rebuilds those inputs, runs the model with onnxruntime's CPU provider and fails when
+The batch axis of the graph is symbolic; the script feeds the export's batch. It rebuilds those inputs, runs the model with onnxruntime's CPU provider and fails when
 any logit differs from Burn's by more than the tolerance. A detector export (architecture
 `yolov5`) has one image input (the rgb pattern) and three outputs, compared flattened and
 concatenated in output order. Test oracle only (pip install
@@ -53,7 +53,8 @@ def main() -> int:
     if names not in (["rgb", "depth"], ["rgb"], ["depth"], ["images"]):
         sys.exit(f"check-onnx: graph inputs {names}, expected rgb/depth or images")
     for inp in sess.get_inputs():
-        shape = [int(d) for d in inp.shape]
+        # The batch axis is symbolic (`batch`): feed the batch Burn's reference was made with.
+        shape = [d if isinstance(d, int) else int(export["batch"]) for d in inp.shape]
         if inp.name == "depth":
             feeds[inp.name] = pattern(shape, 104729, 997, 997.0, 0.0)
         else:

@@ -27,6 +27,7 @@ fi
 "$PYTHON" - "$OUT.json" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))
-print(f"matmap export --check: max abs diff {d['check']['max_abs_diff']:.3e} (tolerance {d['check']['tolerance']})")
+for c in d['check']:
+    print(f"matmap export --check at batch {c['batch']}: max abs diff {c['max_abs_diff']:.3e} (tolerance {c['tolerance']})")
 PY
 "$PYTHON" "$ROOT/scripts/check-onnx.py" "$OUT" "$OUT.json"

@@ -14,10 +14,11 @@ pub struct ExportArgs {
     /// ONNX file to write.
     #[arg(long)]
     pub onnx: PathBuf,
-    /// Fixed batch size of the exported graph (two-input models cannot have a dynamic batch).
+    /// Batch the export is traced with (and checked at); the graph's batch axis is dynamic.
     #[arg(long, default_value_t = 1)]
     pub batch: usize,
-    /// Run the file with ONNX Runtime (library from ORT_DYLIB_PATH) and compare with Burn.
+    /// Run the file with ONNX Runtime (library from ORT_DYLIB_PATH) and compare with Burn, at
+    /// --batch and at --batch + 2 (the dynamic axis).
     #[arg(long)]
     pub check: bool,
     /// Print {export, check} as one JSON object.
@@ -28,8 +29,15 @@ pub struct ExportArgs {
 pub fn run(a: ExportArgs, backend: BackendKind) -> anyhow::Result<()> {
     let device = backend.device()?;
     let export = export_checkpoint(&a.checkpoint, &a.onnx, a.batch, &device)?;
-    let check =
-        if a.check { Some(check_with_onnxruntime(&a.checkpoint, &a.onnx, a.batch, &device)?) } else { None };
+    let check = if a.check {
+        let mut c = Vec::new();
+        for batch in [a.batch, a.batch + 2] {
+            c.push(check_with_onnxruntime(&a.checkpoint, &a.onnx, batch, &device)?);
+        }
+        Some(c)
+    } else {
+        None
+    };
     if a.json {
         return super::print_json(&serde_json::json!({ "export": export, "check": check }));
     }
@@ -46,8 +54,11 @@ pub fn run(a: ExportArgs, backend: BackendKind) -> anyhow::Result<()> {
     for v in export.graph.inputs.iter().chain(&export.graph.outputs) {
         println!("  {} {:?}", v.name, v.shape);
     }
-    if let Some(c) = check {
-        println!("onnxruntime check: max abs diff {:.3e} (tolerance {:.0e}) OK", c.max_abs_diff, c.tolerance);
+    for c in check.iter().flatten() {
+        println!(
+            "onnxruntime check at batch {}: max abs diff {:.3e} (tolerance {:.0e}) OK",
+            c.batch, c.max_abs_diff, c.tolerance
+        );
     }
     Ok(())
 }

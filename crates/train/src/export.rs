@@ -1,10 +1,10 @@
 //! `matmap export`: the material classifier of a checkpoint as an ONNX model (burn-onnx's
 //! experimental exporter, opset 18, weights embedded), and `--check` against ONNX Runtime.
 //!
-//! The two-input models export with a fixed batch: the exporter cannot tell which of two
-//! inputs' batch axes a dynamic dimension belongs to (docs/training.md). Graph inputs are
-//! `rgb [N, 3, S, S]` then `depth [N, C, S, S]` (single-modality models keep only the input they
-//! use); the output is `logits [N, classes]` (names set by [`crate::onnx_names`]).
+//! The exporter traces one batch (`--batch`); [`crate::onnx_batch`] then makes the batch axis
+//! dynamic (docs/training.md). Graph inputs are `rgb [batch, 3, S, S]` then
+//! `depth [batch, C, S, S]` (single-modality models keep only the input they use); the output is
+//! `logits [batch, classes]` (names set by [`crate::onnx_names`]).
 //! The ONNX Runtime library is loaded at run time from `ORT_DYLIB_PATH` (the `onnxruntime`
 //! PyPI wheel's `libonnxruntime.so.*`), so nothing is downloaded at build time.
 //!
@@ -111,8 +111,9 @@ pub fn export_checkpoint(
         (_, Architecture::DepthOnly) => &[DEPTH_INPUT],
         _ => &[RGB_INPUT],
     };
-    let bytes = &crate::onnx_names::rename_io(exported.as_bytes(), inputs, &[LOGITS_OUTPUT])
+    let named = crate::onnx_names::rename_io(exported.as_bytes(), inputs, &[LOGITS_OUTPUT])
         .map_err(|m| TrainError::invalid(onnx, m))?;
+    let bytes = &crate::onnx_batch::dynamic_batch(&named, batch).map_err(|m| TrainError::invalid(onnx, m))?;
     let graph = inspect_onnx(bytes).map_err(|m| TrainError::invalid(onnx, m))?;
     if let Some(parent) = onnx.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(|e| TrainError::io(parent, e))?;

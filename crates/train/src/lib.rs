@@ -13,6 +13,7 @@ pub mod evaluate;
 pub mod export;
 pub mod learner;
 pub mod metrics;
+pub mod onnx_batch;
 pub mod onnx_names;
 pub mod progress;
 mod protowire;

@@ -1,7 +1,7 @@
 //! `matmap export` of a detector checkpoint: the YOLO network (paper §III-A, OBJ) as an ONNX
 //! model with burn-onnx's exporter, and `--check` against ONNX Runtime.
 //!
-//! The graph has one input `[N, 3, S, S]` (fixed batch, as the classifier's) and the three raw
+//! The graph has one input `[batch, 3, S, S]` (batch axis dynamic, as the classifier's) and the three raw
 //! head maps as outputs, strides 8, 16, 32, each `[N, 3, 5 + C, S/s, S/s]`: the anchor-major
 //! layout of [`Yolo::forward_anchor_major`], i.e. [`Yolo::forward`]'s `[N, 3, S/s, S/s, 5 + C]`
 //! before its last permute, because burn-onnx 0.22's exporter has no lowering for Burn's
@@ -59,7 +59,7 @@ pub const IMAGES_INPUT: &str = "images";
 pub const PREDICTION_OUTPUTS: [&str; 3] = ["predictions_p3", "predictions_p4", "predictions_p5"];
 
 /// Exports the detector checkpoint in `checkpoint_dir` to `onnx` (written atomically) with a
-/// fixed batch `batch`.
+/// traced batch `batch` (the graph's batch axis is dynamic).
 pub fn export_detector(
     checkpoint_dir: &Path,
     onnx: &Path,
@@ -77,8 +77,9 @@ pub fn export_detector(
     let exported = OnnxExporter::new()
         .export(&model, images, |m: &Yolo, x: Tensor<4>| m.forward_anchor_major(x))
         .map_err(|e| TrainError::invalid(checkpoint_dir, format!("ONNX export failed: {e}")))?;
-    let bytes = &crate::onnx_names::rename_io(exported.as_bytes(), &[IMAGES_INPUT], &PREDICTION_OUTPUTS)
+    let named = crate::onnx_names::rename_io(exported.as_bytes(), &[IMAGES_INPUT], &PREDICTION_OUTPUTS)
         .map_err(|m| TrainError::invalid(onnx, m))?;
+    let bytes = &crate::onnx_batch::dynamic_batch(&named, batch).map_err(|m| TrainError::invalid(onnx, m))?;
     let graph = inspect_onnx(bytes).map_err(|m| TrainError::invalid(onnx, m))?;
     if let Some(parent) = onnx.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(|e| TrainError::io(parent, e))?;
