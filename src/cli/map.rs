@@ -65,9 +65,44 @@ pub struct MapArgs {
     /// and names, the camera path, a legend and a scale bar ("up" found from the camera poses).
     #[arg(long, value_name = "FILE.png")]
     pub topdown: Option<PathBuf>,
+    /// Also record the run for the rerun viewer (rerun 0.36.3): per keyframe the RGB and depth
+    /// images, the boxes with class and material, the camera pose and frustum, the labelled
+    /// cloud and the objects' 3D boxes (docs/rerun.md). Needs a build with `--features rerun`.
+    #[arg(long, value_name = "FILE.rrd")]
+    pub rerun: Option<PathBuf>,
+    /// With --rerun: log the labelled cloud every n-th keyframe (and after the last).
+    #[arg(long, default_value_t = 5, requires = "rerun")]
+    pub rerun_every: usize,
     /// Print the run summary as JSON.
     #[arg(long)]
     pub json: bool,
+}
+
+/// The `--rerun` recorder, when this build has it.
+#[cfg(feature = "rerun")]
+fn rerun_observer(
+    a: &MapArgs,
+) -> anyhow::Result<Option<Box<dyn matmap_mapping::pipeline::KeyframeObserver>>> {
+    match &a.rerun {
+        Some(p) => Ok(Some(Box::new(
+            matmap_pipeline::rerun_log::RerunLog::save(p, a.rerun_every).map_err(anyhow::Error::msg)?,
+        ))),
+        None => Ok(None),
+    }
+}
+
+#[cfg(not(feature = "rerun"))]
+fn rerun_observer(
+    a: &MapArgs,
+) -> anyhow::Result<Option<Box<dyn matmap_mapping::pipeline::KeyframeObserver>>> {
+    match &a.rerun {
+        Some(p) => bail!(
+            "{}: this matmap was built without rerun output; rebuild with `cargo build --release --features rerun` \
+             (about 4 more minutes of cold build)",
+            p.display()
+        ),
+        None => Ok(None),
+    }
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -126,9 +161,14 @@ pub fn run(a: MapArgs, backend: BackendKind) -> anyhow::Result<()> {
     } else {
         None
     };
+    let observer = rerun_observer(&a)?;
     let job = MapJob { mapping, poses, detections, backend };
-    let options =
-        RunOptions { resume, checkpoint: Some((state_path, a.checkpoint_every)), ..Default::default() };
+    let options = RunOptions {
+        resume,
+        checkpoint: Some((state_path, a.checkpoint_every)),
+        observer,
+        ..Default::default()
+    };
     let progress = Terminal::new();
     let run =
         job.run_into(opened.source.as_mut(), options, &a.out, |i, n| progress.update("map", i, n, ""))?;

@@ -8,9 +8,9 @@
 use std::path::{Path, PathBuf};
 
 use matmap_data::associate::nearest;
-use matmap_data::detections::DetectionSource;
+use matmap_data::detections::{Detection, DetectionSource};
 use matmap_data::trajectory::{StampedPose, write_trajectory};
-use matmap_data::{RgbdFrame, RgbdSource};
+use matmap_data::{Camera, RgbdFrame, RgbdSource};
 use nalgebra::Isometry3;
 
 use super::config::{KeyframeConfig, MappingConfig};
@@ -107,7 +107,30 @@ pub struct MapRun {
     pub frames_resumed: usize,
 }
 
-/// Resume and checkpoint settings of a run.
+/// What an observer of the run sees each time the map took in a keyframe.
+pub struct KeyframeView<'a> {
+    /// Keyframes mapped so far, this one included, minus one.
+    pub keyframe: usize,
+    pub frame: &'a RgbdFrame,
+    pub camera: Camera,
+    pub world_from_camera: Isometry3<f64>,
+    /// The keyframe's detections (boxes with class and material).
+    pub detections: &'a [Detection],
+    pub map: &'a SemanticMap,
+    /// Every frame's pose so far.
+    pub trajectory: &'a [StampedPose],
+}
+
+/// Follows a run keyframe by keyframe (a live viewer, a recording); an error stops the run.
+pub trait KeyframeObserver {
+    fn keyframe(&mut self, view: &KeyframeView) -> std::result::Result<(), String>;
+    /// After the last keyframe, with the final map.
+    fn finish(&mut self, _map: &SemanticMap) -> std::result::Result<(), String> {
+        Ok(())
+    }
+}
+
+/// Resume and checkpoint settings of a run, and who follows it.
 #[derive(Default)]
 pub struct RunOptions {
     /// State of an interrupted run to continue from.
@@ -117,6 +140,7 @@ pub struct RunOptions {
     /// Fingerprint of the inputs (sequence, poses, detections), saved in `map.state`; a resumed
     /// state must carry the same.
     pub inputs_hash: u64,
+    pub observer: Option<Box<dyn KeyframeObserver>>,
 }
 
 /// A fingerprint of the mapping config, so a state is only resumed with the config that made it.
@@ -134,6 +158,7 @@ pub fn run_mapping(
     options: RunOptions,
     mut progress: impl FnMut(usize, Option<usize>),
 ) -> Result<MapRun> {
+    let mut options = options;
     let hint = source.len_hint();
     let hash = config_hash(&config);
     let config_keyframes = config.keyframes.clone();
@@ -202,6 +227,18 @@ pub fn run_mapping(
                 voxm: stage.voxm_ms,
                 propagation: stage.propagation_ms,
             });
+            if let Some(obs) = options.observer.as_mut() {
+                let view = KeyframeView {
+                    keyframe: map.keyframes().len() - 1,
+                    frame: &frame,
+                    camera,
+                    world_from_camera: est.world_from_camera,
+                    detections: &det.detections,
+                    map: &map,
+                    trajectory: &trajectory,
+                };
+                obs.keyframe(&view).map_err(MappingError::Config)?;
+            }
             if let Some((path, every)) = &options.checkpoint
                 && map.keyframes().len() % (*every).max(1) == 0
             {
@@ -230,6 +267,9 @@ pub fn run_mapping(
     }
     if map.has_pending_changes() {
         map.update();
+    }
+    if let Some(obs) = options.observer.as_mut() {
+        obs.finish(&map).map_err(MappingError::Config)?;
     }
     let cloud = map.cloud();
     Ok(MapRun {

@@ -325,11 +325,12 @@ fn a_resumed_run_ends_with_the_same_map() {
     // The "killed" run sees only the first 7 frames and checkpoints after every keyframe.
     let _ = run(
         frames[..7].to_vec(),
-        RunOptions { resume: None, checkpoint: Some((state.clone(), 1)), inputs_hash: 3 },
+        RunOptions { resume: None, checkpoint: Some((state.clone(), 1)), inputs_hash: 3, observer: None },
     );
     let saved = MapState::load(&state).unwrap();
     assert_eq!(saved.frames_done, 7);
-    let resumed = run(frames, RunOptions { resume: Some(saved), checkpoint: None, inputs_hash: 3 });
+    let resumed =
+        run(frames, RunOptions { resume: Some(saved), checkpoint: None, inputs_hash: 3, observer: None });
     assert_eq!(resumed.frames_resumed, 7);
     assert_eq!(resumed.map.keyframes().len(), whole.map.keyframes().len());
     assert_eq!(resumed.cloud.points, whole.cloud.points);

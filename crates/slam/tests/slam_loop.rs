@@ -6,9 +6,9 @@
 
 mod support;
 
+use matmap_slam::Slam;
 use matmap_slam::geometry::camera_centre;
 use matmap_slam::loop_closing::{correct_loop, verify_loop};
-use matmap_slam::Slam;
 use nalgebra::{Isometry3, Point3, Vector3};
 use support::room::{Room, SyntheticSequence, small_camera};
 use support::small_config;

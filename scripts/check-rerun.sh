@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# `matmap map --rerun` against the rerun viewer's own loader: maps a 3 s synthetic sequence with
+# ground-truth poses and detections into a .rrd, runs `rerun rrd verify` (rerun-sdk 0.36.3, the
+# crate's version) and requires every entity of docs/rerun.md in `rerun rrd print`.
+#
+#   cargo build --release --features rerun && pip install rerun-sdk==0.36.3
+#   scripts/check-rerun.sh [OUT]
+#
+# MATMAP (default target/release/matmap) and RERUN (default: rerun on PATH) can be set.
+set -euo pipefail
+ROOT=$(cd "$(dirname "$0")/.." && pwd)
+OUT=${1:-/tmp/matmap-rerun-check}
+T=${CARGO_TARGET_DIR:-$ROOT/target}
+MATMAP=${MATMAP:-$T/release/matmap}
+RERUN=${RERUN:-rerun}
+export RERUN_ANALYTICS=0
+rm -rf "$OUT" && mkdir -p "$OUT" && cd "$OUT"
+"$MATMAP" synth --out world --parts sequence --set textures.use_gimp=false --set sequence.duration_s=3 >/dev/null
+SEQ=world/sequence
+"$MATMAP" map --sequence $SEQ --poses groundtruth --detections $SEQ/detections.jsonl --out map \
+  --rerun map.rrd --rerun-every 2 >/dev/null
+"$RERUN" rrd verify map.rrd
+"$RERUN" rrd print map.rrd > print.txt 2>&1
+for e in /world/camera /world/camera/image /world/camera/image/rgb /world/camera/image/depth \
+         /world/camera/image/detections /world/map/points /world/map/objects /world/trajectory; do
+  grep -q -- "- $e - " print.txt || { echo "check-rerun: no entity $e in map.rrd" >&2; exit 1; }
+done
+echo "check-rerun: passed ($(du -h map.rrd | cut -f1) map.rrd, $(grep -c '^Chunk' print.txt) chunks)"
