@@ -321,3 +321,57 @@ fn cut_foreign_and_garbage_bags_are_errors_naming_the_file() {
     assert!(e.contains("copy.db3") && e.contains("/pose") && e.contains("cut short"), "{e}");
     bytes.clear();
 }
+
+/// Reads everything a bag offers through every reader: topics, images, camera info, poses.
+fn read_all(path: &Path) -> Result<usize, String> {
+    let mut bag = Bag2::open(path).map_err(|e| e.to_string())?;
+    let topics: Vec<String> = bag.topic_list().into_iter().map(|t| t.topic).collect();
+    let refs: Vec<&str> = topics.iter().map(String::as_str).collect();
+    let mut n = 0;
+    for (e, topic) in bag.entries(&refs) {
+        let ok = match topic.as_str() {
+            "/camera/rgb/camera_info" => bag.camera_info(&e, &topic).is_ok(),
+            "/pose" | "/tf" | "/tf_static" => true,
+            _ => bag.image(&e, &topic).is_ok(),
+        };
+        n += usize::from(ok);
+    }
+    let _ = read_poses(&mut bag, &PoseSource::Topic("/pose".into()));
+    let _ = read_poses(&mut bag, &PoseSource::tf("world:camera_rgb_optical_frame").unwrap());
+    if let Ok(bag) = Bag2::open(path)
+        && let Ok(mut src) = RgbdBag::new(bag, &BagTopics::default(), None)
+    {
+        while let Some(f) = src.next_frame() {
+            n += usize::from(f.is_ok());
+        }
+    }
+    Ok(n)
+}
+
+#[test]
+fn cut_and_flipped_bags_never_panic() {
+    // A small deterministic fuzz: every 97th cut and byte flip of an MCAP file (plain and zstd)
+    // and of an SQLite file either reads or fails with an error, never panics.
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["single.mcap", "mcap_zstd/mcap_zstd.mcap", "sqlite3/sqlite3.db3"] {
+        let bytes = std::fs::read(fixtures().join(name)).unwrap();
+        let ext = if name.ends_with(".db3") { "db3" } else { "mcap" };
+        let p = dir.path().join(format!("m.{ext}"));
+        let whole = {
+            std::fs::write(&p, &bytes).unwrap();
+            read_all(&p).unwrap()
+        };
+        assert!(whole > 30, "{name}: {whole} messages read from the intact file");
+        for cut in (0..bytes.len()).step_by(bytes.len() / 40) {
+            std::fs::write(&p, &bytes[..cut]).unwrap();
+            let _ = read_all(&p);
+        }
+        let mut b = bytes.clone();
+        for at in (0..bytes.len()).step_by(97) {
+            b[at] ^= 0xff;
+            std::fs::write(&p, &b).unwrap();
+            let _ = read_all(&p);
+            b[at] = bytes[at];
+        }
+    }
+}

@@ -23,6 +23,87 @@ pub struct McapFile {
     cache: Option<(u32, Vec<Vec<u8>>)>,
 }
 
+/// The largest decompressed chunk accepted, and the largest compression ratio: the mcap crate
+/// allocates a chunk's stated uncompressed size before decompressing, so a damaged size field
+/// must be refused before it is read (rosbag2 writes chunks of about 1 MiB; images compress a few
+/// times, blank ones a few hundred).
+const MAX_CHUNK_BYTES: u64 = 1 << 30;
+const MAX_CHUNK_RATIO: u64 = 4096;
+
+/// Checks a chunk's sizes, in its index and in the chunk record itself (opcode, u64 record
+/// length, u64 start and end times, u64 uncompressed size, u32 crc, string compression, u64
+/// records length), against the file and the bounds above.
+fn check_chunk(map: &[u8], c: &ChunkIndex) -> std::result::Result<(), String> {
+    let start = c.chunk_start_offset as usize;
+    let end = c.chunk_start_offset.checked_add(c.chunk_length).filter(|&e| e <= map.len() as u64);
+    let Some(end) = end else { return Err("its index points past the end of the file".into()) };
+    let rec = &map[start..end as usize];
+    let u64_at = |o: usize| rec.get(o..o + 8).map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")));
+    let u32_at = |o: usize| rec.get(o..o + 4).map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")));
+    let short = || "chunk record cut short".to_string();
+    if rec.first() != Some(&0x06) {
+        return Err("its index does not point at a chunk record".into());
+    }
+    let uncompressed = u64_at(25).ok_or_else(short)?;
+    let name_len = u32_at(37).ok_or_else(short)? as usize;
+    let compression = rec.get(41..41 + name_len).ok_or_else(short)?;
+    let compressed = u64_at(41 + name_len).ok_or_else(short)?;
+    if compressed > rec.len() as u64 {
+        return Err(format!("claims {compressed} compressed bytes in a record of {}", rec.len()));
+    }
+    for (what, size) in [("record", uncompressed), ("index", c.uncompressed_size)] {
+        let bound = if compression.is_empty() {
+            compressed
+        } else {
+            MAX_CHUNK_BYTES.min(compressed.saturating_mul(MAX_CHUNK_RATIO) + (1 << 20))
+        };
+        if size > bound {
+            return Err(format!(
+                "its {what} claims {size} bytes uncompressed from {compressed} `{}` bytes: the file is damaged",
+                String::from_utf8_lossy(compression)
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The messages of one chunk as (channel, log time, bytes), through the crate's linear reader with
+/// a record-length limit of the chunk's own size, so a damaged length inside the chunk is an
+/// error rather than an allocation of that length (the summary's chunk streaming has no limit).
+fn chunk_messages(map: &[u8], c: &ChunkIndex) -> std::result::Result<Vec<(u16, u64, Vec<u8>)>, String> {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let start = c.chunk_start_offset as usize;
+    let mut buf = &map[start..start + c.chunk_length as usize];
+    let limit = c.chunk_length.max(c.uncompressed_size) as usize;
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_start_magic(true)
+            .with_skip_end_magic(true)
+            .with_emit_chunks(false)
+            .with_validate_chunk_crcs(true)
+            .with_record_length_limit(limit),
+    );
+    let mut out = Vec::new();
+    while let Some(event) = reader.next_event() {
+        match event.map_err(|e| e.to_string())? {
+            LinearReadEvent::ReadRequest(need) => {
+                let n = need.min(buf.len());
+                reader.insert(n).copy_from_slice(&buf[..n]);
+                reader.notify_read(n);
+                buf = &buf[n..];
+            }
+            LinearReadEvent::Record { opcode, data } => {
+                if let mcap::records::Record::Message { header, data } =
+                    mcap::read::parse_record(opcode, data).map_err(|e| e.to_string())?
+                {
+                    out.push((header.channel_id, header.log_time, data.into_owned()));
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
 impl McapFile {
     pub fn open(path: &Path) -> Result<McapFile> {
         let file = std::fs::File::open(path).map_err(|e| DataError::io(path, e))?;
@@ -46,16 +127,21 @@ impl McapFile {
             )));
         }
         chunks.sort_by_key(|c| c.chunk_start_offset);
+        for (k, c) in chunks.iter().enumerate() {
+            check_chunk(&map, c).map_err(|m| err(format!("MCAP chunk {k}: {m}")))?;
+        }
         let mut f =
             McapFile { path: path.to_path_buf(), map, summary, chunks, listed: Vec::new(), cache: None };
         for c in 0..f.chunks.len() {
-            let msgs = f
-                .summary
-                .stream_chunk(&f.map, &f.chunks[c])
-                .map_err(|e| err(format!("MCAP chunk {c}: {e}")))?;
-            for (i, m) in msgs.enumerate() {
-                let m = m.map_err(|e| err(format!("MCAP chunk {c}: {e}")))?;
-                f.listed.push((m.channel.id, m.log_time, c as u32, i as u32));
+            let msgs =
+                chunk_messages(&f.map, &f.chunks[c]).map_err(|m| err(format!("MCAP chunk {c}: {m}")))?;
+            for (i, (channel, log_time, _)) in msgs.into_iter().enumerate() {
+                if !f.summary.channels.contains_key(&channel) {
+                    return Err(err(format!(
+                        "MCAP chunk {c}: a message of channel {channel}, which the summary lacks"
+                    )));
+                }
+                f.listed.push((channel, log_time, c as u32, i as u32));
             }
         }
         Ok(f)
@@ -104,14 +190,11 @@ impl McapFile {
         let err = |m: String| DataError::format(&self.path, m);
         if self.cache.as_ref().map(|c| c.0) != Some(chunk) {
             let c = self.chunks.get(chunk as usize).ok_or_else(|| err(format!("no chunk {chunk}")))?;
-            let mut data = Vec::new();
-            for m in self
-                .summary
-                .stream_chunk(&self.map, c)
-                .map_err(|e| err(format!("MCAP chunk {chunk}: {e}")))?
-            {
-                data.push(m.map_err(|e| err(format!("MCAP chunk {chunk}: {e}")))?.data.into_owned());
-            }
+            let data = chunk_messages(&self.map, c)
+                .map_err(|m| err(format!("MCAP chunk {chunk}: {m}")))?
+                .into_iter()
+                .map(|(_, _, d)| d)
+                .collect();
             self.cache = Some((chunk, data));
         }
         let msgs = &self.cache.as_ref().expect("filled above").1;
