@@ -174,6 +174,20 @@ def main():
             mutated(good_map, name, lambda m: ["eval", "map", m, "--ground-truth", seq / "ground_truth.ply"],
                     "mutated map folders")
 
+        # ROS 2 bag storage files (the rosbags-written fixtures) and a saved SLAM map.
+        ros2 = ROOT / "crates/data/tests/fixtures/ros2"
+        for sub, name in [("mcap_zstd", "mcap_zstd.mcap"), ("sqlite3", "sqlite3.db3")]:
+            mutated(ros2 / sub, name, lambda b, n=name: ["data", "poses", b / n, "--tf", "world:camera_rgb_optical_frame",
+                                                        "-o", tmp / "p.txt"], "mutated ROS 2 bags")
+            mutated(ros2 / sub, name, lambda b, n=name: ["data", "inspect", b / n], "mutated ROS 2 bags")
+        slam_map = tmp / "slam-map"
+        slam_map.mkdir()
+        subprocess.run([a.matmap, "slam", "--sequence", seq, "--config", slam_cfg, "--out", tmp / "s.txt",
+                        "--save-map", slam_map / "room.slammap"], check=True, capture_output=True)
+        mutated(slam_map, "room.slammap", lambda m: ["slam", "--sequence", seq, "--config", slam_cfg, "--out",
+                                                    tmp / "s.txt", "--load-map", m / "room.slammap", "--localize"],
+                "mutated SLAM maps")
+
         # 3. Path arguments that are missing, a folder, empty, or random bytes.
         folder = tmp / "a-folder"
         folder.mkdir()
@@ -189,6 +203,8 @@ def main():
                                          seq / "detections.jsonl", "--out", tmp / "m"],
             "slam --sequence": lambda p: ["slam", "--sequence", p, "--out", tmp / "s.txt"],
             "slam --config": lambda p: ["slam", "--sequence", seq, "--config", p, "--out", tmp / "s.txt"],
+            "slam --load-map": lambda p: ["slam", "--sequence", seq, "--config", slam_cfg, "--load-map", p, "--out", tmp / "s.txt"],
+            "data poses": lambda p: ["data", "poses", p, "--topic", "/pose", "-o", tmp / "p.txt"],
             "slam --vocabulary": lambda p: ["slam", "--sequence", seq, "--config", slam_cfg, "--vocabulary", p, "--out", tmp / "s.txt"],
             "eval ate GT": lambda p: ["eval", "ate", p, est],
             "eval ate EST": lambda p: ["eval", "ate", seq / "groundtruth.txt", p],
