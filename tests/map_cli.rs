@@ -160,3 +160,52 @@ fn detections_that_label_nothing_fail_saying_so() {
     assert!(err.contains("no object") && err.contains("no detection matched"), "{err}");
     assert!(out_dir.join("manifest.json").is_file(), "the unlabelled map is still one complete set");
 }
+
+/// A build without the `rerun` feature refuses the rerun outputs, saying how to build them, before
+/// it maps anything.
+#[cfg(not(feature = "rerun"))]
+#[test]
+fn rerun_outputs_need_the_feature() {
+    let dir = tempfile::tempdir().unwrap();
+    for extra in [
+        vec!["--rerun", "x.rrd"],
+        vec!["--rerun-spawn"],
+        vec!["--rerun-connect", "rerun+http://127.0.0.1:9/proxy"],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_matmap"))
+            .args([
+                "map",
+                "--poses",
+                "groundtruth",
+                "--sequence",
+                FIXTURE,
+                "--detections",
+                "none.jsonl",
+                "--out",
+            ])
+            .arg(dir.path().join("m"))
+            .args(&extra)
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("--features rerun"), "{extra:?}: {err}");
+        assert!(!dir.path().join("m").exists(), "nothing written");
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_matmap"))
+        .args([
+            "map",
+            "--sequence",
+            FIXTURE,
+            "--detections",
+            "d",
+            "--out",
+            "o",
+            "--rerun",
+            "a.rrd",
+            "--rerun-spawn",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("cannot be used with"));
+}

@@ -68,10 +68,17 @@ pub struct MapArgs {
     /// Also record the run for the rerun viewer (rerun 0.36.3): per keyframe the RGB and depth
     /// images, the boxes with class and material, the camera pose and frustum, the labelled
     /// cloud and the objects' 3D boxes (docs/rerun.md). Needs a build with `--features rerun`.
-    #[arg(long, value_name = "FILE.rrd")]
+    #[arg(long, value_name = "FILE.rrd", group = "rerun_sink")]
     pub rerun: Option<PathBuf>,
-    /// With --rerun: log the labelled cloud every n-th keyframe (and after the last).
-    #[arg(long, default_value_t = 5, requires = "rerun")]
+    /// Stream the same to a running rerun viewer or server (gRPC URL, e.g.
+    /// rerun+http://127.0.0.1:9876/proxy). Needs `--features rerun`.
+    #[arg(long, value_name = "URL", group = "rerun_sink")]
+    pub rerun_connect: Option<String>,
+    /// Start the rerun viewer (`rerun` on PATH) and stream to it. Needs `--features rerun`.
+    #[arg(long, group = "rerun_sink")]
+    pub rerun_spawn: bool,
+    /// With a rerun output: log the labelled cloud every n-th keyframe (and after the last).
+    #[arg(long, default_value_t = 5)]
     pub rerun_every: usize,
     /// Print the run summary as JSON.
     #[arg(long)]
@@ -83,26 +90,27 @@ pub struct MapArgs {
 fn rerun_observer(
     a: &MapArgs,
 ) -> anyhow::Result<Option<Box<dyn matmap_mapping::pipeline::KeyframeObserver>>> {
-    match &a.rerun {
-        Some(p) => Ok(Some(Box::new(
-            matmap_pipeline::rerun_log::RerunLog::save(p, a.rerun_every).map_err(anyhow::Error::msg)?,
-        ))),
-        None => Ok(None),
-    }
+    use matmap_pipeline::rerun_log::RerunLog;
+    let log = match (&a.rerun, &a.rerun_connect, a.rerun_spawn) {
+        (Some(p), _, _) => RerunLog::save(p, a.rerun_every),
+        (_, Some(url), _) => RerunLog::connect(url, a.rerun_every),
+        (_, _, true) => RerunLog::spawn(a.rerun_every),
+        _ => return Ok(None),
+    };
+    Ok(Some(Box::new(log.map_err(anyhow::Error::msg)?)))
 }
 
 #[cfg(not(feature = "rerun"))]
 fn rerun_observer(
     a: &MapArgs,
 ) -> anyhow::Result<Option<Box<dyn matmap_mapping::pipeline::KeyframeObserver>>> {
-    match &a.rerun {
-        Some(p) => bail!(
-            "{}: this matmap was built without rerun output; rebuild with `cargo build --release --features rerun` \
-             (about 4 more minutes of cold build)",
-            p.display()
-        ),
-        None => Ok(None),
+    if a.rerun.is_some() || a.rerun_connect.is_some() || a.rerun_spawn {
+        bail!(
+            "--rerun, --rerun-connect and --rerun-spawn need a matmap built with rerun output: \
+             `cargo build --release --features rerun` (about 4 more minutes of cold build)"
+        );
     }
+    Ok(None)
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

@@ -36,6 +36,26 @@ impl RerunLog {
         Ok(RerunLog { rec, every: every.max(1) })
     }
 
+    /// Streams to a running viewer or server at `url` (gRPC, e.g.
+    /// `rerun+http://127.0.0.1:9876/proxy`, where `rerun` listens by default).
+    pub fn connect(url: &str, every: usize) -> Result<RerunLog, String> {
+        let rec = rerun::RecordingStreamBuilder::new("matmap")
+            .connect_grpc_opts(url)
+            .map_err(|e| format!("rerun viewer at {url}: {e}"))?;
+        Ok(RerunLog { rec, every: every.max(1) })
+    }
+
+    /// Starts the `rerun` viewer found on PATH (or uses one already listening on its default
+    /// port) and streams to it.
+    pub fn spawn(every: usize) -> Result<RerunLog, String> {
+        let rec = rerun::RecordingStreamBuilder::new("matmap").spawn().map_err(|e| {
+            format!(
+                "starting the rerun viewer (is `rerun` 0.36.3 on PATH? pip install rerun-sdk==0.36.3): {e}"
+            )
+        })?;
+        Ok(RerunLog { rec, every: every.max(1) })
+    }
+
     fn log_map(&self, map: &SemanticMap) -> Result<(), String> {
         let cloud = map.cloud();
         let colours: Vec<rerun::Color> = cloud
@@ -162,10 +182,14 @@ impl KeyframeObserver for RerunLog {
         Ok(())
     }
 
-    /// Logs the final map one step after the last keyframe and flushes the file.
+    /// Logs the final map one step after the last keyframe, flushes, and closes the sink: a gRPC
+    /// sink delivers what it holds only when it is closed (a flush alone left a receiver empty
+    /// when the process exited right after), so the recording is swapped off it here.
     fn finish(&mut self, map: &SemanticMap) -> Result<(), String> {
         self.rec.set_time_sequence("keyframe", map.keyframes().len() as i64);
         self.log_map(map)?;
-        self.rec.flush_blocking().map_err(err)
+        self.rec.flush_blocking().map_err(err)?;
+        self.rec.disconnect();
+        Ok(())
     }
 }
