@@ -77,8 +77,9 @@ pub struct MapArgs {
     /// Start the rerun viewer (`rerun` on PATH) and stream to it. Needs `--features rerun`.
     #[arg(long, group = "rerun_sink")]
     pub rerun_spawn: bool,
-    /// With a rerun output: log the labelled cloud every n-th keyframe (and after the last).
-    #[arg(long, default_value_t = 5)]
+    /// With a rerun output: log the labelled cloud every n-th keyframe (and after the last);
+    /// larger n gives a smaller recording of a long run.
+    #[arg(long, default_value_t = 1)]
     pub rerun_every: usize,
     /// Print the run summary as JSON.
     #[arg(long)]
