@@ -2,6 +2,8 @@
 //! `scripts/make_bag_fixtures.py`) and against evo's real bags, plus truncated, corrupt and
 //! garbage input.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -17,19 +19,6 @@ fn fixtures() -> PathBuf {
 fn manifest() -> Value {
     let p = fixtures().join("manifest.json");
     serde_json::from_str(&std::fs::read_to_string(&p).expect("manifest.json")).expect("manifest JSON")
-}
-
-fn evo_data() -> PathBuf {
-    let dir = std::env::var_os("MATMAP_EVO_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../.cache/evo/evo-1.38.1"));
-    let data = dir.join("test/data");
-    assert!(
-        data.join("ROS_example.bag").is_file(),
-        "evo test data not found in {}: run scripts/fetch-evo.sh",
-        dir.display()
-    );
-    data
 }
 
 fn bag_names() -> Vec<String> {
@@ -294,7 +283,7 @@ fn inspect_reports_a_bag() {
 
 #[test]
 fn evo_real_bags_match_rosbags() {
-    let data = evo_data();
+    let data = common::evo_data("ROS_example.bag");
     let want: Value =
         serde_json::from_str(&std::fs::read_to_string(fixtures().join("evo_bags.json")).unwrap()).unwrap();
     for (name, s) in want.as_object().unwrap() {

@@ -3,6 +3,8 @@
 //! and ROS 1 bags, plus cut, foreign and garbage input. Poses from PoseStamped topics and TF
 //! chains are compared with what the script computed with numpy and scipy.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use matmap_data::RgbdSource;
@@ -221,22 +223,9 @@ fn poses_from_a_topic_and_from_a_tf_chain() {
     }
 }
 
-fn evo_data() -> PathBuf {
-    let dir = std::env::var_os("MATMAP_EVO_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../.cache/evo/evo-1.38.1"));
-    let data = dir.join("test/data");
-    assert!(
-        data.join("nav2_turtlebot.mcap").is_file(),
-        "evo test data not found in {}: run scripts/fetch-evo.sh",
-        dir.display()
-    );
-    data
-}
-
 #[test]
 fn evo_real_bags_give_the_poses_rosbags_and_scipy_give() {
-    let data = evo_data();
+    let data = common::evo_data("nav2_turtlebot.mcap");
     let want = json("evo_poses.json");
     for (name, w) in want.as_object().unwrap() {
         let path = data.join(name);

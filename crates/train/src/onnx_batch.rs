@@ -9,9 +9,9 @@
 
 use std::collections::HashSet;
 
+use crate::onnx_names::{map_graph, string_field};
 use crate::protowire::{Proto, WIRE_LEN, WIRE_VARINT, put_len, put_varint};
 
-const MODEL_GRAPH: u64 = 7;
 const GRAPH_NODE: u64 = 1;
 const GRAPH_INITIALIZER: u64 = 5;
 const GRAPH_INPUT: u64 = 11;
@@ -35,24 +35,7 @@ pub const BATCH_AXIS: &str = "batch";
 
 /// `model` (exported with batch `n`) with a dynamic batch axis.
 pub fn dynamic_batch(model: &[u8], n: usize) -> Result<Vec<u8>, String> {
-    let mut out = Vec::with_capacity(model.len());
-    let mut r = Proto::new(model);
-    let mut seen = false;
-    loop {
-        let start = r.pos();
-        let Some((field, wire)) = r.key()? else { break };
-        if (field, wire) == (MODEL_GRAPH, WIRE_LEN) {
-            put_len(&mut out, MODEL_GRAPH, &graph(r.bytes()?, n as i64)?);
-            seen = true;
-        } else {
-            r.skip(wire)?;
-            out.extend_from_slice(&model[start..r.pos()]);
-        }
-    }
-    if !seen {
-        return Err("not an ONNX model: no graph".into());
-    }
-    Ok(out)
+    map_graph(model, |g| graph(g, n as i64))
 }
 
 /// One field of a message: number, wire type, its whole encoded span, and the payload of a
@@ -72,17 +55,6 @@ fn fields(message: &[u8]) -> Result<Vec<Field<'_>>, String> {
     Ok(out)
 }
 
-fn string_of(message: &[u8], field: u64) -> Result<Option<String>, String> {
-    for (f, _, _, p) in fields(message)? {
-        if f == field
-            && let Some(p) = p
-        {
-            return Ok(Some(String::from_utf8_lossy(p).into_owned()));
-        }
-    }
-    Ok(None)
-}
-
 fn graph(g: &[u8], n: i64) -> Result<Vec<u8>, String> {
     let all = fields(g)?;
     // The shape inputs of the Reshape nodes, and the initializers' names.
@@ -90,7 +62,7 @@ fn graph(g: &[u8], n: i64) -> Result<Vec<u8>, String> {
     let mut initializers: HashSet<String> = HashSet::new();
     for (f, _, _, p) in &all {
         match (*f, p) {
-            (GRAPH_NODE, Some(node)) if string_of(node, NODE_OP_TYPE)?.as_deref() == Some("Reshape") => {
+            (GRAPH_NODE, Some(node)) if string_field(node, NODE_OP_TYPE)? == "Reshape" => {
                 let inputs: Vec<String> = fields(node)?
                     .into_iter()
                     .filter(|x| x.0 == NODE_INPUT)
@@ -100,7 +72,7 @@ fn graph(g: &[u8], n: i64) -> Result<Vec<u8>, String> {
                 shapes.insert(shape.clone());
             }
             (GRAPH_INITIALIZER, Some(t)) => {
-                initializers.insert(string_of(t, TENSOR_NAME)?.unwrap_or_default());
+                initializers.insert(string_field(t, TENSOR_NAME)?);
             }
             _ => {}
         }
@@ -113,14 +85,10 @@ fn graph(g: &[u8], n: i64) -> Result<Vec<u8>, String> {
     let mut out = Vec::with_capacity(g.len());
     for (f, _, span, p) in all {
         match (f, p) {
-            (GRAPH_INITIALIZER, Some(t))
-                if shapes.contains(&string_of(t, TENSOR_NAME)?.unwrap_or_default()) =>
-            {
+            (GRAPH_INITIALIZER, Some(t)) if shapes.contains(&string_field(t, TENSOR_NAME)?) => {
                 put_len(&mut out, f, &reshape_shape(t, n)?);
             }
-            (GRAPH_INPUT, Some(v))
-                if !initializers.contains(&string_of(v, VALUE_NAME)?.unwrap_or_default()) =>
-            {
+            (GRAPH_INPUT, Some(v)) if !initializers.contains(&string_field(v, VALUE_NAME)?) => {
                 put_len(&mut out, f, &value_info(v)?);
             }
             (GRAPH_OUTPUT, Some(v)) => put_len(&mut out, f, &value_info(v)?),
@@ -132,7 +100,7 @@ fn graph(g: &[u8], n: i64) -> Result<Vec<u8>, String> {
 
 /// A Reshape shape initializer (int64, in `raw_data` or `int64_data`) with a leading `n` as -1.
 fn reshape_shape(t: &[u8], n: i64) -> Result<Vec<u8>, String> {
-    let name = string_of(t, TENSOR_NAME)?.unwrap_or_default();
+    let name = string_field(t, TENSOR_NAME)?;
     let all = fields(t)?;
     let data_type = all.iter().find(|x| x.0 == TENSOR_DATA_TYPE && x.1 == WIRE_VARINT).map(|x| {
         let mut r = Proto::new(&x.2[1..]);
@@ -189,7 +157,7 @@ fn reshape_shape(t: &[u8], n: i64) -> Result<Vec<u8>, String> {
 
 /// A graph input or output whose first axis becomes `batch`.
 fn value_info(v: &[u8]) -> Result<Vec<u8>, String> {
-    let name = string_of(v, VALUE_NAME)?.unwrap_or_default();
+    let name = string_field(v, VALUE_NAME)?;
     let mut out = Vec::with_capacity(v.len() + 8);
     let mut typed = false;
     for (f, _, span, p) in fields(v)? {

@@ -25,22 +25,31 @@ const TENSOR_NAME: u64 = 8;
 /// `model` with its graph inputs named `inputs` and its outputs `outputs` (both in graph order;
 /// the counts must match the graph's).
 pub fn rename_io(model: &[u8], inputs: &[&str], outputs: &[&str]) -> Result<Vec<u8>, String> {
+    map_graph(model, |graph| rename_in_graph(graph, inputs, outputs))
+}
+
+/// `model` with its graph (ModelProto.graph) passed through `f`; every other field is copied
+/// byte for byte. A model without a graph is an error.
+pub(crate) fn map_graph(
+    model: &[u8],
+    f: impl FnOnce(&[u8]) -> Result<Vec<u8>, String>,
+) -> Result<Vec<u8>, String> {
     let mut out = Vec::with_capacity(model.len() + 64);
     let mut r = Proto::new(model);
-    let mut seen_graph = false;
+    let mut f = Some(f);
     loop {
         let start = r.pos();
         let Some((field, wire)) = r.key()? else { break };
-        if (field, wire) == (MODEL_GRAPH, WIRE_LEN) {
-            let graph = rename_in_graph(r.bytes()?, inputs, outputs)?;
-            put_len(&mut out, MODEL_GRAPH, &graph);
-            seen_graph = true;
+        if (field, wire) == (MODEL_GRAPH, WIRE_LEN)
+            && let Some(f) = f.take()
+        {
+            put_len(&mut out, MODEL_GRAPH, &f(r.bytes()?)?);
         } else {
             r.skip(wire)?;
             out.extend_from_slice(&model[start..r.pos()]);
         }
     }
-    if !seen_graph {
+    if f.is_some() {
         return Err("not an ONNX model: no graph".into());
     }
     Ok(out)
@@ -108,7 +117,7 @@ fn rename_in_graph(graph: &[u8], inputs: &[&str], outputs: &[&str]) -> Result<Ve
 }
 
 /// The first string of `field` in `message` (empty when absent).
-fn string_field(message: &[u8], field: u64) -> Result<String, String> {
+pub(crate) fn string_field(message: &[u8], field: u64) -> Result<String, String> {
     let mut r = Proto::new(message);
     while let Some((f, w)) = r.key()? {
         if (f, w) == (field, WIRE_LEN) {

@@ -80,10 +80,7 @@ pub fn is_rosbag2(path: &Path) -> bool {
     if path.is_dir() {
         return path.join("metadata.yaml").is_file();
     }
-    let mut head = [0u8; 16];
-    use std::io::Read;
-    let n = std::fs::File::open(path).and_then(|mut f| f.read(&mut head)).unwrap_or(0);
-    head[..n].starts_with(MCAP_MAGIC) || head[..n].starts_with(SQLITE_MAGIC)
+    path.is_file() && Storage::sniff(path).is_ok()
 }
 
 impl Bag2 {
