@@ -36,6 +36,9 @@ pub struct SequenceArgs {
     /// Bag topic of the colour camera's CameraInfo (ignored when --camera is given).
     #[arg(long, default_value = "/camera/rgb/camera_info")]
     pub camera_info_topic: String,
+    /// Read only the first N frames (a quick check of a set-up on the start of a sequence).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_frames: Option<u64>,
 }
 
 impl SequenceArgs {
@@ -52,6 +55,7 @@ impl SequenceArgs {
             rgb_topic: self.rgb_topic.clone(),
             depth_topic: self.depth_topic.clone(),
             camera_info_topic: self.camera_info_topic.clone(),
+            max_frames: self.max_frames.map(|n| n as usize),
         }
     }
 }

@@ -56,6 +56,7 @@ pub fn run(a: VocabArgs) -> anyhow::Result<()> {
             rgb_topic: "/camera/rgb/image_color".into(),
             depth_topic: "/camera/depth/image".into(),
             camera_info_topic: "/camera/rgb/camera_info".into(),
+            max_frames: None,
         };
         let mut opened = sequence::open(&args)?;
         let d = training_descriptors(opened.source.as_mut(), &extractor, a.step)

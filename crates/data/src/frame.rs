@@ -105,3 +105,106 @@ pub trait RgbdSource {
         Ok(skipped)
     }
 }
+
+/// The first `n` frames of a source (`--max-frames`): a quick run over the start of a sequence.
+pub struct FirstFrames<S> {
+    inner: S,
+    left: usize,
+}
+
+impl<S: RgbdSource> FirstFrames<S> {
+    pub fn new(inner: S, n: usize) -> Self {
+        FirstFrames { inner, left: n }
+    }
+}
+
+impl<S: RgbdSource> RgbdSource for FirstFrames<S> {
+    fn camera(&self) -> Camera {
+        self.inner.camera()
+    }
+
+    fn len_hint(&self) -> Option<usize> {
+        self.inner.len_hint().map(|n| n.min(self.left))
+    }
+
+    fn next_frame(&mut self) -> Option<Result<RgbdFrame>> {
+        if self.left == 0 {
+            return None;
+        }
+        self.left -= 1;
+        self.inner.next_frame()
+    }
+
+    fn skip_frames(&mut self, n: usize) -> Result<usize> {
+        let skipped = self.inner.skip_frames(n.min(self.left))?;
+        self.left -= skipped;
+        Ok(skipped)
+    }
+}
+
+impl RgbdSource for Box<dyn RgbdSource> {
+    fn camera(&self) -> Camera {
+        (**self).camera()
+    }
+
+    fn len_hint(&self) -> Option<usize> {
+        (**self).len_hint()
+    }
+
+    fn next_frame(&mut self) -> Option<Result<RgbdFrame>> {
+        (**self).next_frame()
+    }
+
+    fn skip_frames(&mut self, n: usize) -> Result<usize> {
+        (**self).skip_frames(n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Frames stamped 0, 1, 2, … up to `n`.
+    struct Counting {
+        next: usize,
+        n: usize,
+    }
+
+    impl RgbdSource for Counting {
+        fn camera(&self) -> Camera {
+            Camera { fx: 1.0, fy: 1.0, cx: 0.0, cy: 0.0, width: 1, height: 1, depth_scale: 5000.0 }
+        }
+        fn len_hint(&self) -> Option<usize> {
+            Some(self.n)
+        }
+        fn next_frame(&mut self) -> Option<Result<RgbdFrame>> {
+            (self.next < self.n).then(|| {
+                self.next += 1;
+                Ok(RgbdFrame {
+                    timestamp: (self.next - 1) as f64,
+                    depth_timestamp: 0.0,
+                    rgb: RgbImage::new(1, 1),
+                    depth: vec![0.0],
+                })
+            })
+        }
+    }
+
+    fn stamps(s: &mut dyn RgbdSource) -> Vec<f64> {
+        std::iter::from_fn(|| s.next_frame()).map(|f| f.unwrap().timestamp).collect()
+    }
+
+    #[test]
+    fn first_frames_stops_after_n_and_counts_skips() {
+        let mut s = FirstFrames::new(Counting { next: 0, n: 10 }, 4);
+        assert_eq!(s.len_hint(), Some(4));
+        assert_eq!(stamps(&mut s), [0.0, 1.0, 2.0, 3.0]);
+        let mut s = FirstFrames::new(Counting { next: 0, n: 10 }, 4);
+        assert_eq!(s.skip_frames(3).unwrap(), 3);
+        assert_eq!(stamps(&mut s), [3.0]);
+        // Shorter than n: the source's own end.
+        let boxed: Box<dyn RgbdSource> = Box::new(Counting { next: 0, n: 2 });
+        let mut s = FirstFrames::new(boxed, 5);
+        assert_eq!((s.len_hint(), stamps(&mut s).len()), (Some(2), 2));
+    }
+}

@@ -222,6 +222,48 @@ pub fn carve_validation<G: Ord, L: Ord>(
     Ok(Split { name: split.name.clone(), train, validate, test: split.test.clone() })
 }
 
+/// At most `n` of `indices` per material, for a dry run of a protocol on a few samples: per
+/// material the samples are dealt round-robin over their groups (Washington instances, else each
+/// sample its own group), in index order within a group and group order by first index, and the
+/// first `n` dealt are kept. A subset of a fold's part therefore spans as many objects as it can.
+/// The kept indices are ascending.
+pub fn limit_per_class(ds: &MaterialDataset, indices: &[usize], n: usize) -> Vec<usize> {
+    let mut per_label: BTreeMap<Material, Vec<Vec<usize>>> = BTreeMap::new();
+    let mut group_of: BTreeMap<(Material, &str), usize> = BTreeMap::new();
+    for &i in indices {
+        let s = &ds.samples[i];
+        let groups = per_label.entry(s.material).or_default();
+        match s.instance.as_deref() {
+            Some(inst) => {
+                let g = *group_of.entry((s.material, inst)).or_insert_with(|| {
+                    groups.push(Vec::new());
+                    groups.len() - 1
+                });
+                groups[g].push(i);
+            }
+            None => groups.push(vec![i]),
+        }
+    }
+    let mut kept = Vec::new();
+    for groups in per_label.values() {
+        let mut taken = 0;
+        let mut round = 0;
+        while taken < n && groups.iter().any(|g| g.len() > round) {
+            for g in groups {
+                if taken < n
+                    && let Some(&i) = g.get(round)
+                {
+                    kept.push(i);
+                    taken += 1;
+                }
+            }
+            round += 1;
+        }
+    }
+    kept.sort_unstable();
+    kept
+}
+
 /// Each sample's taxonomy material, the usual stratification label.
 pub fn material_labels(ds: &MaterialDataset) -> Vec<Material> {
     ds.samples.iter().map(|s| s.material).collect()

@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use matmap_data::frame::FirstFrames;
 use matmap_data::rosbag::poses::{PoseSource, read_bag_poses};
 use matmap_data::rosbag::{BagRgbdSource, BagTopics, RgbdBag};
 use matmap_data::rosbag2::{Bag2, is_rosbag2};
@@ -28,6 +29,8 @@ pub struct SequenceInput {
     pub rgb_topic: String,
     pub depth_topic: String,
     pub camera_info_topic: String,
+    /// Read only the first frames.
+    pub max_frames: Option<usize>,
 }
 
 impl SequenceInput {
@@ -41,6 +44,7 @@ impl SequenceInput {
             rgb_topic: "/camera/rgb/image_color".into(),
             depth_topic: "/camera/depth/image".into(),
             camera_info_topic: "/camera/rgb/camera_info".into(),
+            max_frames: None,
         }
     }
 }
@@ -97,6 +101,9 @@ pub fn open_sequence(input: &SequenceInput) -> Result<OpenedSequence> {
     };
     if let Some(gt) = &input.groundtruth {
         opened.groundtruth = Some(read_trajectory(gt)?);
+    }
+    if let Some(n) = input.max_frames {
+        opened.source = Box::new(FirstFrames::new(opened.source, n));
     }
     Ok(opened)
 }

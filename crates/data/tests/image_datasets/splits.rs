@@ -3,8 +3,8 @@ use std::path::PathBuf;
 
 use matmap_data::sample::{MaterialDataset, MaterialSample, Split};
 use matmap_data::splits::{
-    carve_validation, grouped_kfold, instance_disjoint_kfold, material_labels, stratified_holdout,
-    stratified_kfold,
+    carve_validation, grouped_kfold, instance_disjoint_kfold, limit_per_class, material_labels,
+    stratified_holdout, stratified_kfold,
 };
 use matmap_data::taxonomy::Material;
 
@@ -160,4 +160,34 @@ fn holdout_and_validation_carve_out() {
         v.validate,
         carve_validation(fold, &groups, &material_labels(&ds), 0.25, 99).unwrap().validate
     );
+}
+
+#[test]
+fn limit_per_class_keeps_n_per_material_spread_over_instances() {
+    let ds = dataset(&[(Material::Glass, 4), (Material::Wood, 1), (Material::Metal, 3)]);
+    let all: Vec<usize> = (0..ds.samples.len()).collect();
+    let kept = limit_per_class(&ds, &all, 3);
+    assert!(kept.windows(2).all(|w| w[0] < w[1]), "ascending");
+    let mut per: BTreeMap<Material, Vec<&str>> = BTreeMap::new();
+    for &i in &kept {
+        per.entry(ds.samples[i].material).or_default().push(ds.samples[i].instance.as_deref().unwrap());
+    }
+    // Glass and metal: three samples from three different instances; wood has one instance, so
+    // its three samples are that instance's first three frames.
+    for m in [Material::Glass, Material::Metal] {
+        let inst: BTreeSet<_> = per[&m].iter().collect();
+        assert_eq!((per[&m].len(), inst.len()), (3, 3), "{m:?}");
+    }
+    assert_eq!(per[&Material::Wood].len(), 3);
+    let wood: Vec<u32> = kept
+        .iter()
+        .filter(|&&i| ds.samples[i].material == Material::Wood)
+        .map(|&i| ds.samples[i].frame.unwrap())
+        .collect();
+    assert_eq!(wood, vec![0, 1, 2]);
+    // A subset of a subset; and n larger than what there is keeps everything.
+    let half: Vec<usize> = all.iter().copied().filter(|i| i % 2 == 0).collect();
+    assert!(limit_per_class(&ds, &half, 2).iter().all(|i| i % 2 == 0));
+    assert_eq!(limit_per_class(&ds, &all, 1000), all);
+    assert!(limit_per_class(&ds, &all, 0).is_empty());
 }
