@@ -99,6 +99,11 @@ impl MaterialModel {
                 load_backbone(&mut m.depth, "depth", path, &mut report)?;
                 &["head"]
             }
+            MaterialModel::LateFusionScores(m) => {
+                load_backbone(&mut m.rgb.backbone, "rgb.backbone", path, &mut report)?;
+                load_backbone(&mut m.depth.backbone, "depth.backbone", path, &mut report)?;
+                &["rgb.head", "depth.head"]
+            }
         };
         report.reinitialised = fresh.iter().map(|s| s.to_string()).collect();
         Ok(report)

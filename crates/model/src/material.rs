@@ -13,7 +13,7 @@ use burn::tensor::activation::softmax;
 use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
-use crate::baselines::{LateFusion, SingleBranch};
+use crate::baselines::{LateFusion, LateFusionScores, SingleBranch};
 use crate::cafn::{CaFusionConfig, Cafn, CafnConfig};
 use crate::error::{ModelError, Result};
 use crate::resnet::ResNetConfig;
@@ -26,6 +26,9 @@ pub enum Architecture {
     RgbOnly,
     DepthOnly,
     LateFusion,
+    /// Late fusion of predictions (the class probabilities of two single-modality networks
+    /// averaged): the late-fusion reference of the paper's Table II.
+    LateFusionScores,
 }
 
 impl Architecture {
@@ -35,6 +38,7 @@ impl Architecture {
             Architecture::RgbOnly => "rgb_only",
             Architecture::DepthOnly => "depth_only",
             Architecture::LateFusion => "late_fusion",
+            Architecture::LateFusionScores => "late_fusion_scores",
         }
     }
 
@@ -153,6 +157,12 @@ impl MaterialModelConfig {
             Architecture::LateFusion => {
                 MaterialModel::LateFusion(LateFusion::new(&self.backbone, &self.depth_backbone(), n, device))
             }
+            Architecture::LateFusionScores => MaterialModel::LateFusionScores(LateFusionScores::new(
+                &self.backbone,
+                &self.depth_backbone(),
+                n,
+                device,
+            )),
         })
     }
 }
@@ -165,6 +175,7 @@ pub enum MaterialModel {
     RgbOnly(SingleBranch),
     DepthOnly(SingleBranch),
     LateFusion(LateFusion),
+    LateFusionScores(LateFusionScores),
 }
 
 /// Logits `[N, classes]` and the deep-supervision logits (CAFN levels 1…4; empty for baselines).
@@ -195,6 +206,7 @@ impl MaterialModel {
             MaterialModel::RgbOnly(_) => Architecture::RgbOnly,
             MaterialModel::DepthOnly(_) => Architecture::DepthOnly,
             MaterialModel::LateFusion(_) => Architecture::LateFusion,
+            MaterialModel::LateFusionScores(_) => Architecture::LateFusionScores,
         }
     }
 
@@ -207,6 +219,7 @@ impl MaterialModel {
             MaterialModel::RgbOnly(m) => MaterialModel::RgbOnly(m.fuse_for_inference()),
             MaterialModel::DepthOnly(m) => MaterialModel::DepthOnly(m.fuse_for_inference()),
             MaterialModel::LateFusion(m) => MaterialModel::LateFusion(m.fuse_for_inference()),
+            MaterialModel::LateFusionScores(m) => MaterialModel::LateFusionScores(m.fuse_for_inference()),
         }
     }
 
@@ -216,6 +229,7 @@ impl MaterialModel {
             MaterialModel::Cafn(m) => m.rgb.is_fused(),
             MaterialModel::RgbOnly(m) | MaterialModel::DepthOnly(m) => m.backbone.is_fused(),
             MaterialModel::LateFusion(m) => m.rgb.is_fused(),
+            MaterialModel::LateFusionScores(m) => m.rgb.backbone.is_fused(),
         }
     }
 
@@ -233,6 +247,10 @@ impl MaterialModel {
             }
             MaterialModel::LateFusion(m) => {
                 MaterialOutput { logits: m.forward(rgb, depth), aux_logits: Vec::new() }
+            }
+            MaterialModel::LateFusionScores(m) => {
+                let (logits, streams) = m.forward(rgb, depth);
+                MaterialOutput { logits, aux_logits: streams.into() }
             }
         }
     }

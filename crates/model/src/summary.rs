@@ -103,6 +103,13 @@ pub fn summarize(config: &MaterialModelConfig, device: &Device) -> Result<ModelS
             depth_backbone_params = count_params(&m.depth);
             head_params = count_params(&m.head);
         }
+        MaterialModel::LateFusionScores(m) => {
+            backbone_layers("rgb", &m.rgb.backbone, rgb.clone(), &mut layers);
+            backbone_layers("depth", &m.depth.backbone, depth.clone(), &mut layers);
+            backbone_params = count_params(&m.rgb.backbone);
+            depth_backbone_params = count_params(&m.depth.backbone);
+            head_params = count_params(&m.rgb.head) + count_params(&m.depth.head);
+        }
     }
     let final_head = match &model {
         MaterialModel::Cafn(m) => count_params(&m.head),

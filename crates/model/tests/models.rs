@@ -57,15 +57,24 @@ fn committed_configs_parse_and_validate() {
 #[test]
 fn every_architecture_gives_logits_and_cafn_levels_have_backbone_shapes() {
     let device = Device::flex();
-    for arch in [Architecture::Cafn, Architecture::RgbOnly, Architecture::DepthOnly, Architecture::LateFusion]
-    {
+    for arch in [
+        Architecture::Cafn,
+        Architecture::RgbOnly,
+        Architecture::DepthOnly,
+        Architecture::LateFusion,
+        Architecture::LateFusionScores,
+    ] {
         let c = tiny(arch);
         let model = c.init(&device).unwrap();
         assert_eq!(model.architecture(), arch);
         let (rgb, depth) = inputs(&c, 2, &device);
         let out = model.forward(rgb.clone(), depth.clone());
         assert_eq!(out.logits.dims(), [2, 10], "{arch:?}");
-        let expected_aux = if arch == Architecture::Cafn { 4 } else { 0 };
+        let expected_aux = match arch {
+            Architecture::Cafn => 4,
+            Architecture::LateFusionScores => 2,
+            _ => 0,
+        };
         assert_eq!(out.aux_logits.len(), expected_aux, "{arch:?}");
         for a in &out.aux_logits {
             assert_eq!(a.dims(), [2, 10]);
@@ -80,6 +89,26 @@ fn every_architecture_gives_logits_and_cafn_levels_have_backbone_shapes() {
             }
         }
     }
+}
+
+/// Late fusion of predictions: the softmax of its output is the mean of the two streams'
+/// softmaxes, and the streams are its auxiliary logits.
+#[test]
+fn late_fusion_scores_average_the_streams_probabilities() {
+    use burn::tensor::activation::softmax;
+    let device = Device::flex();
+    let c = tiny(Architecture::LateFusionScores);
+    let model = c.init(&device).unwrap();
+    let (rgb, depth) = inputs(&c, 3, &device);
+    let out = model.forward(rgb, depth);
+    let v = |t: burn::tensor::Tensor<2>| t.into_data().convert::<f32>().try_into_vec::<f32>().unwrap();
+    let fused = v(softmax(out.logits.clone(), 1));
+    let (pr, pd) = (v(softmax(out.aux_logits[0].clone(), 1)), v(softmax(out.aux_logits[1].clone(), 1)));
+    for i in 0..fused.len() {
+        assert!((fused[i] - 0.5 * (pr[i] + pd[i])).abs() < 1e-5, "{i}: {} vs {} {}", fused[i], pr[i], pd[i]);
+    }
+    // Log-probabilities: a finite log of each mean probability, even where one stream gives ~0.
+    assert!(v(out.logits).iter().all(|x| x.is_finite() && *x <= 1e-6));
 }
 
 #[test]
