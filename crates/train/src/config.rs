@@ -66,6 +66,10 @@ pub struct TrainConfigFile {
     /// overrides it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub init: Option<PathBuf>,
+    /// At most this many optimiser steps per epoch (the first batches of each epoch's shuffle),
+    /// for a dry run; whole epochs when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_steps_per_epoch: Option<usize>,
 }
 
 /// How the training loss weighs the classes.
@@ -138,6 +142,13 @@ pub struct DataConfig {
     /// Washington: keep every n-th frame of each video (Lai et al.'s protocol uses 5).
     #[serde(default = "default_frame_step")]
     pub frame_step: u32,
+    /// A dry run's subset: at most this many samples per material in each part (training,
+    /// validation, test) of every split, spread over instances ([`splits::limit_per_class`]).
+    /// Everything when absent.
+    ///
+    /// [`splits::limit_per_class`]: matmap_data::splits::limit_per_class
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_per_class: Option<usize>,
 }
 
 fn default_frame_step() -> u32 {
@@ -236,6 +247,12 @@ impl TrainConfig {
         }
         if f.batch_size == 0 {
             return bad("batch_size must be at least 1".into());
+        }
+        if f.max_steps_per_epoch == Some(0) {
+            return bad("max_steps_per_epoch must be at least 1 (leave it out for whole epochs)".into());
+        }
+        if f.data.max_per_class == Some(0) {
+            return bad("data.max_per_class must be at least 1 (leave it out for every sample)".into());
         }
         if !(f.data.validation_fraction > 0.0 && f.data.validation_fraction < 1.0) {
             return bad(format!(

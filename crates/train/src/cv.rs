@@ -9,6 +9,7 @@
 
 use matmap_data::progress::Progress;
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use burn::tensor::Device;
 use matmap_data::sample::Split;
@@ -17,6 +18,7 @@ use matmap_data::splits;
 use crate::checkpointer::last_complete_epoch;
 use crate::config::TrainConfig;
 use crate::data::{LoadedData, eval_loader, load_dataset};
+use crate::dry_run::{FoldTiming, TIMING_FILE};
 use crate::error::{Result, TrainError};
 use crate::evaluate::evaluate_loader;
 use crate::metrics::Confusion;
@@ -52,6 +54,19 @@ pub fn run_fold(
     run: &CvRun,
     device: &Device,
 ) -> Result<FoldResult> {
+    Ok(run_fold_timed(config, loaded, folds, fold, run, device)?.0)
+}
+
+/// [`run_fold`] and what the fold's run measured (`timing.json` in its folder; `None` for a fold
+/// finished by an earlier run that left none).
+pub fn run_fold_timed(
+    config: &TrainConfig,
+    loaded: &LoadedData,
+    folds: &[Split],
+    fold: usize,
+    run: &CvRun,
+    device: &Device,
+) -> Result<(FoldResult, Option<FoldTiming>)> {
     let (out, resume) = (run.out.as_path(), run.resume);
     let split = folds.get(fold.wrapping_sub(1)).ok_or_else(|| {
         TrainError::Config(format!(
@@ -68,7 +83,11 @@ pub fn run_fold(
     if resume && result_path.is_file() {
         // A finished fold: a re-submitted array task has nothing left to do.
         let text = std::fs::read_to_string(&result_path).map_err(|e| TrainError::io(&result_path, e))?;
-        return serde_json::from_str(&text).map_err(|e| TrainError::invalid(&result_path, e.to_string()));
+        let result =
+            serde_json::from_str(&text).map_err(|e| TrainError::invalid(&result_path, e.to_string()))?;
+        let timing_path = dir.join(TIMING_FILE);
+        let timing = std::fs::read_to_string(&timing_path).ok().and_then(|t| serde_json::from_str(&t).ok());
+        return Ok((result, timing));
     }
     // Resume where a fold has epoch checkpoints; start it fresh where it has none.
     let resume = resume && last_complete_epoch(&dir.join(EPOCH_CHECKPOINTS)).is_some();
@@ -86,9 +105,23 @@ pub fn run_fold(
     let summary = train_on(config, &loaded.dataset, &opts, device)?;
     let (model, _) = matmap_model::checkpoint::load(&summary.checkpoint, &device.clone().without_autodiff())
         .map_err(|e| TrainError::invalid(&summary.checkpoint, e.to_string()))?;
-    let loader =
-        eval_loader(&loaded.dataset, &split.test, &config.crops, &device.clone().without_autodiff())?;
+    let test = match config.file.data.max_per_class {
+        Some(n) => splits::limit_per_class(&loaded.dataset, &split.test, n),
+        None => split.test.clone(),
+    };
+    let t0 = Instant::now();
+    let loader = eval_loader(&loaded.dataset, &test, &config.crops, &device.clone().without_autodiff())?;
     let confusion: Confusion = evaluate_loader(&model, &loader, &config.model.classes)?;
+    let timing = FoldTiming {
+        train_seconds: summary.train_seconds,
+        steps: summary.steps,
+        batch_size: config.file.batch_size,
+        epochs: summary.epochs_completed - summary.resumed_from,
+        valid_samples: summary.valid_samples,
+        test_samples: test.len(),
+        test_seconds: t0.elapsed().as_secs_f64(),
+    };
+    write_json(&dir.join(TIMING_FILE), &timing)?;
     let result = FoldResult {
         dataset: dataset_label(config, loaded),
         method: config.model.arch.name().to_string(),
@@ -96,7 +129,7 @@ pub fn run_fold(
         confusion,
     };
     write_json(&result_path, &result)?;
-    Ok(result)
+    Ok((result, Some(timing)))
 }
 
 fn dataset_label(config: &TrainConfig, loaded: &LoadedData) -> String {
@@ -154,7 +187,10 @@ pub fn merge(out: &Path, title: &str) -> Result<Report> {
 
 /// Table II's column order.
 fn order(method: &str) -> usize {
-    ["rgb_only", "depth_only", "late_fusion", "cafn"].iter().position(|m| *m == method).unwrap_or(4)
+    ["rgb_only", "depth_only", "late_fusion", "late_fusion_scores", "cafn"]
+        .iter()
+        .position(|m| *m == method)
+        .unwrap_or(5)
 }
 
 /// Where a cross-validation writes and how it goes on.
@@ -167,6 +203,15 @@ pub struct CvRun {
     pub progress: Progress,
 }
 
+/// The dataset at `data`, else at the config's `data.path`.
+pub fn load_data(config: &TrainConfig, data: Option<&Path>) -> Result<LoadedData> {
+    let root = data
+        .map(Path::to_path_buf)
+        .or_else(|| config.file.data.path.clone())
+        .ok_or_else(|| TrainError::invalid(&config.path, "no data: pass --data or set data.path"))?;
+    load_dataset(&root, &config.file.data)
+}
+
 /// Loads the data once and runs the requested folds (all when `fold` is `None`).
 pub fn cross_validate(
     config: &TrainConfig,
@@ -176,11 +221,7 @@ pub fn cross_validate(
     run: &CvRun,
     device: &Device,
 ) -> Result<Vec<FoldResult>> {
-    let root = data
-        .map(Path::to_path_buf)
-        .or_else(|| config.file.data.path.clone())
-        .ok_or_else(|| TrainError::invalid(&config.path, "no data: pass --data or set data.path"))?;
-    let loaded = load_dataset(&root, &config.file.data)?;
+    let loaded = load_data(config, data)?;
     let folds = folds(config, &loaded, k)?;
     let which: Vec<usize> = match fold {
         Some(f) => vec![f],

@@ -158,6 +158,27 @@ impl<D: Dataset<CropItem>> Dataset<CropItem> for EpochShuffled<D> {
     }
 }
 
+/// The first `len` positions of a dataset: an epoch capped at a number of steps reads the first
+/// batches of its shuffle.
+#[derive(Clone)]
+pub struct Capped<D> {
+    inner: D,
+    len: usize,
+}
+
+impl<D: Dataset<CropItem>> Dataset<CropItem> for Capped<D> {
+    fn get(&self, index: usize) -> std::result::Result<CropItem, DatasetError> {
+        if index >= self.len {
+            return Err(DatasetError::new(std::io::Error::other(format!("index {index} out of range"))));
+        }
+        self.inner.get(index)
+    }
+
+    fn len(&self) -> usize {
+        self.len
+    }
+}
+
 /// The first sample a loader could not read, kept for the run to report: burn-train's loaders
 /// end an epoch early on a dataset error instead of returning it.
 #[derive(Clone, Default)]
@@ -212,18 +233,21 @@ impl Loaders {
     }
 }
 
-/// Loaders over `split.train` (augmented, shuffled per epoch) and `split.validate` (in order).
+/// Loaders over `split.train` (augmented, shuffled per epoch; at most `max_steps` batches an
+/// epoch when given) and `split.validate` (in order).
 pub fn loaders(
     ds: &MaterialDataset,
     split: &Split,
     crops: &CropConfig,
     seed: u64,
+    max_steps: Option<usize>,
     device: &Device,
 ) -> Result<Loaders> {
     let train_crops = CropDataset::new(ds, &split.train, crops, CropMode::Train)?;
     let valid_crops = CropDataset::new(ds, &split.validate, crops, CropMode::Eval)?;
     let train_order = EpochShuffled::new(train_crops.clone(), seed);
-    let (train_items, valid_items) = (train_crops.len(), valid_crops.len());
+    let cap = max_steps.map_or(usize::MAX, |s| s.saturating_mul(crops.loader.batch_size));
+    let (train_items, valid_items) = (train_crops.len().min(cap), valid_crops.len());
     let errors = DataErrors::default();
     let builder = || {
         DataLoaderBuilder::new(CropBatcher)
@@ -232,7 +256,10 @@ pub fn loaders(
             .set_device(device.clone())
     };
     Ok(Loaders {
-        train: builder().build(Recorded { inner: train_order.clone(), errors: errors.clone() }),
+        train: builder().build(Recorded {
+            inner: Capped { inner: train_order.clone(), len: train_items },
+            errors: errors.clone(),
+        }),
         valid: builder().build(Recorded { inner: valid_crops, errors: errors.clone() }),
         errors,
         train_items,

@@ -108,6 +108,7 @@ pub fn eval_classify(
         materials: None,
         validation_fraction: 0.5,
         frame_step: 1,
+        max_per_class: None,
     };
     let loaded = load_dataset(data, &data_config)?;
     let all: Vec<usize> = (0..loaded.dataset.samples.len()).collect();

@@ -6,6 +6,7 @@ pub mod cv;
 pub mod data;
 pub mod detection_metrics;
 pub mod detector;
+pub mod dry_run;
 pub mod early_stopping;
 pub mod epoch_table;
 pub mod error;

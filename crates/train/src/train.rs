@@ -19,6 +19,7 @@ use burn::train::metric::{AccuracyMetric, LearningRateMetric, LossMetric};
 use burn::train::{ExecutionStrategy, Learner, MultiDeviceOptim, SupervisedTraining};
 use matmap_data::manifest;
 use matmap_data::sample::{MaterialDataset, Split};
+use matmap_data::splits::limit_per_class;
 use serde::Serialize;
 
 use crate::checkpointer::{
@@ -84,6 +85,8 @@ pub struct TrainSummary {
     /// The epoch this process started after (0 unless resumed).
     pub resumed_from: usize,
     pub train_seconds: f64,
+    /// Optimiser steps this process ran (batches over the epochs it trained).
+    pub steps: usize,
     /// Training images per second over the epochs this process ran (train split only,
     /// including validation passes in the wall time).
     pub images_per_second: f64,
@@ -176,6 +179,14 @@ pub fn train_on_devices(
     } else {
         base
     };
+    let split = match config.file.data.max_per_class {
+        Some(n) => Split {
+            train: limit_per_class(ds, &split.train, n),
+            validate: limit_per_class(ds, &split.validate, n),
+            ..split
+        },
+        None => split,
+    };
 
     let identity = Arc::new(RunIdentity::new(
         &serde_json::json!({"train": config.file, "model": config.model, "crops": config.crops}),
@@ -224,7 +235,8 @@ pub fn train_on_devices(
         .with_weight_decay(Some(WeightDecayConfig::new(o.weight_decay as f32)))
         .init();
 
-    let loaders = loaders(ds, &split, &config.crops, config.file.seed, device)?;
+    let loaders =
+        loaders(ds, &split, &config.crops, config.file.seed, config.file.max_steps_per_epoch, device)?;
     let batch = config.crops.loader.batch_size;
     let metrics_csv = opts.out.join(METRICS_CSV);
     let mut tb = TensorBoardLogger::new(opts.out.join(TENSORBOARD_DIR))?
@@ -387,7 +399,8 @@ pub fn train_on_devices(
         stopped_early: epochs_completed < config.file.epochs,
         resumed_from: start_epoch,
         train_seconds,
-        images_per_second: (epochs_run * split.train.len()) as f64 / train_seconds.max(1e-9),
+        steps: epochs_run * loaders.train_items.div_ceil(batch),
+        images_per_second: (epochs_run * loaders.train_items) as f64 / train_seconds.max(1e-9),
         best_epoch,
         best_metric: metric.name().to_string(),
         best_value,
