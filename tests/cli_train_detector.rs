@@ -105,3 +105,41 @@ fn detection_config_trains_the_detector_and_writes_its_checkpoint() {
     assert!(!again.status.success());
     assert!(String::from_utf8_lossy(&again.stderr).contains("--resume"));
 }
+
+/// The paper-size detector config (YOLOv5s at 640 px, the YOLOv5 recipe) runs end to end: one
+/// optimiser step on two images, its validation at 640, a checkpoint that `eval detect` scores.
+#[test]
+fn the_paper_detector_config_trains_one_step_at_640() {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("yolo");
+    write_dataset(&data);
+    let out_dir = tmp.path().join("run");
+    let out = Command::new(env!("CARGO_BIN_EXE_matmap"))
+        .args(["train", "--json", "--config"])
+        .arg(repo.join("configs/train/yolo-paper.toml"))
+        .arg("--data")
+        .arg(&data)
+        .arg("--out")
+        .arg(&out_dir)
+        .args(["--set", "epochs=1", "--set", "batch_size=2", "--set", "data.max_train_images=2"])
+        .args(["--set", "data.max_val_images=2", "--set", "validation.batch_size=2"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON document");
+    assert_eq!((json["train_images"].as_u64(), json["val_images"].as_u64()), (Some(2), Some(2)), "{json}");
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("best/model.json")).unwrap()).unwrap();
+    assert_eq!(meta["input_size"], 640, "{meta}");
+    let eval = Command::new(env!("CARGO_BIN_EXE_matmap"))
+        .args(["eval", "detect", "--json", "--checkpoint"])
+        .arg(&out_dir)
+        .arg("--data")
+        .arg(&data)
+        .output()
+        .unwrap();
+    assert!(eval.status.success(), "{}", String::from_utf8_lossy(&eval.stderr));
+    let scored: serde_json::Value = serde_json::from_slice(&eval.stdout).unwrap();
+    assert!(scored["map50"].as_f64().is_some_and(|m| (0.0..=1.0).contains(&m)), "{scored}");
+}

@@ -6,6 +6,7 @@ one the paper reports (fr2_desk, fr3_sitting_xyz).
     scripts/reproduce/table3-tum.py OUT SEQUENCE... --detector DIR --classifier DIR
         [--poses slam|groundtruth] [--ground-truth NAME] [--matmap BIN]
     scripts/reproduce/table3-tum.py OUT SEQUENCE... --detections NAME [...]
+    scripts/reproduce/table3-tum.py OUT SEQUENCE... ... --dry-run [--frames 30]
 
 Per sequence: `matmap detect` over every frame (with checkpoints; or the sequence's own
 detections file), `matmap map` on those detections, and, when the sequence has ground truth (a
@@ -17,7 +18,9 @@ ground-truth objects; IoU the mean voxel IoU over materials (5 cm; matmap scores
 material, the paper's Table III by object class: the two agree when each class has one
 material); mAP the class mAP of the 3D object boxes at 3D IoU 0.25. Without ground truth the row
 gives #Detections and the mapped objects and says what is missing. Writes OUT/table3.md and
-OUT/table3.csv and prints the Markdown.
+OUT/table3.csv and prints the Markdown. With --dry-run the same runs go to OUT/dry-run on the
+first --frames frames of each sequence (the scores then cover only that start), and the table
+(OUT/table3-dry-run.md) ends with the full protocol's commands and expected time.
 """
 
 import csv
@@ -25,7 +28,7 @@ import json
 import sys
 from pathlib import Path
 
-from common import ground_truth, parser, run, score, sequence_tag
+from common import Stages, ground_truth, parser, score, sequence_tag
 # The paper's Table III: sequence -> (#objects, #detections, IoU, mAP), ours and its baseline's.
 PAPER = {
     "fr2_desk": {"objects": 10, "ours": (598, 0.776, 0.734), "baseline": (581, 0.567, 0.671)},
@@ -49,26 +52,31 @@ def main():
     if bool(a.detections) == bool(a.detector and a.classifier):
         sys.exit("table3-tum: pass either --detections NAME or --detector DIR --classifier DIR")
     a.out.mkdir(parents=True, exist_ok=True)
+    base = a.out / "dry-run" if a.dry_run else a.out
+    stages = Stages(a)
 
     rows = []
     for seq in a.sequences:
         tag = sequence_tag(seq)
-        work = a.out / tag
+        work = base / tag
         work.mkdir(parents=True, exist_ok=True)
         if a.detections:
             dets = seq / a.detections
         else:
             dets = work / "detections.jsonl"
-            p = run([a.matmap, "detect", "--sequence", seq, "--detector", a.detector, "--classifier",
-                     a.classifier, "--out", dets], work / "detect.log")
+            p = stages.run(seq, [a.matmap, "detect", "--sequence", seq, "--detector", a.detector, "--classifier",
+                                 a.classifier, "--out", dets], work / "detect.log")
             if p.returncode != 0:
                 sys.exit(f"table3-tum: detection on {seq} failed; see {work / 'detect.log'}")
         if not dets.is_file():
             sys.exit(f"table3-tum: {dets}: no such detections file")
-        n_dets = sum(len(json.loads(l)["detections"]) for l in dets.read_text().splitlines() if l.strip())
+        frames = [l for l in dets.read_text().splitlines() if l.strip()]
+        if a.dry_run:
+            frames = frames[:a.frames]  # one line per frame, in order: those the dry run mapped
+        n_dets = sum(len(json.loads(l)["detections"]) for l in frames)
         map_dir = work / "map"
-        p = run([a.matmap, "map", "--sequence", seq, "--poses", a.poses, "--detections", dets, "--out", map_dir,
-                 "--json"], work / "map.log")
+        p = stages.run(seq, [a.matmap, "map", "--sequence", seq, "--poses", a.poses, "--detections", dets, "--out",
+                             map_dir, "--json"], work / "map.log")
         row = {"sequence": tag, "paper": paper_key(seq), "detections": n_dets, "mapped": None, "scores": None,
                "missing": None}
         if p.returncode != 0:
@@ -105,9 +113,13 @@ def main():
         if r["missing"]:
             out.append(f"- {r['sequence']}: {r['detections']} detections, {r['mapped']} objects mapped; "
                        f"not scored: {r['missing']}.")
+    if a.dry_run:
+        out[0] += f" — DRY RUN (the first {a.frames} frames of each sequence)"
+        out += [""] + stages.plan("Table III", a.sequences)
     text = "\n".join(out).rstrip() + "\n"
-    (a.out / "table3.md").write_text(text)
-    with open(a.out / "table3.csv", "w", newline="") as fh:
+    stem = "table3-dry-run" if a.dry_run else "table3"
+    (a.out / f"{stem}.md").write_text(text)
+    with open(a.out / f"{stem}.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["sequence", "objects", "detections", "iou", "map25_class", "objects_mapped"])
         w.writerows(csv_rows)

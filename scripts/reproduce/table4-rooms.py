@@ -14,14 +14,16 @@ ground truth is mapped and reported by its object count only, and the table says
 Columns per room, as the paper's: #Objects (ground-truth objects of the material), IoU (voxel IoU,
 5 cm) and mAP (the material's AP of the 3D object boxes at 3D IoU 0.25; the paper does not state
 its threshold). Average row: total objects, the mean IoU and mean AP over the materials present.
-Writes OUT/table4.md and OUT/table4.csv and prints the Markdown.
+Writes OUT/table4.md and OUT/table4.csv and prints the Markdown. With --dry-run [--frames 30]
+the rooms are mapped on their first frames only, into OUT/dry-run, and OUT/table4-dry-run.md
+ends with the full protocol's commands and expected time.
 """
 
 import csv
 import json
 import sys
 
-from common import ground_truth, parser, run, score, sequence_tag
+from common import Stages, ground_truth, parser, score, sequence_tag
 MATERIALS = ["cardboard", "ceramic", "cloth", "glass", "metal", "paper", "plastic", "rubber", "sponge",
              "wood", "other"]
 # The paper's Table IV (real robot rooms): material -> room -> (#objects, IoU, mAP); and averages.
@@ -39,12 +41,14 @@ def main():
     if (a.detector is None) != (a.classifier is None):
         sys.exit("table4-rooms: --detector and --classifier go together")
     a.out.mkdir(parents=True, exist_ok=True)
+    base = a.out / "dry-run" if a.dry_run else a.out
+    stages = Stages(a)
 
     rooms = []
     for seq in a.sequences:
         tag = sequence_tag(seq)
         room = {"name": tag, "scores": None, "missing": None, "objects_mapped": None}
-        map_dir = a.out / tag / "map"
+        map_dir = base / tag / "map"
         cmd = [a.matmap, "map", "--sequence", seq, "--poses", a.poses, "--out", map_dir, "--json"]
         if a.detector:
             cmd += ["--detector", a.detector, "--classifier", a.classifier]
@@ -53,16 +57,16 @@ def main():
             if not dets.is_file():
                 sys.exit(f"table4-rooms: {dets}: no such detections file (pass --detections or --detector)")
             cmd += ["--detections", dets]
-        (a.out / tag).mkdir(parents=True, exist_ok=True)
-        p = run(cmd, a.out / tag / "map.log")
+        (base / tag).mkdir(parents=True, exist_ok=True)
+        p = stages.run(seq, cmd, base / tag / "map.log")
         if p.returncode != 0:
-            sys.exit(f"table4-rooms: mapping {seq} failed; see {a.out / tag / 'map.log'}")
+            sys.exit(f"table4-rooms: mapping {seq} failed; see {base / tag / 'map.log'}")
         room["objects_mapped"] = json.loads(p.stdout)["objects"]
         gt, has_gt = ground_truth(seq, a.ground_truth)
         if not has_gt:
             room["missing"] = f"no ground truth ({gt if a.ground_truth else seq / 'ground_truth.ply'})"
         else:
-            room["scores"] = score(a.matmap, map_dir, gt, a.out / tag / "eval.log", "table4-rooms")
+            room["scores"] = score(a.matmap, map_dir, gt, base / tag / "eval.log", "table4-rooms")
         rooms.append(room)
 
     scored = [r for r in rooms if r["scores"]]
@@ -116,9 +120,13 @@ def main():
     for r in rooms:
         if r["missing"]:
             out.append(f"- {r['name']}: {r['objects_mapped']} objects mapped; not scored: {r['missing']}.")
+    if a.dry_run:
+        out[0] += f" — DRY RUN (the first {a.frames} frames of each room)"
+        out += [""] + stages.plan("Table IV", a.sequences)
     text = "\n".join(out).rstrip() + "\n"
-    (a.out / "table4.md").write_text(text)
-    with open(a.out / "table4.csv", "w", newline="") as fh:
+    stem = "table4-dry-run" if a.dry_run else "table4"
+    (a.out / f"{stem}.md").write_text(text)
+    with open(a.out / f"{stem}.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["room", "material", "objects", "iou", "ap25"])
         w.writerows(rows_csv)
