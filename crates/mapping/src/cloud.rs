@@ -13,7 +13,7 @@ use nalgebra::Isometry3;
 use super::config::{CloudConfig, Geometry, TsdfConfig};
 use super::lift::transform_points;
 use super::tsdf::{SurfacePoint, Tsdf};
-use super::voxel::{FastMap, PointGrid, VoxelKey};
+use super::voxel::{FastMap, PointAccumulator, PointGrid, VoxelKey};
 
 /// One keyframe's points, in its camera frame, and its pose.
 #[derive(Debug, Clone)]
@@ -62,7 +62,7 @@ impl CellVotes {
     pub fn is_empty(&self) -> bool {
         self.background == 0 && self.objects.is_empty()
     }
-    fn add_all(&mut self, o: &CellVotes) {
+    pub(crate) fn add_all(&mut self, o: &CellVotes) {
         self.background += o.background;
         for &(l, n) in &o.objects {
             match self.objects.binary_search_by_key(&l, |x| x.0) {
@@ -107,9 +107,17 @@ impl CellVotes {
     }
 }
 
+/// One cell of the dense map as `map.state` saves it: its points' sums and its votes.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SavedCell {
+    pub points: PointAccumulator,
+    pub votes: CellVotes,
+}
+
 /// The keyframes' points and the cell grid they are averaged into.
 #[derive(Debug, Clone)]
 pub struct KeyframeCloud {
+    /// Every keyframe; the first `settled` have settled and hold no points.
     pub keyframes: Vec<MappedKeyframe>,
     pub grid: PointGrid,
     /// The keyframes' votes per cell of `grid` (cells without votes are absent).
@@ -119,6 +127,8 @@ pub struct KeyframeCloud {
     tsdf: Option<Tsdf>,
     /// The surface points each TSDF block put into `grid`, so they can be taken out again.
     extracted: FastMap<VoxelKey, Vec<SurfacePoint>>,
+    /// How many of the first keyframes have settled ([`KeyframeCloud::settle`]).
+    settled: usize,
 }
 
 /// Points of a frame: camera-frame positions, colours and the pixels they came from.
@@ -196,6 +206,7 @@ impl KeyframeCloud {
             votes: FastMap::default(),
             tsdf: None,
             extracted: FastMap::default(),
+            settled: 0,
         }
     }
 
@@ -208,14 +219,79 @@ impl KeyframeCloud {
         c
     }
 
-    /// The cloud of saved keyframes (a resumed map).
-    pub fn restore(cloud: &CloudConfig, tsdf: &TsdfConfig, keyframes: Vec<MappedKeyframe>) -> Self {
+    /// The cloud of a resumed map. Once keyframes have settled, the saved cells are the map (the
+    /// live keyframes' points are in them already, the settled ones' only there); otherwise the
+    /// map is rebuilt from the keyframes (a TSDF by integrating every keyframe again).
+    pub fn restore(
+        cloud: &CloudConfig,
+        tsdf: &TsdfConfig,
+        keyframes: Vec<MappedKeyframe>,
+        settled: usize,
+        cells: Vec<(VoxelKey, SavedCell)>,
+    ) -> Self {
         let mut c = KeyframeCloud::with_config(cloud, tsdf);
         let mut changed = Vec::new();
-        for k in keyframes {
-            c.add(k, &mut changed);
+        if c.tsdf.is_some() || settled == 0 {
+            for k in keyframes {
+                c.add(k, &mut changed);
+            }
+            return c;
         }
+        for (key, cell) in cells {
+            c.grid.cells.insert(key, cell.points);
+            if !cell.votes.is_empty() {
+                c.votes.insert(key, cell.votes);
+            }
+        }
+        c.keyframes = keyframes;
+        c.settled = settled.min(c.keyframes.len());
         c
+    }
+
+    /// The dense map's cells with their votes, sorted by key: what `map.state` saves once
+    /// keyframes have settled (before that, the keyframes rebuild the map and nothing is saved).
+    pub fn saved_cells(&self) -> Vec<(VoxelKey, SavedCell)> {
+        if self.tsdf.is_some() || self.settled == 0 {
+            return Vec::new();
+        }
+        self.grid
+            .sorted_keys()
+            .into_iter()
+            .map(|k| {
+                let votes = self.votes.get(&k).cloned().unwrap_or_default();
+                (k, SavedCell { points: self.grid.cells[&k], votes })
+            })
+            .collect()
+    }
+
+    /// How many of the first keyframes have settled.
+    pub fn settled(&self) -> usize {
+        self.settled
+    }
+
+    /// Settles every keyframe but the newest `live` (points geometry only; a TSDF keeps all its
+    /// keyframes). A settled keyframe's points stay in the map's cells where its pose put them;
+    /// its own copies (points, colours, labels) are dropped, and later pose corrections and
+    /// relabelling leave it alone. Returns how many keyframes settled now.
+    pub fn settle(&mut self, live: usize) -> usize {
+        if self.tsdf.is_some() {
+            return 0;
+        }
+        let mut n = 0;
+        while self.keyframes.len() - self.settled > live {
+            let k = &mut self.keyframes[self.settled];
+            k.points_cam = Vec::new();
+            k.colours = Vec::new();
+            k.labels = Vec::new();
+            self.settled += 1;
+            n += 1;
+        }
+        n
+    }
+
+    /// Whether keyframe `i` has settled ([`Self::settle`]).
+    pub fn is_settled(&self, i: usize) -> bool {
+        i < self.settled
     }
 
     /// The votes of the cells within `radius` cells (Chebyshev distance) of `cell`, summed: a
@@ -317,6 +393,9 @@ impl KeyframeCloud {
     /// Gives keyframe `i` new point labels: its points leave the map with their old votes and
     /// come back with the new ones (cells appended to `changed`).
     pub fn relabel(&mut self, i: usize, labels: Vec<u32>, changed: &mut Vec<VoxelKey>) {
+        if self.is_settled(i) {
+            return;
+        }
         self.place(i, -1.0, changed);
         self.keyframes[i].labels = labels;
         self.place(i, 1.0, changed);
@@ -346,7 +425,7 @@ impl KeyframeCloud {
         changed: &mut Vec<VoxelKey>,
     ) -> HashSet<usize> {
         let mut moved = HashSet::new();
-        for (i, p) in poses.iter().enumerate().take(self.keyframes.len()) {
+        for (i, p) in poses.iter().enumerate().take(self.keyframes.len()).skip(self.settled) {
             let d = self.keyframes[i].world_from_camera.inverse() * p;
             if d.translation.vector.norm() < min_translation
                 && d.rotation.angle().to_degrees() < min_rotation_deg
@@ -423,6 +502,60 @@ mod tests {
         let kept = sample_frame(&frame, &camera, &CloudConfig { pixel_stride: 1, ..cfg });
         assert_eq!(kept.points.len(), ((w - 1) * h) as usize);
         assert!(kept.pixels.iter().all(|p| p[0] != 9));
+    }
+
+    /// Settling keeps the map's cells and votes exactly, frees the keyframe's points, leaves it
+    /// out of later pose corrections, and a cloud restored from the settled layer and the live
+    /// keyframes is the same cloud.
+    #[test]
+    fn settled_keyframes_keep_their_cells_and_drop_their_points() {
+        let keyframe = |x: f32, label: u32| MappedKeyframe {
+            timestamp: x as f64,
+            world_from_camera: Isometry3::translation(x as f64, 0.0, 0.0),
+            points_cam: vec![[0.01, 0.01, 1.01], [0.2, 0.01, 1.01], [0.5, 0.3, 2.0]],
+            colours: vec![[10, 20, 30], [40, 50, 60], [70, 80, 90]],
+            labels: vec![label, BACKGROUND, label],
+        };
+        let mut cloud = KeyframeCloud::new(0.02);
+        let mut changed = Vec::new();
+        for (i, x) in [0.0f32, 0.1, 0.3, 0.7].iter().enumerate() {
+            cloud.add(keyframe(*x, i as u32 % 2 + 1), &mut changed);
+        }
+        let (grid, votes) = (cloud.grid.clone(), cloud.votes.clone());
+        assert_eq!(cloud.settle(2), 2);
+        assert_eq!(cloud.settle(2), 0, "nothing more to settle");
+        assert!(cloud.is_settled(1) && !cloud.is_settled(2));
+        assert!(cloud.keyframes[0].points_cam.is_empty() && cloud.keyframes[1].labels.is_empty());
+        assert_eq!(cloud.grid.points(), grid.points());
+        assert_eq!(cloud.votes, votes);
+        // A pose correction moves only the live keyframes; relabelling a settled one does nothing.
+        let mut poses = cloud.poses();
+        for p in &mut poses {
+            p.translation.vector.y += 1.0;
+        }
+        let moved = cloud.move_keyframes(&poses, 0.001, 0.1, &mut changed);
+        assert_eq!(moved, [2, 3].into_iter().collect());
+        assert_eq!(cloud.keyframes[0].world_from_camera.translation.vector.y, 0.0);
+        cloud.relabel(0, vec![], &mut changed);
+        // Restoring from the settled layer and the keyframes gives the same cells and votes.
+        let cfg = crate::config::MappingConfig::default();
+        let mut restored = KeyframeCloud::restore(
+            &cfg.cloud,
+            &cfg.tsdf,
+            cloud.keyframes.clone(),
+            cloud.settled(),
+            cloud.saved_cells(),
+        );
+        assert_eq!(restored.grid.points(), cloud.grid.points());
+        assert_eq!(restored.votes, cloud.votes);
+        assert_eq!(restored.settled(), 2);
+        // The restored live keyframes are in place: moving them back leaves the original cells.
+        let back: Vec<_> =
+            restored.poses().iter().map(|p| p * Isometry3::translation(0.0, -1.0, 0.0)).collect();
+        restored.move_keyframes(&back, 0.001, 0.1, &mut changed);
+        let ((a, _), (b, _)) = (restored.grid.points(), grid.points());
+        assert_eq!(a.len(), b.len());
+        assert!(a.iter().zip(&b).all(|(p, q)| (0..3).all(|k| (p[k] - q[k]).abs() < 1e-5)));
     }
 
     #[test]

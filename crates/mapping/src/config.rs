@@ -163,6 +163,12 @@ pub struct CloudConfig {
     /// every pixel.
     pub edge_min_consistent: u32,
     pub edge_tolerance: f32,
+    /// With `points` geometry, the newest this many keyframes stay live: they keep their points so
+    /// that pose corrections re-place them. Older ones settle ([`crate::cloud::KeyframeCloud::settle`]):
+    /// their points stay in the map where they are and their copies are dropped, so the map's
+    /// memory grows with the mapped volume, not with the number of keyframes. 0 keeps every
+    /// keyframe live; a TSDF keeps every keyframe live.
+    pub live_keyframes: usize,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -330,6 +336,7 @@ impl MappingConfig {
             ("cloud.point_voxel", c.point_voxel as f64, 0.001, 1.0),
             ("cloud.edge_min_consistent", c.edge_min_consistent as f64, 0.0, 8.0),
             ("cloud.edge_tolerance", c.edge_tolerance as f64, 0.0, 1.0),
+            ("cloud.live_keyframes", c.live_keyframes as f64, 0.0, 1_000_000.0),
             ("tsdf.voxel", t.voxel as f64, 0.001, 1.0),
             ("tsdf.truncation", t.truncation as f64, 0.001, 1.0),
             ("tsdf.min_weight", t.min_weight as f64, 0.0, 1e6),

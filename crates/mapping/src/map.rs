@@ -25,7 +25,7 @@ use serde::Serialize;
 
 use super::aabb::Aabb;
 pub use super::cloud::MappedKeyframe;
-use super::cloud::{BACKGROUND, KeyframeCloud, sample_frame};
+use super::cloud::{BACKGROUND, KeyframeCloud, SavedCell, sample_frame};
 use super::config::{LiftMethod, MappingConfig, PropagationMode};
 use super::fusion::{BoxCache, FusedMaterial, ObjectTrack, Observation, associate};
 use super::lift::{Lift, lift_detection};
@@ -90,6 +90,18 @@ pub struct StageTimes {
     pub propagation_ms: f64,
 }
 
+/// What `map.state` keeps of a map ([`SemanticMap::restore`]).
+pub struct SavedMap {
+    pub keyframes: Vec<MappedKeyframe>,
+    /// How many of the first keyframes have settled (they hold no points).
+    pub settled_keyframes: usize,
+    /// The dense map's cells, once keyframes have settled.
+    pub cells: Vec<(VoxelKey, SavedCell)>,
+    pub tracks: Vec<ObjectTrack>,
+    pub classes: Vec<String>,
+    pub room_planes: RoomPlanes,
+}
+
 #[derive(Debug, Clone)]
 pub struct SemanticMap {
     pub config: MappingConfig,
@@ -134,19 +146,14 @@ impl SemanticMap {
         }
     }
 
-    /// Rebuilds a map from saved keyframes and objects (`--resume`); the next
+    /// Rebuilds a map from saved keyframes, cells and objects (`--resume`); the next
     /// [`SemanticMap::update`] labels it from scratch.
-    pub fn restore(
-        config: MappingConfig,
-        camera: Camera,
-        keyframes: Vec<MappedKeyframe>,
-        tracks: Vec<ObjectTrack>,
-        classes: Vec<String>,
-        room_planes: RoomPlanes,
-    ) -> Self {
+    pub fn restore(config: MappingConfig, camera: Camera, saved: SavedMap) -> Self {
+        let SavedMap { keyframes, settled_keyframes, cells, tracks, classes, room_planes } = saved;
         let mut map = SemanticMap::new(config, camera);
         map.room_planes = room_planes;
-        map.cloud = KeyframeCloud::restore(&map.config.cloud, &map.config.tsdf, keyframes);
+        map.cloud =
+            KeyframeCloud::restore(&map.config.cloud, &map.config.tsdf, keyframes, settled_keyframes, cells);
         map.tracks = tracks;
         if !classes.is_empty() {
             map.classes = classes;
@@ -273,6 +280,9 @@ impl SemanticMap {
             labels,
         };
         self.cloud.add(keyframe, &mut self.changed_cells);
+        if self.config.cloud.live_keyframes > 0 {
+            self.cloud.settle(self.config.cloud.live_keyframes);
+        }
         self.pending.cloud_ms += ms(t3.elapsed());
     }
 

@@ -14,7 +14,7 @@ use matmap_data::{Camera, RgbdFrame, RgbdSource};
 use nalgebra::Isometry3;
 
 use super::config::{KeyframeConfig, MappingConfig};
-use super::map::{LabelledCloud, SemanticMap};
+use super::map::{LabelledCloud, SavedMap, SemanticMap};
 use super::ply::write_ply;
 use super::state::{MapState, StateView};
 use crate::error::{MappingError, Result};
@@ -184,8 +184,15 @@ pub fn run_mapping(
                 )));
             }
             policy.last = st.policy_last;
-            let map =
-                SemanticMap::restore(config, camera, st.keyframes, st.tracks, st.classes, st.room_planes);
+            let saved = SavedMap {
+                keyframes: st.keyframes,
+                settled_keyframes: st.settled_keyframes,
+                cells: st.cells,
+                tracks: st.tracks,
+                classes: st.classes,
+                room_planes: st.room_planes,
+            };
+            let map = SemanticMap::restore(config, camera, saved);
             (map, st.trajectory, st.times, st.frames_done, st.frames_without_pose, st.frames_done)
         }
         None => (SemanticMap::new(config, camera), Vec::new(), Vec::new(), 0, 0, 0),
@@ -242,6 +249,7 @@ pub fn run_mapping(
             if let Some((path, every)) = &options.checkpoint
                 && map.keyframes().len() % (*every).max(1) == 0
             {
+                let cells = map.cloud.saved_cells();
                 let view = StateView {
                     frames_done: frames,
                     frames_without_pose: lost,
@@ -252,6 +260,8 @@ pub fn run_mapping(
                     times: &times,
                     policy_last: policy.last,
                     room_planes: map.room_planes(),
+                    settled_keyframes: map.cloud.settled(),
+                    cells: &cells,
                     config_hash: hash,
                     inputs_hash: options.inputs_hash,
                 };

@@ -17,16 +17,19 @@ use matmap_data::trajectory::StampedPose;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
 use super::aabb::Aabb;
+use super::cloud::{CellVotes, SavedCell};
 use super::fusion::{ObjectTrack, Observation};
 use super::lift::LiftedDetection;
 use super::map::MappedKeyframe;
 use super::room_planes::{RoomPlane, RoomPlanes};
+use super::voxel::{PointAccumulator, VoxelKey};
 use crate::error::{MappingError, Result};
 use matmap_data::profile::KeyframeTimes;
 
 /// Format 02 added the `cloud` stage time, 03 the per-point labels, 04 the checksum and the
-/// inputs' fingerprint, 05 the room planes; earlier states are refused with a clear message.
-pub const MAGIC: &[u8; 8] = b"MMAPST05";
+/// inputs' fingerprint, 05 the room planes, 06 the dense map's cells and the settled keyframes;
+/// earlier states are refused with a clear message.
+pub const MAGIC: &[u8; 8] = b"MMAPST06";
 
 /// The resumable part of a mapping run.
 #[derive(Debug, Clone, Default)]
@@ -43,6 +46,11 @@ pub struct MapState {
     pub policy_last: Option<(Isometry3<f64>, usize)>,
     /// The floor and walls found so far.
     pub room_planes: RoomPlanes,
+    /// How many of the first keyframes have settled (they hold no points of their own).
+    pub settled_keyframes: usize,
+    /// The dense map's cells with their votes once keyframes have settled (`points` geometry);
+    /// empty otherwise, when the keyframes rebuild the map.
+    pub cells: Vec<(VoxelKey, SavedCell)>,
     /// Fingerprint of the mapping config the state was made with.
     pub config_hash: u64,
     /// Fingerprint of the run's inputs (sequence, pose source, detection source).
@@ -103,6 +111,9 @@ impl R<'_> {
         }
         Ok(n)
     }
+    fn i32(&mut self) -> std::result::Result<i32, String> {
+        Ok(i32::from_le_bytes(self.take(4)?.try_into().expect("4 bytes")))
+    }
     // A state never holds NaN or infinity: a non-finite number is corruption.
     fn f64(&mut self) -> std::result::Result<f64, String> {
         let v = f64::from_le_bytes(self.take(8)?.try_into().expect("8 bytes"));
@@ -149,6 +160,8 @@ pub struct StateView<'a> {
     pub times: &'a [KeyframeTimes],
     pub policy_last: Option<(Isometry3<f64>, usize)>,
     pub room_planes: &'a RoomPlanes,
+    pub settled_keyframes: usize,
+    pub cells: &'a [(VoxelKey, SavedCell)],
     pub config_hash: u64,
     pub inputs_hash: u64,
 }
@@ -223,6 +236,20 @@ impl StateView<'_> {
             }
             None => w.u64(0),
         }
+        w.u64(self.settled_keyframes as u64);
+        w.u64(self.cells.len() as u64);
+        for (key, cell) in self.cells {
+            key.iter().for_each(|k| w.0.extend(k.to_le_bytes()));
+            cell.points.sum.iter().for_each(|x| w.f64(*x));
+            cell.points.rgb.iter().for_each(|x| w.u64(*x));
+            w.u64(cell.points.count as u64);
+            w.u64(cell.votes.background as u64);
+            w.u64(cell.votes.objects.len() as u64);
+            for (label, n) in &cell.votes.objects {
+                w.u64(*label as u64);
+                w.u64(*n as u64);
+            }
+        }
         let payload = lz4_flex::compress_prepend_size(&w.0);
         let mut out = MAGIC.to_vec();
         out.extend(fnv1a64(&payload).to_le_bytes());
@@ -247,6 +274,8 @@ impl MapState {
             times: &self.times,
             policy_last: self.policy_last,
             room_planes: &self.room_planes,
+            settled_keyframes: self.settled_keyframes,
+            cells: &self.cells,
             config_hash: self.config_hash,
             inputs_hash: self.inputs_hash,
         }
@@ -375,6 +404,42 @@ impl MapState {
             1 => s.room_planes.floor = Some(([r.f64()?, r.f64()?, r.f64()?], r.f64()?)),
             _ => return Err("corrupt floor record".into()),
         }
+        s.settled_keyframes = r.u64()? as usize;
+        if s.settled_keyframes > s.keyframes.len()
+            || s.keyframes[..s.settled_keyframes].iter().any(|k| !k.points_cam.is_empty())
+        {
+            return Err("corrupt state: the settled keyframes are not the first ones, without points".into());
+        }
+        for _ in 0..r.len(80)? {
+            let key = [r.i32()?, r.i32()?, r.i32()?];
+            let mut points = PointAccumulator::default();
+            for x in &mut points.sum {
+                *x = r.f64()?;
+            }
+            for x in &mut points.rgb {
+                *x = r.u64()?;
+            }
+            points.count = u32::try_from(r.u64()?).map_err(|_| "corrupt cell count")?;
+            let mut votes = CellVotes {
+                background: u32::try_from(r.u64()?).map_err(|_| "corrupt cell votes")?,
+                objects: Vec::new(),
+            };
+            for _ in 0..r.len(16)? {
+                let label = r.u64()?;
+                let n = r.u64()?;
+                if label == 0 || label as usize > s.tracks.len() || n > u32::MAX as u64 {
+                    return Err("a cell votes for an unknown object".into());
+                }
+                votes.objects.push((label as u32, n as u32));
+            }
+            if !points.sum.iter().all(|x| x.is_finite()) || points.count == 0 {
+                return Err("corrupt cell".into());
+            }
+            if s.cells.last().is_some_and(|(k, _)| *k >= key) {
+                return Err("corrupt state: the cells are not in key order".into());
+            }
+            s.cells.push((key, SavedCell { points, votes }));
+        }
         if r.at != raw.len() {
             return Err("trailing bytes after the state".into());
         }
@@ -417,10 +482,30 @@ mod tests {
             observations: vec![obs],
             world_box: Aabb::new([0.0; 3], [1.0; 3]),
         };
+        // A settled first keyframe (no points of its own), and two cells of the dense map.
+        let settled_kf = MappedKeyframe { points_cam: vec![], colours: vec![], labels: vec![], ..kf.clone() };
+        let cells = vec![
+            (
+                [-3, 0, 7],
+                SavedCell {
+                    points: PointAccumulator { sum: [0.5, -1.0, 2.25], rgb: [20, 30, 40], count: 2 },
+                    votes: CellVotes { background: 1, objects: vec![(1, 1)] },
+                },
+            ),
+            (
+                [-3, 1, 0],
+                SavedCell {
+                    points: PointAccumulator { sum: [1.0; 3], rgb: [9; 3], count: 1 },
+                    votes: CellVotes::default(),
+                },
+            ),
+        ];
         let s = MapState {
             frames_done: 17,
             frames_without_pose: 2,
-            keyframes: vec![kf],
+            keyframes: vec![settled_kf, kf],
+            settled_keyframes: 1,
+            cells,
             tracks: vec![track],
             classes: vec!["none".into(), "bottle".into()],
             trajectory: vec![StampedPose::new(5.5, pose)],
@@ -436,11 +521,13 @@ mod tests {
         let bytes = s.view().encode();
         let back = MapState::decode(&bytes).unwrap();
         assert_eq!(back.frames_done, 17);
-        assert_eq!(back.keyframes[0].points_cam, s.keyframes[0].points_cam);
-        assert_eq!(back.keyframes[0].colours, s.keyframes[0].colours);
-        assert_eq!(back.keyframes[0].labels, s.keyframes[0].labels);
+        assert_eq!(back.keyframes[1].points_cam, s.keyframes[1].points_cam);
+        assert_eq!(back.keyframes[1].colours, s.keyframes[1].colours);
+        assert_eq!(back.keyframes[1].labels, s.keyframes[1].labels);
+        assert!(back.keyframes[0].points_cam.is_empty());
+        assert_eq!((back.settled_keyframes, &back.cells), (1, &s.cells));
         assert!(
-            (back.keyframes[0].world_from_camera.translation.vector - pose.translation.vector).norm() < 1e-12
+            (back.keyframes[1].world_from_camera.translation.vector - pose.translation.vector).norm() < 1e-12
         );
         assert_eq!(back.tracks[0].observations[0].material, Material::Glass);
         assert_eq!(back.tracks[0].observations[0].probs.as_ref().unwrap().len(), 11);

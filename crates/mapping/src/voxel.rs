@@ -112,7 +112,7 @@ pub fn neighbour_offsets(connectivity: u8) -> Vec<[i32; 3]> {
 }
 
 /// A running average of points falling in one voxel of the dense map.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PointAccumulator {
     pub sum: [f64; 3],
     pub rgb: [u64; 3],
@@ -134,6 +134,14 @@ impl PointAccumulator {
             self.rgb[k] = self.rgb[k].saturating_sub(c[k] as u64);
         }
         self.count = self.count.saturating_sub(1);
+    }
+    /// Adds every point of `other`.
+    pub fn merge(&mut self, other: &PointAccumulator) {
+        for k in 0..3 {
+            self.sum[k] += other.sum[k];
+            self.rgb[k] += other.rgb[k];
+        }
+        self.count += other.count;
     }
     pub fn mean(&self) -> [f32; 3] {
         std::array::from_fn(|k| (self.sum[k] / self.count.max(1) as f64) as f32)

@@ -312,32 +312,44 @@ fn a_resumed_run_ends_with_the_same_map() {
             .collect();
         dets.push(FrameDetections { timestamp: ts, detections });
     }
-    let run = |frames: Vec<RgbdFrame>, options: RunOptions| {
-        let mut source = VecSource { cam, frames: frames.into_iter() };
-        let mut poses = GroundTruthPoses::new(gt.clone(), 0.02);
-        let mut detector = FileDetections::new(dets.clone(), 0.005);
-        run_mapping(&mut source, &mut poses, &mut detector, MappingConfig::default(), options, |_, _| {})
-            .unwrap()
-    };
-    let whole = run(frames.clone(), RunOptions::default());
-    let dir = tempfile::tempdir().unwrap();
-    let state = dir.path().join("map.state");
-    // The "killed" run sees only the first 7 frames and checkpoints after every keyframe.
-    let _ = run(
-        frames[..7].to_vec(),
-        RunOptions { resume: None, checkpoint: Some((state.clone(), 1)), inputs_hash: 3, observer: None },
-    );
-    let saved = MapState::load(&state).unwrap();
-    assert_eq!(saved.frames_done, 7);
-    let resumed =
-        run(frames, RunOptions { resume: Some(saved), checkpoint: None, inputs_hash: 3, observer: None });
-    assert_eq!(resumed.frames_resumed, 7);
-    assert_eq!(resumed.map.keyframes().len(), whole.map.keyframes().len());
-    assert_eq!(resumed.cloud.points, whole.cloud.points);
-    assert_eq!(resumed.cloud.instance, whole.cloud.instance);
-    assert_eq!(resumed.cloud.material, whole.cloud.material);
-    assert_eq!(resumed.trajectory.len(), whole.trajectory.len());
-    assert_eq!(resumed.cloud.objects, whole.cloud.objects);
+    // Every keyframe live, and all but the newest two settled (the state then carries the
+    // settled layer instead of their points).
+    for live in [0, 2] {
+        let mut config = MappingConfig::default();
+        config.cloud.live_keyframes = live;
+        let run = |frames: Vec<RgbdFrame>, options: RunOptions| {
+            let mut source = VecSource { cam, frames: frames.into_iter() };
+            let mut poses = GroundTruthPoses::new(gt.clone(), 0.02);
+            let mut detector = FileDetections::new(dets.clone(), 0.005);
+            run_mapping(&mut source, &mut poses, &mut detector, config.clone(), options, |_, _| {}).unwrap()
+        };
+        let whole = run(frames.clone(), RunOptions::default());
+        let dir = tempfile::tempdir().unwrap();
+        let state = dir.path().join("map.state");
+        // The "killed" run sees only the first 7 frames and checkpoints after every keyframe.
+        let _ = run(
+            frames[..7].to_vec(),
+            RunOptions { resume: None, checkpoint: Some((state.clone(), 1)), inputs_hash: 3, observer: None },
+        );
+        let saved = MapState::load(&state).unwrap();
+        assert_eq!(saved.frames_done, 7);
+        assert_eq!(saved.settled_keyframes, if live == 0 { 0 } else { saved.keyframes.len() - live });
+        let resumed = run(
+            frames.clone(),
+            RunOptions { resume: Some(saved), checkpoint: None, inputs_hash: 3, observer: None },
+        );
+        assert_eq!(resumed.frames_resumed, 7);
+        assert_eq!(resumed.map.keyframes().len(), whole.map.keyframes().len());
+        assert_eq!(resumed.cloud.points, whole.cloud.points, "live {live}");
+        assert_eq!(resumed.cloud.instance, whole.cloud.instance, "live {live}");
+        assert_eq!(resumed.cloud.material, whole.cloud.material, "live {live}");
+        assert_eq!(resumed.trajectory.len(), whole.trajectory.len());
+        assert_eq!(resumed.cloud.objects, whole.cloud.objects, "live {live}");
+        if live > 0 {
+            let kfs = whole.map.keyframes();
+            assert!(kfs.len() > live && kfs[..kfs.len() - live].iter().all(|k| k.points_cam.is_empty()));
+        }
+    }
 }
 
 /// Dirty-region VOXM + MSCC after every keyframe and after a pose correction gives exactly the
