@@ -212,3 +212,15 @@ def plan_lines(title: str, commands, dry_outs) -> list:
               "an upper bound); run the dry run on the GPU machine (`--backend cuda` or `wgpu`) for "
               "its figure.", ""]
     return lines
+
+
+def write_table(a, name: str, text: str, header, rows):
+    """OUT/<name>.md and OUT/<name>.csv (`<name>-dry-run` for a dry run), and the Markdown printed."""
+    a.out.mkdir(parents=True, exist_ok=True)
+    stem = f"{name}-dry-run" if a.dry_run else name
+    (a.out / f"{stem}.md").write_text(text)
+    with open(a.out / f"{stem}.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows(rows)
+    print(text)

@@ -18,11 +18,10 @@ fold (the accuracies are then meaningless), and the full protocol's commands are
 their expected time per fold. docs/reproduce.md has the details.
 """
 
-import csv
 import sys
 from pathlib import Path
 
-from common import ROOT, classifier_parser, cv_command, plan_lines, read_report, run_cv
+from common import ROOT, classifier_parser, cv_command, plan_lines, read_report, run_cv, write_table
 
 CONFIG = ROOT / "configs" / "train" / "table1-rgb.toml"
 MATERIALS = ["ceramic", "cloth", "glass", "metal", "paper", "plastic", "wood"]
@@ -83,16 +82,8 @@ def main():
             "over folds; Δ = matmap − the paper's Ours. Overall accuracy: " + "; ".join(overall) + ".", ""]
     if a.dry_run:
         text += plan_lines("Table I", commands, outs)
-    out_text = "\n".join(text)
-    a.out.mkdir(parents=True, exist_ok=True)
-    stem = "table1-dry-run" if a.dry_run else "table1"
-    (a.out / f"{stem}.md").write_text(out_text)
-    with open(a.out / f"{stem}.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["dataset", "material", "paper_googlenet", "paper_vgg", "paper_ours", "matmap_mean",
-                    "matmap_std", "folds"])
-        w.writerows(rows)
-    print(out_text)
+    write_table(a, "table1", "\n".join(text), ["dataset", "material", "paper_googlenet", "paper_vgg", "paper_ours",
+                                               "matmap_mean", "matmap_std", "folds"], rows)
     return 0
 
 

@@ -23,11 +23,10 @@ averaged); `--methods ...,late_fusion` adds late fusion of features as a fifth c
 fold, and the full protocol's commands are printed with their expected time per fold.
 """
 
-import csv
 import sys
 from pathlib import Path
 
-from common import ROOT, classifier_parser, cv_command, plan_lines, read_report, run_cv
+from common import ROOT, classifier_parser, cv_command, plan_lines, read_report, run_cv, write_table
 
 CONFIG = ROOT / "configs" / "train" / "cafn-paper.toml"
 # The paper's four columns; its late fusion joins the two modalities' predictions.
@@ -117,15 +116,8 @@ def main():
             "(docs/reproduce.md).", ""]
     if a.dry_run:
         text += plan_lines("Table II", commands, [(work, m) for m in methods])
-    out_text = "\n".join(text)
-    a.out.mkdir(parents=True, exist_ok=True)
-    stem = "table2-dry-run" if a.dry_run else "table2"
-    (a.out / f"{stem}.md").write_text(out_text)
-    with open(a.out / f"{stem}.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["material", "method", "paper", "matmap_mean", "matmap_std", "folds"])
-        w.writerows(rows)
-    print(out_text)
+    write_table(a, "table2", "\n".join(text),
+                ["material", "method", "paper", "matmap_mean", "matmap_std", "folds"], rows)
     return 0
 
 

@@ -23,12 +23,11 @@ first --frames frames of each sequence (the scores then cover only that start), 
 (OUT/table3-dry-run.md) ends with the full protocol's commands and expected time.
 """
 
-import csv
 import json
 import sys
 from pathlib import Path
 
-from common import Stages, ground_truth, parser, score, sequence_tag
+from common import Stages, ground_truth, parser, score, sequence_tag, write_table
 # The paper's Table III: sequence -> (#objects, #detections, IoU, mAP), ours and its baseline's.
 PAPER = {
     "fr2_desk": {"objects": 10, "ours": (598, 0.776, 0.734), "baseline": (581, 0.567, 0.671)},
@@ -117,13 +116,8 @@ def main():
         out[0] += f" — DRY RUN (the first {a.frames} frames of each sequence)"
         out += [""] + stages.plan("Table III", a.sequences)
     text = "\n".join(out).rstrip() + "\n"
-    stem = "table3-dry-run" if a.dry_run else "table3"
-    (a.out / f"{stem}.md").write_text(text)
-    with open(a.out / f"{stem}.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["sequence", "objects", "detections", "iou", "map25_class", "objects_mapped"])
-        w.writerows(csv_rows)
-    print(text)
+    write_table(a, "table3", text, ["sequence", "objects", "detections", "iou", "map25_class", "objects_mapped"],
+                csv_rows)
     return 0 if any(r["scores"] for r in rows) else 1
 
 

@@ -19,11 +19,10 @@ the rooms are mapped on their first frames only, into OUT/dry-run, and OUT/table
 ends with the full protocol's commands and expected time.
 """
 
-import csv
 import json
 import sys
 
-from common import Stages, ground_truth, parser, score, sequence_tag
+from common import Stages, ground_truth, parser, score, sequence_tag, write_table
 MATERIALS = ["cardboard", "ceramic", "cloth", "glass", "metal", "paper", "plastic", "rubber", "sponge",
              "wood", "other"]
 # The paper's Table IV (real robot rooms): material -> room -> (#objects, IoU, mAP); and averages.
@@ -124,13 +123,7 @@ def main():
         out[0] += f" — DRY RUN (the first {a.frames} frames of each room)"
         out += [""] + stages.plan("Table IV", a.sequences)
     text = "\n".join(out).rstrip() + "\n"
-    stem = "table4-dry-run" if a.dry_run else "table4"
-    (a.out / f"{stem}.md").write_text(text)
-    with open(a.out / f"{stem}.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["room", "material", "objects", "iou", "ap25"])
-        w.writerows(rows_csv)
-    print(text)
+    write_table(a, "table4", text, ["room", "material", "objects", "iou", "ap25"], rows_csv)
     return 0 if scored else 1
 
 

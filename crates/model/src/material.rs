@@ -32,6 +32,16 @@ pub enum Architecture {
 }
 
 impl Architecture {
+    /// Every architecture, in the column order of the paper's Table II (the two readings of late
+    /// fusion side by side, CA fusion last).
+    pub const ALL: [Architecture; 5] = [
+        Architecture::RgbOnly,
+        Architecture::DepthOnly,
+        Architecture::LateFusion,
+        Architecture::LateFusionScores,
+        Architecture::Cafn,
+    ];
+
     pub fn name(self) -> &'static str {
         match self {
             Architecture::Cafn => "cafn",

@@ -102,13 +102,7 @@ fn folded_material_models_match_eval_mode_and_are_not_saved() {
     let rgb = Tensor::<4>::random([2, 3, s, s], Distribution::Normal(0.0, 1.0), &device);
     let depth =
         Tensor::<4>::random([2, base.input.depth_channels, s, s], Distribution::Normal(0.0, 1.0), &device);
-    for arch in [
-        Architecture::Cafn,
-        Architecture::RgbOnly,
-        Architecture::DepthOnly,
-        Architecture::LateFusion,
-        Architecture::LateFusionScores,
-    ] {
+    for arch in Architecture::ALL {
         let config = MaterialModelConfig { arch, ..base.clone() };
         let mut model = config.init(&device).unwrap();
         randomise(&mut model);

@@ -57,13 +57,7 @@ fn committed_configs_parse_and_validate() {
 #[test]
 fn every_architecture_gives_logits_and_cafn_levels_have_backbone_shapes() {
     let device = Device::flex();
-    for arch in [
-        Architecture::Cafn,
-        Architecture::RgbOnly,
-        Architecture::DepthOnly,
-        Architecture::LateFusion,
-        Architecture::LateFusionScores,
-    ] {
+    for arch in Architecture::ALL {
         let c = tiny(arch);
         let model = c.init(&device).unwrap();
         assert_eq!(model.architecture(), arch);

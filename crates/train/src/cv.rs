@@ -187,10 +187,8 @@ pub fn merge(out: &Path, title: &str) -> Result<Report> {
 
 /// Table II's column order.
 fn order(method: &str) -> usize {
-    ["rgb_only", "depth_only", "late_fusion", "late_fusion_scores", "cafn"]
-        .iter()
-        .position(|m| *m == method)
-        .unwrap_or(5)
+    let all = matmap_model::Architecture::ALL;
+    all.iter().position(|a| a.name() == method).unwrap_or(all.len())
 }
 
 /// Where a cross-validation writes and how it goes on.
@@ -212,6 +210,11 @@ pub fn load_data(config: &TrainConfig, data: Option<&Path>) -> Result<LoadedData
     load_dataset(&root, &config.file.data)
 }
 
+/// The fold numbers (1-based) to run: `fold` alone, else all `n`.
+pub fn selected(fold: Option<usize>, n: usize) -> Vec<usize> {
+    fold.map_or_else(|| (1..=n).collect(), |f| vec![f])
+}
+
 /// Loads the data once and runs the requested folds (all when `fold` is `None`).
 pub fn cross_validate(
     config: &TrainConfig,
@@ -223,11 +226,10 @@ pub fn cross_validate(
 ) -> Result<Vec<FoldResult>> {
     let loaded = load_data(config, data)?;
     let folds = folds(config, &loaded, k)?;
-    let which: Vec<usize> = match fold {
-        Some(f) => vec![f],
-        None => (1..=folds.len()).collect(),
-    };
-    which.into_iter().map(|f| run_fold(config, &loaded, &folds, f, run, device)).collect()
+    selected(fold, folds.len())
+        .into_iter()
+        .map(|f| run_fold(config, &loaded, &folds, f, run, device))
+        .collect()
 }
 
 #[cfg(test)]

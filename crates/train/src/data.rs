@@ -83,6 +83,16 @@ pub fn hold_out_validation(ds: &MaterialDataset, split: &Split, fraction: f64, s
     Ok(out)
 }
 
+/// `split` as a run trains on it: its own validation part, else a hold-out of its training part
+/// ([`hold_out_validation`] with the config's fraction and seed).
+pub fn with_validation(ds: &MaterialDataset, split: Split, config: &DataConfig, seed: u64) -> Result<Split> {
+    if split.validate.is_empty() {
+        hold_out_validation(ds, &split, config.validation_fraction, seed)
+    } else {
+        Ok(split)
+    }
+}
+
 /// SHA-256 over the samples' relative paths and labels, in order: names the exact training data
 /// in `model.json` without hashing gigabytes of pixels.
 pub fn data_hash(ds: &MaterialDataset, indices: &[usize]) -> String {

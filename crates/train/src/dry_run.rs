@@ -15,8 +15,8 @@ use burn::tensor::Device;
 use serde::{Deserialize, Serialize};
 
 use crate::config::TrainConfig;
-use crate::cv::{CvRun, fold_dir, folds, load_data, run_fold_timed};
-use crate::data::hold_out_validation;
+use crate::cv::{CvRun, fold_dir, folds, load_data, run_fold_timed, selected};
+use crate::data::with_validation;
 use crate::error::{Result, TrainError};
 use crate::report::tables::FoldResult;
 use crate::train::write_json;
@@ -116,14 +116,10 @@ pub fn dry_run(
     let loaded = load_data(config, data)?;
     let all = folds(config, &loaded, k)?;
     let small = dry_run_config(config);
-    let which: Vec<usize> = match fold {
-        Some(f) => vec![f],
-        None => (1..=all.len()).collect(),
-    };
     let (epochs, batch) = (config.file.epochs, config.file.batch_size);
     let mut estimates = Vec::new();
     let mut results = Vec::new();
-    for f in which {
+    for f in selected(fold, all.len()) {
         let t0 = std::time::Instant::now();
         let (result, timing) = run_fold_timed(&small, &loaded, &all, f, run, device)?;
         let dry_run_seconds = t0.elapsed().as_secs_f64();
@@ -136,16 +132,7 @@ pub fn dry_run(
         let split = &all[f - 1];
         let mut train_part = split.clone();
         train_part.test.clear();
-        let full = if split.validate.is_empty() {
-            hold_out_validation(
-                &loaded.dataset,
-                &train_part,
-                config.file.data.validation_fraction,
-                config.file.seed,
-            )?
-        } else {
-            train_part
-        };
+        let full = with_validation(&loaded.dataset, train_part, &config.file.data, config.file.seed)?;
         let steps = epochs * full.train.len().div_ceil(batch);
         let (t_step, t_image) = (timing.seconds_per_step(), timing.seconds_per_image());
         let estimated_seconds =

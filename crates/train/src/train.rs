@@ -26,7 +26,7 @@ use crate::checkpointer::{
     AtomicFileCheckpointer, RECORDS, last_complete_epoch, read_checked, record_path, verify_records,
 };
 use crate::config::{ClassBalance, TrainConfig};
-use crate::data::{data_hash, hold_out_validation, inverse_frequency_weights, load_dataset, loaders};
+use crate::data::{data_hash, inverse_frequency_weights, load_dataset, loaders, with_validation};
 use crate::early_stopping::{DivergenceGuard, ValidMetric};
 use crate::epoch_table::{EpochTable, METRICS_CSV};
 use crate::error::{Result, TrainError};
@@ -174,11 +174,7 @@ pub fn train_on_devices(
         train: (0..ds.samples.len()).collect(),
         ..Default::default()
     });
-    let split = if base.validate.is_empty() {
-        hold_out_validation(ds, &base, config.file.data.validation_fraction, config.file.seed)?
-    } else {
-        base
-    };
+    let split = with_validation(ds, base, &config.file.data, config.file.seed)?;
     let split = match config.file.data.max_per_class {
         Some(n) => Split {
             train: limit_per_class(ds, &split.train, n),
