@@ -9,6 +9,7 @@ cd "$(dirname "$0")/.."
 # layer  crate — a crate may use crates of strictly lower layers only.
 LAYERS='
 0 matmap-data
+0 matmap-kernels
 1 matmap-synth
 1 matmap-model
 2 matmap-slam
@@ -19,7 +20,7 @@ LAYERS='
 5 matmap-pipeline
 6 matmap
 '
-BURN_FREE="matmap-data matmap-synth matmap-slam matmap-mapping matmap-eval"
+BURN_FREE="matmap-data matmap-kernels matmap-synth matmap-slam matmap-mapping matmap-eval"
 
 cargo metadata --format-version 1 --no-deps --offline 2>/dev/null > /tmp/matmap-metadata.$$ \
   || cargo metadata --format-version 1 --no-deps > /tmp/matmap-metadata.$$

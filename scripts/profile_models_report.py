@@ -18,6 +18,9 @@ from collections import Counter
 INIT = "model init (random weights; not part of a step, left out of the shares)"
 OP_RULES = [
     (INIT, ("TensorData::random", "ElementRandom", "Distribution::sampler", "chacha20", "Initializer")),
+    ("conv forward (matmap-kernels: im2col + GEMM per image)", ("matmap_kernels::conv_forward",)),
+    ("conv backward, input (matmap-kernels: GEMM + col2im)", ("matmap_kernels::conv_input_grad",)),
+    ("conv backward, weights (matmap-kernels: im2col + GEMM)", ("matmap_kernels::conv_weight_grad",)),
     ("conv backward (data): conv_transpose", ("conv_transpose",)),
     ("conv backward (weights)", ("conv2d_weight_backward", "weight_grad_no_groups")),
     ("conv forward 1x1 (gemm)", ("conv3d_1x1",)),
@@ -28,10 +31,11 @@ OP_RULES = [
     ("batch norm (train: stats + backward)", ("batch_norm_train",)),
     ("batch norm (inference)", ("::batch_norm",)),
     ("reductions (sum/mean dim)", ("reduce::", "sum_dim", "mean_dim")),
-    ("elementwise binary (add/sub/mul/div)", ("ops::binary", "binary_op", "zip::")),
+    ("elementwise binary (add/sub/mul/div)", ("ops::binary", "binary_op", "burn_flex::zip::")),
     ("unary / activation (relu, sqrt, ...)", ("ops::unary", "ops::activation", "relu")),
     ("layout copies (swap_dims / to_contiguous / strided)", ("to_contiguous", "strided_index", "layout", "copy_strided", "copy_2d_tiled")),
     ("matmul (linear)", ("ops::matmul",)),
+    ("optimizer (Adam)", ("burn_optim",)),
     ("autodiff graph bookkeeping", ("burn_autodiff",)),
 ]
 
@@ -39,7 +43,7 @@ KERNEL_RULES = [
     ("gemm micro-kernel", ("microkernel",)),
     ("gemm packing / dispatch", ("gemm_f32", "gemm_common", "gemm::", "nano_gemm", "pulp")),
     ("strided copy (swap_dims → contiguous)", ("copy_2d_tiled", "copy_strided", "to_contiguous")),
-    ("im2col packing", ("im2col",)),
+    ("im2col / col2im packing", ("im2col", "col2im")),
     ("kernel: page faults, zeroing, scheduling", ("[kernel]",)),
     ("memset / memcpy", ("memset", "memcpy", "memmove")),
     ("allocator (malloc/free/mmap)", ("malloc", "_int_free", "__libc_free", "cfree", "mmap", "munmap", "realloc")),

@@ -5,6 +5,7 @@ pub mod backend;
 pub mod baselines;
 pub mod cafn;
 pub mod checkpoint;
+pub mod conv2d;
 pub mod error;
 pub mod head;
 pub mod init;

@@ -23,6 +23,8 @@ use burn::tensor::activation::{relu, sigmoid};
 use burn::tensor::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
+use crate::conv2d::conv2d;
+
 /// What a gate hands on as the fused feature map of its level (an interpretation: the paper
 /// defines the attention maps only).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -96,10 +98,10 @@ impl CaFusionGate {
     /// Applies the gate to the modality feature maps f_RGB, f_Depth (`[N, C, H, W]` each).
     pub fn forward(&self, f_rgb: Tensor<4>, f_depth: Tensor<4>) -> GateOutput {
         let f_fuse = f_rgb.clone() * f_depth.clone();
-        let alpha_rgb = sigmoid(self.w_rgb.forward(f_rgb.clone()));
-        let alpha_depth = sigmoid(self.w_depth.forward(f_depth.clone()));
+        let alpha_rgb = sigmoid(conv2d(&self.w_rgb, f_rgb.clone()));
+        let alpha_depth = sigmoid(conv2d(&self.w_depth, f_depth.clone()));
         let alpha_fuse =
-            alpha_rgb.clone() * alpha_depth.clone() * sigmoid(self.w_fuse.forward(f_fuse.clone()));
+            alpha_rgb.clone() * alpha_depth.clone() * sigmoid(conv2d(&self.w_fuse, f_fuse.clone()));
         // max(u, ε) written as relu(u − ε) + ε: the same value, and an op the ONNX exporter
         // lowers (burn-onnx 0.22 has no ClampMin).
         let union =

@@ -18,7 +18,7 @@ use burn::tensor::Tensor;
 
 /// `bn(conv(x))`, or `conv(x)` once `bn` has been folded into `conv`.
 pub(crate) fn conv_bn(conv: &Conv2d, bn: &Option<BatchNorm>, x: Tensor<4>) -> Tensor<4> {
-    let y = conv.forward(x);
+    let y = crate::conv2d::conv2d(conv, x);
     match bn {
         Some(bn) => bn.forward(y),
         None => y,

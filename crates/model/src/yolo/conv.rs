@@ -69,6 +69,6 @@ impl ConvConfig {
 impl Conv {
     /// `SiLU(BN(W ∗ x))`; `[N, c1, H, W] → [N, c2, H', W']`.
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        silu(self.bn.forward(self.conv.forward(x)))
+        silu(self.bn.forward(crate::conv2d::conv2d(&self.conv, x)))
     }
 }

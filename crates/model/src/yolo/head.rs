@@ -74,7 +74,7 @@ impl Detect {
             .into_iter()
             .zip(&self.m)
             .map(|(x, conv)| {
-                let y = conv.forward(x);
+                let y = crate::conv2d::conv2d(conv, x);
                 let [n, _, h, w] = y.dims();
                 y.reshape([n, self.num_anchors, self.num_outputs, h, w])
             })

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# CAFN training-step throughput, matmap (flex, release build of
+# crates/train/examples/bench_step.rs) against the same network in PyTorch on the same CPU
+# (scripts/bench_step_torch.py), measured in one run: alternating runs, medians, the ratio and
+# the machine's load (scripts/bench_step_compare.py). Not part of the test suite.
+#   scripts/bench-train.sh [MODEL...]        MODEL: cafn-tiny (64²) cafn18 cafn101 (224²); default all
+# Env: RAYON_NUM_THREADS (both sides; default 2), ROUNDS (default 3), ITERS (default 5),
+#      BATCH (default 8 at 64², 4 at 224²), PYTHON (a python with torch; default .venv/bin/python),
+#      PROFILE (cargo profile, default release), BIN (a prebuilt bench_step; skips the build).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+python="${PYTHON:-.venv/bin/python}"
+if ! "$python" -c "import torch" 2>/dev/null; then
+  echo "bench-train: $python has no torch (python3 -m venv .venv && .venv/bin/pip install torch)" >&2
+  exit 1
+fi
+profile="${PROFILE:-release}"
+bin="${BIN:-}"
+if [[ -z "$bin" ]]; then
+  cargo build --profile "$profile" -p matmap-train --example bench_step
+  dir="$profile"; [[ "$profile" == dev ]] && dir=debug
+  bin="${CARGO_TARGET_DIR:-target}/$dir/examples/bench_step"
+fi
+exec python3 scripts/bench_step_compare.py --mode train --bin "$bin" --python "$python" "$@"
