@@ -7,6 +7,7 @@ use rayon::prelude::*;
 
 use crate::gemm::{Operand, gemm};
 use crate::im2col::im2col;
+use crate::scratch::with_scratch;
 use crate::{ConvGeometry, split_images};
 
 /// `conv2d(x, weight) + bias` (`x`: `[N, C_in, H, W]`, `weight`: `[C_out, C_in, k_h, k_w]`,
@@ -25,21 +26,22 @@ pub fn conv2d_forward(x: &[f32], weight: &[f32], bias: Option<&[f32]>, g: &ConvG
     }
     let (_, per_worker, gemm_threads) = split_images(g.batch);
     y.par_chunks_mut(per_worker * image_out).enumerate().for_each(|(w, out)| {
-        let mut cols = if g.is_pointwise() { Vec::new() } else { vec![0.0f32; taps * pixels] };
-        for (i, yn) in out.chunks_exact_mut(image_out).enumerate() {
-            let n = w * per_worker + i;
-            let xn = &x[n * image_in..(n + 1) * image_in];
-            let rhs = if g.is_pointwise() {
-                xn
-            } else {
-                im2col(xn, g, &mut cols);
-                &cols
-            };
-            if let Some(b) = bias {
-                yn.chunks_exact_mut(pixels).zip(b).for_each(|(row, v)| row.fill(*v));
+        with_scratch(if g.is_pointwise() { 0 } else { taps * pixels }, |cols| {
+            for (i, yn) in out.chunks_exact_mut(image_out).enumerate() {
+                let n = w * per_worker + i;
+                let xn = &x[n * image_in..(n + 1) * image_in];
+                let rhs = if g.is_pointwise() {
+                    xn
+                } else {
+                    im2col(xn, g, cols);
+                    &*cols
+                };
+                if let Some(b) = bias {
+                    yn.chunks_exact_mut(pixels).zip(b).for_each(|(row, v)| row.fill(*v));
+                }
+                gemm(yn, bias.is_some(), Operand::new(weight, taps), Operand::new(rhs, pixels), gemm_threads);
             }
-            gemm(yn, bias.is_some(), Operand::new(weight, taps), Operand::new(rhs, pixels), gemm_threads);
-        }
+        })
     });
     y
 }

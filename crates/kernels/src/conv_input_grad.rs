@@ -5,6 +5,7 @@ use rayon::prelude::*;
 
 use crate::gemm::{Operand, gemm};
 use crate::im2col::col2im;
+use crate::scratch::with_scratch;
 use crate::{ConvGeometry, split_images};
 
 /// `∂L/∂x` (`[N, C_in, H, W]`) from the weight (`[C_out, C_in, k_h, k_w]`) and the output
@@ -21,17 +22,18 @@ pub fn conv2d_input_grad(weight: &[f32], dy: &[f32], g: &ConvGeometry) -> Vec<f3
     let (_, per_worker, gemm_threads) = split_images(g.batch);
     let wt = Operand::new(weight, taps).t();
     dx.par_chunks_mut(per_worker * image_in).enumerate().for_each(|(w, out)| {
-        let mut cols = if g.is_pointwise() { Vec::new() } else { vec![0.0f32; taps * pixels] };
-        for (i, dxn) in out.chunks_exact_mut(image_in).enumerate() {
-            let n = w * per_worker + i;
-            let dyn_ = Operand::new(&dy[n * image_out..(n + 1) * image_out], pixels);
-            if g.is_pointwise() {
-                gemm(dxn, false, wt, dyn_, gemm_threads);
-            } else {
-                gemm(&mut cols, false, wt, dyn_, gemm_threads);
-                col2im(&cols, g, dxn);
+        with_scratch(if g.is_pointwise() { 0 } else { taps * pixels }, |cols| {
+            for (i, dxn) in out.chunks_exact_mut(image_in).enumerate() {
+                let n = w * per_worker + i;
+                let dyn_ = Operand::new(&dy[n * image_out..(n + 1) * image_out], pixels);
+                if g.is_pointwise() {
+                    gemm(dxn, false, wt, dyn_, gemm_threads);
+                } else {
+                    gemm(cols, false, wt, dyn_, gemm_threads);
+                    col2im(cols, g, dxn);
+                }
             }
-        }
+        })
     });
     dx
 }

@@ -8,6 +8,7 @@ use rayon::prelude::*;
 
 use crate::gemm::{Operand, gemm};
 use crate::im2col::im2col;
+use crate::scratch::with_scratch;
 use crate::{ConvGeometry, split_images};
 
 /// `∂L/∂W` (`[C_out, C_in, k_h, k_w]`, row-major) from the input `x` (`[N, C_in, H, W]`) and the
@@ -22,19 +23,20 @@ pub fn conv2d_weight_grad(x: &[f32], dy: &[f32], g: &ConvGeometry) -> Vec<f32> {
     let (workers, per_worker, gemm_threads) = split_images(g.batch);
     let partial = |images: std::ops::Range<usize>| {
         let mut dw = vec![0.0f32; cout * taps];
-        let mut cols = if g.is_pointwise() { Vec::new() } else { vec![0.0f32; taps * pixels] };
-        for n in images {
-            let xn = &x[n * image_in..(n + 1) * image_in];
-            let dyn_ = &dy[n * image_out..(n + 1) * image_out];
-            let rhs = if g.is_pointwise() {
-                xn
-            } else {
-                im2col(xn, g, &mut cols);
-                &cols
-            };
-            let (lhs, rhs) = (Operand::new(dyn_, pixels), Operand::new(rhs, pixels).t());
-            gemm(&mut dw, true, lhs, rhs, gemm_threads);
-        }
+        with_scratch(if g.is_pointwise() { 0 } else { taps * pixels }, |cols| {
+            for n in images {
+                let xn = &x[n * image_in..(n + 1) * image_in];
+                let dyn_ = &dy[n * image_out..(n + 1) * image_out];
+                let rhs = if g.is_pointwise() {
+                    xn
+                } else {
+                    im2col(xn, g, cols);
+                    &*cols
+                };
+                let (lhs, rhs) = (Operand::new(dyn_, pixels), Operand::new(rhs, pixels).t());
+                gemm(&mut dw, true, lhs, rhs, gemm_threads);
+            }
+        });
         dw
     };
     let mut parts: Vec<Vec<f32>> = (0..workers)

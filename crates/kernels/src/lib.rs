@@ -8,6 +8,7 @@ pub mod conv_weight_grad;
 pub mod gemm;
 pub mod geometry;
 pub mod im2col;
+mod scratch;
 
 #[cfg(test)]
 mod tests;

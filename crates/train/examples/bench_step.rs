@@ -58,20 +58,8 @@ fn main() {
                 let start = Instant::now();
                 let out = net.forward(rgb.clone(), depth.clone());
                 let loss = deep_supervision_loss(&out.logits, &out.aux_logits, &y, 0.5, None);
-                let t1 = start.elapsed().as_secs_f64();
-                let g = loss.backward();
-                let t2 = start.elapsed().as_secs_f64();
-                let grads = GradientsParams::from_grads(g, &net);
-                let t3 = start.elapsed().as_secs_f64();
+                let grads = GradientsParams::from_grads(loss.backward(), &net);
                 net = optim.step(1e-4, net, grads);
-                if std::env::var("PHASES").is_ok() {
-                    eprintln!(
-                        "fwd {t1:.4} bwd {:.4} params {:.4} adam {:.4}",
-                        t2 - t1,
-                        t3 - t2,
-                        start.elapsed().as_secs_f64() - t3
-                    );
-                }
                 if i > 0 {
                     times.push(start.elapsed().as_secs_f64());
                 }
