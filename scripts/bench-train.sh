@@ -9,16 +9,5 @@
 #      PROFILE (cargo profile, default release), BIN (a prebuilt bench_step; skips the build).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-python="${PYTHON:-.venv/bin/python}"
-if ! "$python" -c "import torch" 2>/dev/null; then
-  echo "bench-train: $python has no torch (python3 -m venv .venv && .venv/bin/pip install torch)" >&2
-  exit 1
-fi
-profile="${PROFILE:-release}"
-bin="${BIN:-}"
-if [[ -z "$bin" ]]; then
-  cargo build --profile "$profile" -p matmap-train --example bench_step
-  dir="$profile"; [[ "$profile" == dev ]] && dir=debug
-  bin="${CARGO_TARGET_DIR:-target}/$dir/examples/bench_step"
-fi
-exec python3 scripts/bench_step_compare.py --mode train --bin "$bin" --python "$python" "$@"
+bin="$(scripts/bench-step-bin.sh)"
+exec python3 scripts/bench_step_compare.py --mode train --bin "$bin" --python "${PYTHON:-.venv/bin/python}" "$@"

@@ -21,6 +21,8 @@ p.add_argument("--bin", required=True)
 p.add_argument("--python", required=True)
 p.add_argument("models", nargs="*", default=["cafn-tiny", "cafn18", "cafn101"])
 a = p.parse_args()
+if subprocess.run([a.python, "-c", "import torch"], capture_output=True).returncode != 0:
+    sys.exit(f"{a.python} has no torch (python3 -m venv .venv && .venv/bin/pip install torch)")
 rounds = int(os.environ.get("ROUNDS", "3"))
 iters = os.environ.get("ITERS", "5")
 threads = os.environ.setdefault("RAYON_NUM_THREADS", "2")

@@ -14,13 +14,7 @@ model="${1:-cafn-tiny}"; mode="${2:-train}"; batch="${3:-8}"; iters="${4:-10}"
 export RAYON_NUM_THREADS="${RAYON_NUM_THREADS:-2}"
 out="${OUT:-${CARGO_TARGET_DIR:-target}/profile-step}"
 mkdir -p "$out"
-profile="${PROFILE:-release}"
-bin="${BIN:-}"
-if [[ -z "$bin" ]]; then
-  cargo build --profile "$profile" -p matmap-train --example bench_step
-  dir="$profile"; [[ "$profile" == dev ]] && dir=debug
-  bin="${CARGO_TARGET_DIR:-target}/$dir/examples/bench_step"
-fi
+bin="$(scripts/bench-step-bin.sh)"
 args=(--model "$model" --mode "$mode" --batch "$batch" --iters "$iters")
 data="$out/matmap-$model-$mode.data"
 perf record -q -e cpu-clock -F "${FREQ:-999}" --call-graph dwarf,16384 -o "$data" -- "$bin" "${args[@]}"
