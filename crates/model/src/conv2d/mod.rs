@@ -1,6 +1,7 @@
-//! 2-D convolution for every model here. On the flex CPU backend its weight gradient is one
-//! im2col + GEMM per image (`matmap_kernels::conv2d_weight_grad`) instead of Burn's generic rule; elsewhere it is
-//! `burn::nn::conv::Conv2d::forward`. Same forward, same gradients (docs/performance.md).
+//! 2-D convolution for every model here. On the flex CPU backend its forward, input gradient and
+//! weight gradient are matmap's im2col + one-GEMM-per-image kernels (`matmap_kernels`) instead of
+//! flex's convolution and Burn's generic gradient rules; elsewhere it is
+//! `burn::nn::conv::Conv2d::forward`. Same outputs, same gradients (docs/performance.md).
 
 mod autodiff;
 mod extension;
@@ -18,7 +19,7 @@ fn on_flex(device: &Device) -> bool {
     matches!(device.clone().without_autodiff().as_dispatch(), DispatchDevice::Flex(_))
 }
 
-/// `conv.forward(x)`, with the faster weight gradient where the backend has one.
+/// `conv.forward(x)`, on matmap's kernels where the device is flex.
 pub fn conv2d(conv: &Conv2d, x: Tensor<4>) -> Tensor<4> {
     let padding = match conv.padding {
         PaddingConfig2d::Valid => [(0, 0), (0, 0)],
