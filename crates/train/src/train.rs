@@ -332,10 +332,18 @@ pub fn train_on_devices(
         let path = record_path(&ckpt_dir, "model", best_epoch);
         read_checked(&path, &identity)?;
         let record = ModuleRecord::load(&path).map_err(|e| TrainError::invalid(&path, e.to_string()))?;
-        // Into the trained model's own module tree (burn-train hands it back on the inference
-        // device), not a fresh one on the autodiff device, where the validation pass below
-        // would run BatchNorm in training mode and change its running statistics.
-        MaterialLearner::new(model.clone(), config.file.aux_weight)
+        // Into a fresh model on the inference device and in validation mode, as burn-train hands
+        // back the trained one: in training mode the validation pass below, whose batches live on
+        // the autodiff device, would run BatchNorm on batch statistics and write them into its
+        // running statistics. Not into a clone of `model`: clones share BatchNorm's running
+        // statistics (Burn's `RunningState`), which loading a record writes in place, so last/
+        // would be saved with the best epoch's statistics.
+        let fresh = config
+            .model
+            .init(&device.clone().without_autodiff())
+            .map_err(|e| TrainError::invalid(&config.path, e.to_string()))?
+            .valid();
+        MaterialLearner::new(fresh, config.file.aux_weight)
             .try_load_record(record)
             .map_err(|e| TrainError::invalid(&path, e.to_string()))?
             .model

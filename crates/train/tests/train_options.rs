@@ -173,6 +173,33 @@ fn pretrained_init_best_and_last_checkpoints_and_metrics_csv() {
     assert!(err.contains("resnet18_width16th.pth") && err.contains("mis-shaped: conv1.weight"), "{err}");
 }
 
+/// When the kept epoch is not the last, last/ is still the last epoch whole, BatchNorm running
+/// statistics included: loading the best epoch's record must not write into the trained model's
+/// running statistics, which Burn shares between clones of a module.
+#[test]
+fn last_checkpoint_keeps_its_own_batchnorm_statistics_when_an_earlier_epoch_is_best() {
+    use burn::module::Module;
+    use matmap_train::train::{EPOCH_CHECKPOINTS, LAST_DIR};
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = write_washington_like(&tmp.path().join("data"), 30, 16).unwrap();
+    let device = Device::flex();
+    // Seeds until one keeps an earlier epoch than the last (deterministic: the same seed each run).
+    let found = (1..=12u64).find_map(|seed| {
+        let mut config = tiny_config(3);
+        config.file.seed = seed;
+        let out = tmp.path().join(format!("seed{seed}"));
+        let summary = train_on(&config, &ds, &options(&out), &Device::flex().autodiff()).unwrap();
+        (summary.best_epoch != 3).then_some((config, out))
+    });
+    let (config, out) = found.expect("no seed of 1..=12 kept an epoch before the last");
+    let (last, _) = matmap_model::checkpoint::load(&out.join(LAST_DIR), &device).unwrap();
+    let record = burn::store::ModuleRecord::load(out.join(EPOCH_CHECKPOINTS).join("model-3.bpk")).unwrap();
+    let third = matmap_train::learner::MaterialLearner::new(config.model.init(&device).unwrap(), 0.5)
+        .load_record(record)
+        .model;
+    assert_eq!(common::logits_of(&last, &device), common::logits_of(&third, &device));
+}
+
 #[test]
 fn resuming_from_a_damaged_or_foreign_epoch_record_is_an_error_naming_it() {
     let tmp = tempfile::tempdir().unwrap();
