@@ -23,6 +23,10 @@ pub struct DemoConfig {
     /// `held_out_patterns` (`textures.split`), so the test measures unseen surfaces. Default true.
     #[serde(default = "yes")]
     pub held_out_textures: bool,
+    /// Crop rooms of the held-out world (its crop and YOLO sets); half the training rooms when
+    /// absent. Fixing it keeps the held-out sets the same when the training rooms change.
+    #[serde(default)]
+    pub held_out_rooms: Option<usize>,
     pub detector: TrainStage,
     pub classifier: ClassifierStage,
     pub export: ExportStage,
@@ -138,6 +142,9 @@ impl DemoConfig {
         let bad = |m: String| PipelineError::invalid(path, m);
         if c.train_seed == c.test_seed {
             return Err(bad("train_seed and test_seed must differ: the test room is held out".into()));
+        }
+        if c.held_out_rooms == Some(0) {
+            return Err(bad("held_out_rooms must be at least 1".into()));
         }
         if c.classifier.folds < 2 {
             return Err(bad(format!("classifier.folds must be at least 2, got {}", c.classifier.folds)));

@@ -122,6 +122,9 @@ pub struct ClassifierRecord {
     pub epochs_completed: usize,
     #[serde(default)]
     pub best_epoch: usize,
+    /// The validation metric that chose `best_epoch` (`valid_loss` or `valid_accuracy`).
+    #[serde(default)]
+    pub best_metric: String,
     pub train_samples: usize,
     pub valid_samples: usize,
     pub valid_accuracy: Option<f64>,

@@ -76,9 +76,10 @@ pub fn world(config: &DemoConfig, demo: &Demo, dir: &Path) -> Result<WorldRecord
             cfg.textures.split = if sequence { TextureSplit::HeldOut } else { TextureSplit::Train };
         }
         if sequence {
-            // Held-out crop and YOLO sets: half as many rooms, every YOLO view scored, and no
-            // domain randomisation (it is a training aid; the test world is rendered as is).
-            cfg.washington.rooms = cfg.washington.rooms.div_ceil(2);
+            // Held-out crop and YOLO sets: `held_out_rooms` (half as many rooms by default), every
+            // YOLO view scored, and no domain randomisation (it is a training aid; the test world
+            // is rendered as is).
+            cfg.washington.rooms = config.held_out_rooms.unwrap_or(cfg.washington.rooms.div_ceil(2));
             cfg.yolo.val_fraction = 1.0;
             cfg.randomise = None;
         }
@@ -203,6 +204,7 @@ pub fn classifier(config: &DemoConfig, demo: &Demo, dir: &Path) -> Result<Classi
         epochs: s.epochs,
         epochs_completed: s.epochs_completed,
         best_epoch: s.best_epoch,
+        best_metric: s.best_metric.clone(),
         train_samples: s.train_samples,
         valid_samples: s.valid_samples,
         valid_accuracy: finite(s.valid_accuracy),

@@ -138,12 +138,16 @@ fn write_page(
     writeln!(w, "## Material classifier\n")?;
     writeln!(
         w,
-        "`{}` ({}): {} epochs on {} crops, kept epoch {} (best validation accuracy): accuracy {} on {}, macro F1 {}, {} images/s. Checkpoint `classifier/best`, curves `classifier/metrics.csv`.\n",
+        "`{}` ({}): {} epochs on {} crops, kept epoch {} (best {}): accuracy {} on {}, macro F1 {}, {} images/s. Checkpoint `classifier/best`, curves `classifier/metrics.csv`.\n",
         cls.name,
         cls.architecture,
         cls.epochs_completed,
         cls.train_samples,
         cls.best_epoch,
+        match cls.best_metric.as_str() {
+            "valid_loss" => "validation loss",
+            _ => "validation accuracy",
+        },
         pct(cls.valid_accuracy),
         cls.valid_samples,
         f(cls.valid_macro_f1, 3),
