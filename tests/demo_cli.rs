@@ -98,6 +98,13 @@ fn a_bad_demo_config_is_one_error_naming_the_file() {
     assert!(stderr.contains("bad.toml") && stderr.contains("must differ"), "{stderr}");
     assert!(!dir.path().join("out").exists(), "nothing written for a bad config");
 
+    std::fs::write(&bad, format!("extends = {CI_CONFIG:?}\nheld_out_rooms = 0\n")).unwrap();
+    let o = demo(dir.path(), &dir.path().join("out"), bad.to_str().unwrap());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(stderr.contains("bad.toml") && stderr.contains("held_out_rooms"), "{stderr}");
+    assert!(!dir.path().join("out").exists(), "nothing written for a bad config");
+
     let o = demo(dir.path(), &dir.path().join("out"), "no-such-demo.toml");
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && stderr.contains("no-such-demo.toml"), "{stderr}");
