@@ -35,6 +35,8 @@ fn demo_runs_every_stage_writes_summary_png_and_map_and_resumes() {
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
     for needle in [
         "## Material classifier",
+        // The micro config's classifier (cafn-tiny.toml) keeps its epoch by validation accuracy.
+        "(best validation accuracy)",
         "| Material |",
         "| Overall accuracy |",
         "## Trajectory",

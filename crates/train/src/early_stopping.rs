@@ -59,6 +59,14 @@ impl ValidMetric {
         }
     }
 
+    /// In words, for reports: `validation loss`, `validation accuracy`.
+    pub fn label(self) -> &'static str {
+        match self {
+            ValidMetric::ValidLoss => "validation loss",
+            ValidMetric::ValidAccuracy => "validation accuracy",
+        }
+    }
+
     pub fn higher_is_better(self) -> bool {
         matches!(self, ValidMetric::ValidAccuracy)
     }

@@ -122,9 +122,9 @@ pub struct ClassifierRecord {
     pub epochs_completed: usize,
     #[serde(default)]
     pub best_epoch: usize,
-    /// The validation metric that chose `best_epoch` (`valid_loss` or `valid_accuracy`).
+    /// The validation metric that chose `best_epoch` (records without it: accuracy, the default).
     #[serde(default)]
-    pub best_metric: String,
+    pub best_metric: matmap_train::early_stopping::ValidMetric,
     pub train_samples: usize,
     pub valid_samples: usize,
     pub valid_accuracy: Option<f64>,

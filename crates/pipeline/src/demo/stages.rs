@@ -204,7 +204,7 @@ pub fn classifier(config: &DemoConfig, demo: &Demo, dir: &Path) -> Result<Classi
         epochs: s.epochs,
         epochs_completed: s.epochs_completed,
         best_epoch: s.best_epoch,
-        best_metric: s.best_metric.clone(),
+        best_metric: cfg.file.best_metric,
         train_samples: s.train_samples,
         valid_samples: s.valid_samples,
         valid_accuracy: finite(s.valid_accuracy),

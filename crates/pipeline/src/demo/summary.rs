@@ -144,10 +144,7 @@ fn write_page(
         cls.epochs_completed,
         cls.train_samples,
         cls.best_epoch,
-        match cls.best_metric.as_str() {
-            "valid_loss" => "validation loss",
-            _ => "validation accuracy",
-        },
+        cls.best_metric.label(),
         pct(cls.valid_accuracy),
         cls.valid_samples,
         f(cls.valid_macro_f1, 3),
