@@ -57,8 +57,9 @@ pub struct TrainConfigFile {
     /// The validation metric whose best epoch is kept as `best/` (`valid_accuracy` by default).
     #[serde(default)]
     pub best_metric: crate::early_stopping::ValidMetric,
-    /// Class weights of the loss: `none` (the paper's) or `inverse_frequency`
-    /// ([`crate::data::inverse_frequency_weights`]), so that rare materials are learnt.
+    /// Class weights of the loss: `none` (the paper's), `inverse_frequency` or
+    /// `inverse_sqrt_frequency` ([`crate::data::inverse_frequency_weights`]), so that rare
+    /// materials are learnt.
     #[serde(default)]
     pub class_balance: ClassBalance,
     /// A torchvision ResNet state dict (`.pth`, `.pt`, `.safetensors`) that initialises every
@@ -79,6 +80,7 @@ pub enum ClassBalance {
     #[default]
     None,
     InverseFrequency,
+    InverseSqrtFrequency,
 }
 
 /// How the learning rate decays from `optimizer.learning_rate` to `final_factor` times it.

@@ -299,9 +299,10 @@ pub fn eval_loader(
 pub const MAX_CLASS_WEIGHT: f32 = 10.0;
 
 /// Loss weights over [`Material::CLASSES`](matmap_data::Material::CLASSES) from the class counts
-/// of `indices`: `w_c = mean count / n_c` over the classes present, capped at
+/// of `indices`: `w_c = (mean count / n_c)^power` over the classes present, capped at
 /// [`MAX_CLASS_WEIGHT`]; 1 for a class without samples (it contributes no loss term anyway).
-pub fn inverse_frequency_weights(ds: &MaterialDataset, indices: &[usize]) -> Vec<f32> {
+/// `power` 1 weighs every class alike in total, 0.5 (the square root) half-way in log scale.
+pub fn inverse_frequency_weights(ds: &MaterialDataset, indices: &[usize], power: f32) -> Vec<f32> {
     let mut counts = [0usize; matmap_data::Material::NUM_CLASSES];
     for &i in indices {
         let c = ds.samples[i].material.index() as usize;
@@ -311,5 +312,56 @@ pub fn inverse_frequency_weights(ds: &MaterialDataset, indices: &[usize]) -> Vec
     }
     let present: Vec<usize> = counts.iter().copied().filter(|&n| n > 0).collect();
     let mean = present.iter().sum::<usize>() as f32 / present.len().max(1) as f32;
-    counts.iter().map(|&n| if n == 0 { 1.0 } else { (mean / n as f32).min(MAX_CLASS_WEIGHT) }).collect()
+    counts
+        .iter()
+        .map(|&n| if n == 0 { 1.0 } else { (mean / n as f32).powf(power).min(MAX_CLASS_WEIGHT) })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use matmap_data::Material;
+    use matmap_data::sample::MaterialSample;
+
+    fn dataset(counts: &[(Material, usize)]) -> MaterialDataset {
+        let samples = counts
+            .iter()
+            .flat_map(|&(material, n)| {
+                (0..n).map(move |i| MaterialSample {
+                    rgb: format!("{i}.png").into(),
+                    depth: None,
+                    mask: None,
+                    loc: None,
+                    category: material.name().to_string(),
+                    instance: None,
+                    video: None,
+                    frame: None,
+                    material,
+                })
+            })
+            .collect();
+        MaterialDataset { samples, ..Default::default() }
+    }
+
+    #[test]
+    fn class_weights_follow_the_power_of_the_inverse_frequency_and_are_capped() {
+        // Mean count of the present classes: (400 + 100 + 4) / 3 = 168.
+        let ds = dataset(&[(Material::Plastic, 400), (Material::Wood, 100), (Material::Rubber, 4)]);
+        let all: Vec<usize> = (0..ds.samples.len()).collect();
+        let w1 = inverse_frequency_weights(&ds, &all, 1.0);
+        let w05 = inverse_frequency_weights(&ds, &all, 0.5);
+        let (p, w, r) = (
+            Material::Plastic.index() as usize,
+            Material::Wood.index() as usize,
+            Material::Rubber.index() as usize,
+        );
+        assert!((w1[p] - 0.42).abs() < 1e-6 && (w1[w] - 1.68).abs() < 1e-6, "{w1:?}");
+        assert_eq!(w1[r], MAX_CLASS_WEIGHT, "168 / 4 = 42 is capped");
+        assert!((w05[p] - 0.42f32.sqrt()).abs() < 1e-6 && (w05[w] - 1.68f32.sqrt()).abs() < 1e-6);
+        assert!((w05[r] - 42f32.sqrt()).abs() < 1e-5, "the square root stays under the cap");
+        let absent = Material::Glass.index() as usize;
+        assert_eq!((w1[absent], w05[absent]), (1.0, 1.0));
+        assert!(inverse_frequency_weights(&ds, &all, 0.0).iter().all(|&x| x == 1.0));
+    }
 }

@@ -207,7 +207,8 @@ pub fn train_on_devices(
     };
     let class_weights = match config.file.class_balance {
         ClassBalance::None => None,
-        ClassBalance::InverseFrequency => Some(inverse_frequency_weights(ds, &split.train)),
+        ClassBalance::InverseFrequency => Some(inverse_frequency_weights(ds, &split.train, 1.0)),
+        ClassBalance::InverseSqrtFrequency => Some(inverse_frequency_weights(ds, &split.train, 0.5)),
     };
     let learner_model =
         MaterialLearner::new(model, config.file.aux_weight).with_class_weights(class_weights.clone());
