@@ -83,6 +83,18 @@ pub enum ClassBalance {
     InverseSqrtFrequency,
 }
 
+impl ClassBalance {
+    /// The power of `mean count / n_c` in [`crate::data::inverse_frequency_weights`]; `None` for
+    /// the unweighted loss.
+    pub fn power(self) -> Option<f32> {
+        match self {
+            ClassBalance::None => None,
+            ClassBalance::InverseFrequency => Some(1.0),
+            ClassBalance::InverseSqrtFrequency => Some(0.5),
+        }
+    }
+}
+
 /// How the learning rate decays from `optimizer.learning_rate` to `final_factor` times it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

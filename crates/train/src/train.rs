@@ -25,7 +25,7 @@ use serde::Serialize;
 use crate::checkpointer::{
     AtomicFileCheckpointer, RECORDS, last_complete_epoch, read_checked, record_path, verify_records,
 };
-use crate::config::{ClassBalance, TrainConfig};
+use crate::config::TrainConfig;
 use crate::data::{data_hash, inverse_frequency_weights, load_dataset, loaders, with_validation};
 use crate::early_stopping::{DivergenceGuard, ValidMetric};
 use crate::epoch_table::{EpochTable, METRICS_CSV};
@@ -205,11 +205,8 @@ pub fn train_on_devices(
         }
         _ => None,
     };
-    let class_weights = match config.file.class_balance {
-        ClassBalance::None => None,
-        ClassBalance::InverseFrequency => Some(inverse_frequency_weights(ds, &split.train, 1.0)),
-        ClassBalance::InverseSqrtFrequency => Some(inverse_frequency_weights(ds, &split.train, 0.5)),
-    };
+    let class_weights =
+        config.file.class_balance.power().map(|power| inverse_frequency_weights(ds, &split.train, power));
     let learner_model =
         MaterialLearner::new(model, config.file.aux_weight).with_class_weights(class_weights.clone());
     if let Some(k) = resume_epoch {
