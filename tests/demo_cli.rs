@@ -12,11 +12,16 @@ const CI_CONFIG: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/demo/ci.to
 
 /// Runs in `cwd` without `ORT_DYLIB_PATH`, so the ONNX check is skipped deterministically.
 fn demo(cwd: &Path, out: &Path, config: &str) -> Output {
+    demo_with(cwd, out, config, &[])
+}
+
+fn demo_with(cwd: &Path, out: &Path, config: &str, extra: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_matmap"))
         .current_dir(cwd)
         .env_remove("ORT_DYLIB_PATH")
         .args(["demo", "--config", config, "--out"])
         .arg(out)
+        .args(extra)
         .output()
         .unwrap()
 }
@@ -86,6 +91,29 @@ fn demo_runs_every_stage_writes_summary_png_and_map_and_resumes() {
     assert!(stderr.contains("[6/7] map the held-out sequence and evaluate ..."), "{stderr}");
     assert_eq!(std::fs::read_to_string(&record).unwrap(), before);
     assert!(out.join("summary.md").is_file());
+    assert!(std::fs::read_to_string(out.join("summary.md")).unwrap().contains("instance-disjoint folds"));
+
+    // Without cross-validation the stage is skipped and the summary says so.
+    std::fs::remove_file(out.join("stages/summary.json")).unwrap();
+    let o = demo_with(dir.path(), &out, CI_CONFIG, &["--set", "classifier.folds=0"]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(stderr.contains("[4/7] cross-validate the classifier: skipped"), "{stderr}");
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(
+        summary.contains("Cross-validation not run") && !summary.contains("instance-disjoint folds"),
+        "{summary}"
+    );
+}
+
+#[test]
+fn demo_refuses_a_single_fold_naming_the_config() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = demo_with(dir.path(), &dir.path().join("demo"), CI_CONFIG, &["--set", "classifier.folds=1"]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(stderr.contains("ci.toml") && stderr.contains("classifier.folds must be 0"), "{stderr}");
+    assert!(!dir.path().join("demo").exists(), "nothing written");
 }
 
 #[test]

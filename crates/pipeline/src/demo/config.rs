@@ -53,7 +53,8 @@ pub struct TrainStage {
 pub struct ClassifierStage {
     pub config: PathBuf,
     pub epochs: Option<usize>,
-    /// Folds of the cross-validation (instance-disjoint on the Washington-layout crops).
+    /// Folds of the cross-validation (instance-disjoint on the Washington-layout crops); 0 skips
+    /// the stage, which costs about one training of the classifier.
     pub folds: usize,
 }
 
@@ -146,8 +147,8 @@ impl DemoConfig {
         if c.held_out_rooms == Some(0) {
             return Err(bad("held_out_rooms must be at least 1".into()));
         }
-        if c.classifier.folds < 2 {
-            return Err(bad(format!("classifier.folds must be at least 2, got {}", c.classifier.folds)));
+        if c.classifier.folds == 1 {
+            return Err(bad("classifier.folds must be 0 (no cross-validation) or at least 2, got 1".into()));
         }
         if c.maps.is_empty() {
             return Err(bad("no [[maps]]: at least one map of the test sequence is needed".into()));

@@ -148,9 +148,16 @@ pub fn run_demo(config: &DemoConfig, options: &DemoOptions) -> Result<PathBuf> {
         .stage(2, "classifier", "train the material classifier", |d| stages::classifier(config, &demo, d))?;
     seconds.push(("classifier", cls.seconds));
     r.classifier = cls.figures;
-    let cv = demo.stage(3, "cv", "cross-validate the classifier", |d| stages::cv(config, &demo, d))?;
-    seconds.push(("cv", cv.seconds));
-    r.cv = cv.figures;
+    if config.classifier.folds == 0 {
+        demo.progress.note(&format!(
+            "[4/{}] cross-validate the classifier: skipped (classifier.folds = 0)",
+            STAGES.len()
+        ));
+    } else {
+        let cv = demo.stage(3, "cv", "cross-validate the classifier", |d| stages::cv(config, &demo, d))?;
+        seconds.push(("cv", cv.seconds));
+        r.cv = Some(cv.figures);
+    }
     let export = demo.stage(4, "export", "export the classifier to ONNX and check it", |d| {
         stages::export(config, &demo, d)
     })?;

@@ -268,7 +268,8 @@ pub struct DemoRecords {
     pub world: WorldRecord,
     pub detector: DetectorRecord,
     pub classifier: ClassifierRecord,
-    pub cv: CvRecord,
+    /// `None` where the config skips cross-validation (`classifier.folds = 0`).
+    pub cv: Option<CvRecord>,
     pub export: ExportRecord,
     pub maps: MapsRecord,
 }

@@ -164,16 +164,24 @@ fn write_page(
         }
         writeln!(w, "\n![held-out confusion matrix](classifier/held-out-confusion.png)\n")?;
     }
-    writeln!(
-        w,
-        "Cross-validation, {} instance-disjoint folds (`cv/report.md`, `cv/confusion.png`):\n",
-        config.classifier.folds
-    )?;
-    // The report's own title is replaced by this section's.
-    for line in r.cv.report_md.lines().filter(|l| !l.starts_with('#')) {
-        writeln!(w, "{line}")?;
+    match &r.cv {
+        Some(cv) => {
+            writeln!(
+                w,
+                "Cross-validation, {} instance-disjoint folds (`cv/report.md`, `cv/confusion.png`):\n",
+                config.classifier.folds
+            )?;
+            // The report's own title is replaced by this section's.
+            for line in cv.report_md.lines().filter(|l| !l.starts_with('#')) {
+                writeln!(w, "{line}")?;
+            }
+            writeln!(w, "\n![confusion matrix](cv/confusion.png)\n")?;
+        }
+        None => writeln!(
+            w,
+            "Cross-validation not run (`classifier.folds = 0`; `--set classifier.folds=2` adds it, at the cost of one more training of the classifier).\n"
+        )?,
     }
-    writeln!(w, "\n![confusion matrix](cv/confusion.png)\n")?;
 
     let export = &r.export;
     writeln!(w, "## ONNX export\n")?;
