@@ -7,8 +7,9 @@
 #   +evidence  points geometry, segment lift,    per-point evidence (background votes)
 #   +room      +evidence with the learnt floor as support sample by sample (earlier keyframes
 #              rechecked once it is found) and planar classes split from their wall by colour
-#              (the shipped default)
-#   +fused     +room on TSDF geometry
+#   +transparent +room with glass boxes lifted as transparent objects (their scattered real
+#              returns kept through the flying-pixel filter; the shipped default)
+#   +fused     +transparent on TSDF geometry
 # Prints (and writes to OUT/ablation.md) the mean ± std over the sequences of mean IoU, material
 # accuracy, coverage, AP@0.25, the ceiling and the geometric agreement per variant, and the paper's
 # Table IV layout (per material: #objects, IoU, AP@0.25) averaged over the sequences.
@@ -40,15 +41,17 @@ config=()
 if [[ -n "${MATMAP_MAP_CONFIG:-}" ]]; then
   config=(--config "$MATMAP_MAP_CONFIG")
 fi
-no_room="support.room_samples=none support.planar_classes=[]"
+opaque="lift.transparent_materials=[]"
+no_room="support.room_samples=none support.planar_classes=[] $opaque"
 declare -A variants=(
   [paper]="cloud.geometry=points lift.method=depth-mode propagation.mode=mscc $no_room"
   [+support]="cloud.geometry=points lift.method=segment propagation.mode=mscc $no_room"
   [+evidence]="cloud.geometry=points lift.method=segment propagation.mode=evidence $no_room"
-  [+room]="cloud.geometry=points lift.method=segment propagation.mode=evidence"
+  [+room]="cloud.geometry=points lift.method=segment propagation.mode=evidence $opaque"
+  [+transparent]="cloud.geometry=points lift.method=segment propagation.mode=evidence"
   [+fused]="cloud.geometry=tsdf lift.method=segment propagation.mode=evidence"
 )
-names="${MATMAP_ABLATION_VARIANTS:-paper +support +evidence +room +fused}"
+names="${MATMAP_ABLATION_VARIANTS:-paper +support +evidence +room +transparent +fused}"
 for seq in "$@"; do
   [[ -f "$seq/$dets" && -f "$seq/ground_truth.ply" ]] || {
     echo "map-ablation: $seq has no $dets or no ground_truth.ply (made by matmap synth)" >&2

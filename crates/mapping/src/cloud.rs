@@ -141,15 +141,26 @@ pub struct FrameSamples {
 
 /// Every `pixel_stride`-th pixel (in both directions) with depth in `[min_depth, max_depth]`
 /// that is not a flying pixel ([`is_consistent`]), back-projected into the camera frame, with its
-/// colour.
-pub fn sample_frame(frame: &RgbdFrame, camera: &Camera, cfg: &CloudConfig) -> FrameSamples {
+/// colour. Pixels inside one of `unfiltered` (`[x_min, y_min, x_max, y_max]` boxes: transparent
+/// objects, whose real returns are isolated among holes and see-through depths) skip the
+/// flying-pixel test.
+pub fn sample_frame(
+    frame: &RgbdFrame,
+    camera: &Camera,
+    cfg: &CloudConfig,
+    unfiltered: &[[f32; 4]],
+) -> FrameSamples {
     let mut out = FrameSamples::default();
+    let exempt = |u: u32, v: u32| {
+        let (x, y) = (u as f32, v as f32);
+        unfiltered.iter().any(|b| x >= b[0] && x < b[2] && y >= b[1] && y < b[3])
+    };
     for v in (0..frame.height()).step_by(cfg.pixel_stride as usize) {
         for u in (0..frame.width()).step_by(cfg.pixel_stride as usize) {
             let Some(z) = frame.depth_at(u, v).filter(|z| *z >= cfg.min_depth && *z <= cfg.max_depth) else {
                 continue;
             };
-            if !is_consistent(frame, u, v, z, cfg, camera.fx as f32) {
+            if !is_consistent(frame, u, v, z, cfg, camera.fx as f32) && !exempt(u, v) {
                 continue;
             }
             let p = camera.back_project(u as f64, v as f64, z as f64);
@@ -499,9 +510,13 @@ mod tests {
         assert!(is_consistent(&frame, 9, 5, 1.5, &cfg, EDGE_REFERENCE_FOCAL / 100.0));
         let camera =
             Camera { fx: 10.0, fy: 10.0, cx: 10.0, cy: 5.0, width: w, height: h, depth_scale: 1000.0 };
-        let kept = sample_frame(&frame, &camera, &CloudConfig { pixel_stride: 1, ..cfg });
+        let kept = sample_frame(&frame, &camera, &CloudConfig { pixel_stride: 1, ..cfg.clone() }, &[]);
         assert_eq!(kept.points.len(), ((w - 1) * h) as usize);
         assert!(kept.pixels.iter().all(|p| p[0] != 9));
+        // Inside a transparent object's box the mixed column stays.
+        let glass = [9.0, 0.0, 10.0, h as f32];
+        let kept = sample_frame(&frame, &camera, &CloudConfig { pixel_stride: 1, ..cfg }, &[glass]);
+        assert_eq!(kept.points.len(), (w * h) as usize);
     }
 
     /// Settling keeps the map's cells and votes exactly, frees the keyframe's points, leaves it

@@ -190,6 +190,18 @@ pub struct LiftConfig {
     pub max_points: usize,
     pub shrink: f32,
     pub min_points: usize,
+    /// Materials the depth sensor sees through (glass): a box whose material is one of these is
+    /// lifted as a transparent object ([`crate::segment`], "Transparent objects"), and its pixels
+    /// are exempt from the flying-pixel filter. Empty: every box is lifted alike.
+    #[serde(default)]
+    pub transparent_materials: Vec<matmap_data::Material>,
+    /// A transparent object is lifted from at least this many samples (its few real returns).
+    #[serde(default = "default_transparent_min_points")]
+    pub transparent_min_points: usize,
+}
+
+fn default_transparent_min_points() -> usize {
+    5
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -352,6 +364,7 @@ impl MappingConfig {
             ("lift.max_points", l.max_points as f64, 1.0, 1e7),
             ("lift.shrink", l.shrink as f64, 0.0, 0.5),
             ("lift.min_points", l.min_points as f64, 0.0, 1e7),
+            ("lift.transparent_min_points", l.transparent_min_points as f64, 1.0, 1e7),
             ("support.distance", s.distance as f64, 1e-4, 1.0),
             ("support.distance_z2", s.distance_z2 as f64, 0.0, 1.0),
             ("support.max_planes", s.max_planes as f64, 0.0, 64.0),

@@ -71,7 +71,8 @@ pub fn lift_detection(
         LiftMethod::DepthMode => depth_mode(grid, &inside, cfg)?,
         LiftMethod::Segment => segment_object(grid, &inside, ctx, cfg, support),
     };
-    if samples.len() < cfg.min_points {
+    let min_points = if ctx.transparent { cfg.transparent_min_points } else { cfg.min_points };
+    if samples.len() < min_points {
         return None;
     }
     let mut points_cam: Vec<[f32; 3]> = samples.iter().map(|&i| grid.points[i].expect("valid")).collect();

@@ -187,7 +187,11 @@ impl SemanticMap {
     /// association with the map's objects as `propagation`.
     pub fn add_keyframe(&mut self, frame: &RgbdFrame, pose: Isometry3<f64>, detections: &[Detection]) {
         let t0 = Instant::now();
-        let samples = sample_frame(frame, &self.camera, &self.config.cloud);
+        let transparent: Vec<bool> =
+            detections.iter().map(|d| self.config.lift.transparent_materials.contains(&d.material)).collect();
+        let see_through: Vec<[f32; 4]> =
+            detections.iter().zip(&transparent).filter(|(_, t)| **t).map(|(d, _)| d.bbox).collect();
+        let samples = sample_frame(frame, &self.camera, &self.config.cloud, &see_through);
         self.pending.cloud_ms += ms(t0.elapsed());
         let kf = self.cloud.keyframes.len();
         let poses: Vec<Isometry3<f64>> = self.cloud.poses().into_iter().chain([pose]).collect();
@@ -211,12 +215,14 @@ impl SemanticMap {
         let on_room = self.room_planes.on_room(&planes, &pose, &self.config.support);
         let lifted: Vec<Option<(Lift, Aabb)>> = detections
             .par_iter()
-            .map(|d| {
+            .zip(&transparent)
+            .map(|(d, &transparent)| {
                 let ctx = BoxContext {
                     room: &room,
                     on_room: &on_room,
                     planar: self.config.support.planar_classes.contains(&d.class),
                     rgb: Some(&frame.rgb),
+                    transparent,
                 };
                 let lift = lift_detection(&planes, d.bbox, ctx, &self.config.lift, &self.config.support)?;
                 let world_box = lift.detection.world_box(&pose, &self.config.lift)?;

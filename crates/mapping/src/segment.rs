@@ -19,6 +19,12 @@
 //!    with the most samples, those in the box's central half counted twice (an object fills the
 //!    middle of its box); components at least `join_fraction` of its size whose mean depth lies
 //!    within its depth range join it (an object split in two by something in front of it).
+//!
+//! **Transparent objects** (`[lift] transparent_materials`: glass) take another step 2: the
+//! sensor sees through them, so their box holds mostly the depth of what is behind, or none, and
+//! their own returns are scattered single samples. The object is the nearest surface off support
+//! in the box, connected or not ([`nearest_returns`]); the cloud keeps its pixels through the
+//! flying-pixel filter, which would drop every one of those isolated returns.
 
 use super::config::{LiftConfig, SupportConfig};
 use super::planes::{KeyframePlanes, NO_SEGMENT};
@@ -56,6 +62,8 @@ pub struct BoxContext<'a> {
     pub planar: bool,
     /// The keyframe's colour image, for telling a planar object from the surface around it.
     pub rgb: Option<&'a image::RgbImage>,
+    /// The detection's material is one the sensor sees through (`[lift] transparent_materials`).
+    pub transparent: bool,
 }
 
 /// The samples of `inside` (box samples) that are the object, by support removal and depth
@@ -93,6 +101,9 @@ pub fn segment_object(
             !ctx.on_room.get(i).copied().unwrap_or(false) && (s == NO_SEGMENT || !is_support(s))
         })
         .collect();
+    if ctx.transparent && !ctx.planar {
+        return nearest_returns(grid, &off_support, inside, cfg);
+    }
     let candidates = if ctx.planar || (off_support.len() as f32) < support.planar_keep * inside.len() as f32 {
         // A thin planar object on its support: the support segment filling most of the box (for a
         // planar class, the segment filling most of it, support or not).
@@ -185,6 +196,34 @@ fn grid_bounds(grid: &KeyframePlanes, inside: &[usize]) -> [usize; 4] {
         (cmin, cmax, rmin, rmax) = (cmin.min(c), cmax.max(c), rmin.min(r), rmax.max(r));
     }
     [cmin, cmax, rmin, rmax]
+}
+
+/// Step 2 for a transparent object: the sensor sees through it, so most of its box holds the depth
+/// of what is behind it, or none, and its own returns are few and scattered, no depth-connected
+/// piece. The object is the nearest surface among `candidates` (the box off support): the samples
+/// from one depth jump before the third-nearest depth (so that one stray sample does not decide)
+/// to the box's width behind it (an object about as deep as it is wide).
+fn nearest_returns(
+    grid: &KeyframePlanes,
+    candidates: &[usize],
+    inside: &[usize],
+    cfg: &LiftConfig,
+) -> Vec<usize> {
+    let z = |i: usize| grid.points[i].expect("box samples have depth")[2];
+    let mut depths: Vec<f32> = candidates.iter().map(|&i| z(i)).collect();
+    if depths.is_empty() {
+        return Vec::new();
+    }
+    depths.sort_by(f32::total_cmp);
+    let near = depths[2.min(depths.len() - 1)];
+    // The box's angular width from its samples' camera-frame directions, in metres at `near`.
+    let (lo, hi) = inside
+        .iter()
+        .filter_map(|&i| grid.points[i])
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| (lo.min(p[0] / p[2]), hi.max(p[0] / p[2])));
+    let jump = cfg.depth_jump + cfg.depth_jump_rel * near;
+    let depth = ((hi - lo) * near).max(jump);
+    candidates.iter().copied().filter(|&i| (near - jump..=near + depth).contains(&z(i))).collect()
 }
 
 /// Step 2: the depth-connected component that is the object, and the pieces that join it.
@@ -290,6 +329,45 @@ mod tests {
     fn configs() -> (LiftConfig, SupportConfig) {
         let c = MappingConfig::default();
         (LiftConfig { shrink: 0.0, min_points: 5, ..c.lift }, SupportConfig { min_segment: 20, ..c.support })
+    }
+
+    /// The face of [`frame`] made of glass: of its pixels every 7th returns the glass at 1.8 m, one
+    /// in three has no depth, the rest see the wall behind it at 3 m.
+    fn glass_frame() -> RgbdFrame {
+        let mut f = frame();
+        for v in 25..45u32 {
+            for u in 30..50u32 {
+                let k = (v * 80 + u) as usize;
+                f.depth[k] = if k.is_multiple_of(7) {
+                    1.8
+                } else if k.is_multiple_of(3) {
+                    0.0
+                } else {
+                    3.0
+                };
+            }
+        }
+        f
+    }
+
+    #[test]
+    fn a_transparent_object_is_its_scattered_real_returns_not_what_it_shows_behind() {
+        let (lift, support) = configs();
+        let grid = find_planes(&glass_frame(), &camera(), 1, (0.1, 10.0), &support);
+        let inside = box_samples(&grid, [24.0, 19.0, 56.0, 51.0], lift.shrink);
+        let returns = (25..45u32)
+            .flat_map(|v| (30..50u32).map(move |u| (v * 80 + u) as usize))
+            .filter(|k| k.is_multiple_of(7))
+            .count();
+        let glass = BoxContext { transparent: true, ..Default::default() };
+        let object = segment_object(&grid, &inside, glass, &lift, &support);
+        assert_eq!(object.len(), returns, "every real return and nothing else");
+        assert!(object.iter().all(|&i| (grid.points[i].unwrap()[2] - 1.8).abs() < 1e-4));
+        // Lifted as an opaque object, the box's object is one isolated return or a piece of what
+        // it shows behind it, never the glass.
+        let opaque = segment_object(&grid, &inside, BoxContext::default(), &lift, &support);
+        let on_glass = opaque.iter().filter(|&&i| (grid.points[i].unwrap()[2] - 1.8).abs() < 1e-4).count();
+        assert!(on_glass <= 1, "{on_glass} of {returns} returns");
     }
 
     #[test]

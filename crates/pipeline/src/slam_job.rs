@@ -32,7 +32,7 @@ pub fn run_slam(
     let mut keyframes: Vec<(usize, MappedKeyframe)> = Vec::new();
     let summary = slam.run(source, |index, frame, out| {
         if let (Some(cfg), Some(_)) = (cloud, out.new_keyframe) {
-            let samples = sample_frame(frame, &camera, cfg);
+            let samples = sample_frame(frame, &camera, cfg, &[]);
             let pending = MappedKeyframe {
                 timestamp: frame.timestamp,
                 world_from_camera: nalgebra::Isometry3::identity(),
