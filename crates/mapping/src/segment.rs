@@ -7,7 +7,9 @@
 //!    and its samples leave the box. When that leaves less than `planar_keep` of the box, the
 //!    object is itself a thin planar one on that surface (a poster or a window on a wall, a door in
 //!    it), which the box bounds exactly: the box keeps the in-box samples of the support segment
-//!    that fills most of it. A box of a planar class (`[support] planar_classes`: a door, a poster)
+//!    that fills most of it; so it does when what is left holds no depth-connected piece of that
+//!    share (only scraps: other objects' edges, stray samples), as for a towel lying on a desk,
+//!    inside the desk's inlier band. A box of a planar class (`[support] planar_classes`: a door, a poster)
 //!    is taken that way whatever else its box holds: such an object lies in the wall it hangs on,
 //!    so no plane or depth edge parts it from the wall, and a chair in front of a door must not
 //!    make the door the chair.
@@ -104,7 +106,17 @@ pub fn segment_object(
     if ctx.transparent && !ctx.planar {
         return nearest_returns(grid, &off_support, inside, cfg);
     }
-    let candidates = if ctx.planar || (off_support.len() as f32) < support.planar_keep * inside.len() as f32 {
+    // A thin object lying in its support (a towel on a desk) is inside the support's inlier band:
+    // support removal leaves little of its box, or only scraps (other objects' edges, stray
+    // samples) whose largest depth-connected piece is no object.
+    let small = |n: usize| (n as f32) < support.planar_keep * inside.len() as f32;
+    let object = if ctx.planar { None } else { Some(foreground(grid, &off_support, inside, cfg)) };
+    if let Some(fg) = &object
+        && !small(fg.len())
+    {
+        return object.expect("just matched");
+    }
+    let candidates = {
         // A thin planar object on its support: the support segment filling most of the box (for a
         // planar class, the segment filling most of it, support or not).
         let Some((&seg, _)) = in_box
@@ -112,15 +124,13 @@ pub fn segment_object(
             .filter(|(s, _)| ctx.planar || is_support(**s))
             .max_by_key(|(s, n)| (**n, std::cmp::Reverse(**s)))
         else {
-            return off_support;
+            return object.unwrap_or(off_support);
         };
         let piece: Vec<usize> = inside.iter().copied().filter(|&i| grid.segment_of[i] == seg).collect();
         match ctx.rgb {
             Some(rgb) if ctx.planar => colour_split(grid, &piece, inside, rgb, support.planar_colour),
             _ => piece,
         }
-    } else {
-        off_support
     };
     foreground(grid, &candidates, inside, cfg)
 }
@@ -368,6 +378,28 @@ mod tests {
         let opaque = segment_object(&grid, &inside, BoxContext::default(), &lift, &support);
         let on_glass = opaque.iter().filter(|&&i| (grid.points[i].unwrap()[2] - 1.8).abs() < 1e-4).count();
         assert!(on_glass <= 1, "{on_glass} of {returns} returns");
+    }
+
+    #[test]
+    fn a_box_left_with_scraps_off_its_support_is_a_thin_object_in_it() {
+        let (lift, support) = configs();
+        // A towel on the wall (at the wall's depth, so inside its inlier band), and in its box every
+        // third sample a stray return at one of nine depths in front of it: a third of the box off
+        // support, in isolated samples.
+        let mut f = frame();
+        for v in 2..14u32 {
+            for u in 2..20u32 {
+                if (u + v) % 3 == 0 {
+                    f.depth[(v * 80 + u) as usize] = 2.0 + ((u * 7 + v * 13) % 9) as f32 * 0.1;
+                }
+            }
+        }
+        let grid = find_planes(&f, &camera(), 1, (0.1, 10.0), &support);
+        let inside = box_samples(&grid, [2.0, 2.0, 20.0, 14.0], lift.shrink);
+        let object = segment_object(&grid, &inside, BoxContext::default(), &lift, &support);
+        let on_wall = |i: &usize| (grid.points[*i].unwrap()[2] - 3.0).abs() < 1e-3;
+        assert!(object.iter().all(on_wall), "the towel is the wall piece, not the scraps");
+        assert!(object.len() * 2 >= inside.len(), "{} of {}", object.len(), inside.len());
     }
 
     #[test]
