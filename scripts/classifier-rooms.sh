@@ -3,7 +3,7 @@
 # (seed 0, training textures) and a held-out set of HELD rooms of another seed (seed 11,
 # held-out textures only, unseen layouts), trains the demo's classifier on the first and scores it
 # on the second. docs/results.md ("What the classifier learns from") has the measured curve:
-# 4 rooms 51.6 %, 16 rooms 67.7 %, 64 rooms 81.8 % on six held-out rooms.
+# 4 rooms 51.6 %, 16 rooms 67.7 %, 64 rooms 81.8 %, 128 rooms 80.4 % on six held-out rooms.
 #
 #   scripts/classifier-rooms.sh OUT [ROOMS] [HELD] [--set KEY=VALUE ...]
 #
