@@ -53,6 +53,8 @@ fn demo_runs_every_stage_writes_summary_png_and_map_and_resumes() {
         "165.87",
         "ONNX Runtime check skipped",
         "![top-down map](topdown.png)",
+        // The copy in map/ is a complete map folder: the picture is drawn aligned to the room.
+        "from above in the ground truth (z up) frame",
     ] {
         assert!(summary.contains(needle), "summary.md lacks `{needle}`:\n{summary}");
     }

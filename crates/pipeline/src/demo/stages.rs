@@ -40,8 +40,9 @@ pub const TEST_YOLO: &str = "world/test/yolo";
 pub const DETECTOR: &str = "detector/best";
 pub const CLASSIFIER: &str = "classifier/best";
 
-/// The files of a map folder that the demo copies to `<out>/map`.
-const MAP_FILES: [&str; 4] = ["map.ply", "objects.json", "trajectory.txt", "profile.json"];
+/// The files of a map folder that the demo copies to `<out>/map` (with its manifest, without which
+/// the copy is not a complete map folder that `eval map` reads).
+const MAP_FILES: [&str; 5] = ["map.ply", "objects.json", "trajectory.txt", "profile.json", "manifest.json"];
 
 fn fresh(dir: &Path) -> Result<()> {
     if dir.exists() {
@@ -370,7 +371,7 @@ pub fn maps(config: &DemoConfig, demo: &Demo, dir: &Path) -> Result<MapsRecord> 
     // Drawn in the ground truth's z-up room frame when the map could be aligned to it.
     let (transform, frame) = match evaluate_map_folder(&main, &sequence, &eval_options(config)) {
         Ok(e) => (e.transform, "ground truth (z up)"),
-        Err(_) => (nalgebra::Isometry3::identity(), "the map's own (not aligned)"),
+        Err(_) => (nalgebra::Isometry3::identity(), "map's own (not aligned)"),
     };
     let cloud = read_ply(&main.join("map.ply"))?;
     let opts = TopDownOptions {

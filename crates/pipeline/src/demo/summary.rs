@@ -293,9 +293,10 @@ fn write_page(
         w,
         "- `map/`: `map.ply` (opens in CloudCompare, MeshLab, Open3D), `objects.json`, `trajectory.txt`, `profile.json`; every map in `maps/<name>/`"
     )?;
+    let cv_runs = if r.cv.is_some() { ", `cv/<method>/fold-<k>/tensorboard`" } else { "" };
     writeln!(
         w,
-        "- TensorBoard: `tensorboard --logdir {}` (runs `detector/tensorboard`, `classifier/tensorboard`, `cv/<method>/fold-<k>/tensorboard`)",
+        "- TensorBoard: `tensorboard --logdir {}` (runs `detector/tensorboard`, `classifier/tensorboard`{cv_runs})",
         out.display()
     )?;
     writeln!(
