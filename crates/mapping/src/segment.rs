@@ -9,8 +9,8 @@
 //!    it), which the box bounds exactly: the box keeps the in-box samples of the support segment
 //!    that fills most of it; so it does when what is left holds no depth-connected piece of that
 //!    share (only scraps: other objects' edges, stray samples), as for a towel lying on a desk,
-//!    inside the desk's inlier band. A box of a planar class (`[support] planar_classes`: a door, a poster)
-//!    is taken that way whatever else its box holds: such an object lies in the wall it hangs on,
+//!    inside the desk's inlier band. A box of a planar class (`[support] planar_classes`: a door,
+//!    a poster) is taken that way whatever else its box holds: such an object lies in the wall it hangs on,
 //!    so no plane or depth edge parts it from the wall, and a chair in front of a door must not
 //!    make the door the chair.
 //!    Samples on the room's own floor and walls (`on_room`, [`super::room_planes`]) are support
@@ -110,12 +110,15 @@ pub fn segment_object(
     // support removal leaves little of its box, or only scraps (other objects' edges, stray
     // samples) whose largest depth-connected piece is no object.
     let small = |n: usize| (n as f32) < support.planar_keep * inside.len() as f32;
-    let object = if ctx.planar { None } else { Some(foreground(grid, &off_support, inside, cfg)) };
-    if let Some(fg) = &object
-        && !small(fg.len())
-    {
-        return object.expect("just matched");
-    }
+    let object = if ctx.planar {
+        None
+    } else {
+        let fg = foreground(grid, &off_support, inside, cfg);
+        if !small(fg.len()) {
+            return fg;
+        }
+        Some(fg)
+    };
     let candidates = {
         // A thin planar object on its support: the support segment filling most of the box (for a
         // planar class, the segment filling most of it, support or not).

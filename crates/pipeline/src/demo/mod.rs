@@ -55,6 +55,11 @@ impl Demo {
         self.out.join("stages").join(format!("{stage}.json"))
     }
 
+    /// Reports a stage the config leaves out; it writes no record.
+    fn skip(&self, index: usize, what: &str, why: &str) {
+        self.progress.note(&format!("[{}/{}] {what}: skipped ({why})", index + 1, STAGES.len()));
+    }
+
     /// Runs one stage unless its record exists; returns the record.
     fn stage<T: Serialize + DeserializeOwned>(
         &self,
@@ -149,10 +154,7 @@ pub fn run_demo(config: &DemoConfig, options: &DemoOptions) -> Result<PathBuf> {
     seconds.push(("classifier", cls.seconds));
     r.classifier = cls.figures;
     if config.classifier.folds == 0 {
-        demo.progress.note(&format!(
-            "[4/{}] cross-validate the classifier: skipped (classifier.folds = 0)",
-            STAGES.len()
-        ));
+        demo.skip(3, "cross-validate the classifier", "classifier.folds = 0");
     } else {
         let cv = demo.stage(3, "cv", "cross-validate the classifier", |d| stages::cv(config, &demo, d))?;
         seconds.push(("cv", cv.seconds));
