@@ -8,8 +8,10 @@
 #   +room      +evidence with the learnt floor as support sample by sample (earlier keyframes
 #              rechecked once it is found) and planar classes split from their wall by colour
 #   +transparent +room with glass boxes lifted as transparent objects (their scattered real
-#              returns kept through the flying-pixel filter; the shipped default)
-#   +fused     +transparent on TSDF geometry
+#              returns kept through the flying-pixel filter)
+#   +smooth    +transparent with each keyframe's depth denoised by local plane fits before
+#              back-projection (the shipped default)
+#   +fused     +smooth on TSDF geometry
 # Prints (and writes to OUT/ablation.md) the mean ± std over the sequences of mean IoU, material
 # accuracy, coverage, AP@0.25, the ceiling and the geometric agreement per variant, and the paper's
 # Table IV layout (per material: #objects, IoU, AP@0.25) averaged over the sequences.
@@ -41,17 +43,19 @@ config=()
 if [[ -n "${MATMAP_MAP_CONFIG:-}" ]]; then
   config=(--config "$MATMAP_MAP_CONFIG")
 fi
-opaque="lift.transparent_materials=[]"
+raw="cloud.smooth_radius=0"
+opaque="lift.transparent_materials=[] $raw"
 no_room="support.room_samples=none support.planar_classes=[] $opaque"
 declare -A variants=(
   [paper]="cloud.geometry=points lift.method=depth-mode propagation.mode=mscc $no_room"
   [+support]="cloud.geometry=points lift.method=segment propagation.mode=mscc $no_room"
   [+evidence]="cloud.geometry=points lift.method=segment propagation.mode=evidence $no_room"
   [+room]="cloud.geometry=points lift.method=segment propagation.mode=evidence $opaque"
-  [+transparent]="cloud.geometry=points lift.method=segment propagation.mode=evidence"
+  [+transparent]="cloud.geometry=points lift.method=segment propagation.mode=evidence $raw"
+  [+smooth]="cloud.geometry=points lift.method=segment propagation.mode=evidence"
   [+fused]="cloud.geometry=tsdf lift.method=segment propagation.mode=evidence"
 )
-names="${MATMAP_ABLATION_VARIANTS:-paper +support +evidence +room +transparent +fused}"
+names="${MATMAP_ABLATION_VARIANTS:-paper +support +evidence +room +transparent +smooth +fused}"
 for seq in "$@"; do
   [[ -f "$seq/$dets" && -f "$seq/ground_truth.ply" ]] || {
     echo "map-ablation: $seq has no $dets or no ground_truth.ply (made by matmap synth)" >&2

@@ -6,6 +6,7 @@
 pub mod associate;
 pub mod config_file;
 pub mod crops;
+pub mod depth_fit;
 pub mod detections;
 mod dirscan;
 pub mod error;

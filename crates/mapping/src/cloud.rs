@@ -7,6 +7,7 @@
 
 use std::collections::HashSet;
 
+use matmap_data::depth_fit::{fit_depth, step_tolerance};
 use matmap_data::{Camera, RgbdFrame};
 use nalgebra::Isometry3;
 
@@ -163,6 +164,7 @@ pub fn sample_frame(
             if !is_consistent(frame, u, v, z, cfg, camera.fx as f32) && !exempt(u, v) {
                 continue;
             }
+            let z = smooth_depth(frame, u, v, z, cfg, camera.fx as f32);
             let p = camera.back_project(u as f64, v as f64, z as f64);
             out.points.push([p[0] as f32, p[1] as f32, p[2] as f32]);
             out.colours.push(frame.rgb.get_pixel(u, v).0);
@@ -172,8 +174,12 @@ pub fn sample_frame(
     out
 }
 
-/// The focal length (px) `cloud.edge_tolerance` is stated for: TUM's Kinect at 640×480.
-pub const EDGE_REFERENCE_FOCAL: f32 = 525.0;
+/// The depth of pixel `(u, v)`, measured `z`, denoised by the local plane fit of
+/// [`matmap_data::depth_fit::fit_depth`] over `cloud.smooth_radius` pixels, its surface the
+/// pixels within `cloud.edge_tolerance` per pixel step.
+pub fn smooth_depth(frame: &RgbdFrame, u: u32, v: u32, z: f32, cfg: &CloudConfig, fx: f32) -> f32 {
+    fit_depth(frame, u, v, z, cfg.smooth_radius, step_tolerance(cfg.edge_tolerance, z, fx))
+}
 
 /// Whether pixel `(u, v)` at depth `z` lies on a surface its neighbours share: at least
 /// `edge_min_consistent` of its 8 neighbours within `edge_tolerance · (1 + z²) · 525 / fx`. The
@@ -185,7 +191,7 @@ pub fn is_consistent(frame: &RgbdFrame, u: u32, v: u32, z: f32, cfg: &CloudConfi
     if cfg.edge_min_consistent == 0 {
         return true;
     }
-    let tolerance = cfg.edge_tolerance * (1.0 + z * z) * EDGE_REFERENCE_FOCAL / fx;
+    let tolerance = step_tolerance(cfg.edge_tolerance, z, fx);
     let mut agree = 0;
     for dv in -1i64..=1 {
         for du in -1i64..=1 {
@@ -471,6 +477,23 @@ impl KeyframeCloud {
 mod tests {
     use super::*;
     use crate::config::MappingConfig;
+    use matmap_data::depth_fit::REFERENCE_FOCAL;
+
+    #[test]
+    fn smoothing_follows_the_cloud_config() {
+        // A 9×9 patch at 2 m with one pixel 1 cm deep: the fit pulls it back, radius 0 leaves it.
+        let (w, h) = (9u32, 9u32);
+        let mut depth = vec![2.0f32; (w * h) as usize];
+        depth[(4 * w + 4) as usize] = 2.01;
+        let frame =
+            RgbdFrame { timestamp: 0.0, depth_timestamp: 0.0, rgb: image::RgbImage::new(w, h), depth };
+        let cfg = MappingConfig::default().cloud;
+        assert!(cfg.smooth_radius > 0);
+        let s = smooth_depth(&frame, 4, 4, 2.01, &cfg, REFERENCE_FOCAL);
+        assert!((s - 2.0).abs() < 0.001, "{s}");
+        let off = CloudConfig { smooth_radius: 0, ..cfg };
+        assert_eq!(smooth_depth(&frame, 4, 4, 2.01, &off, REFERENCE_FOCAL), 2.01);
+    }
 
     #[test]
     fn flying_pixels_between_two_surfaces_are_dropped_and_both_surfaces_kept() {
@@ -489,25 +512,19 @@ mod tests {
         let cfg = MappingConfig::default().cloud;
         assert!(cfg.edge_min_consistent > 0);
         for v in 0..h {
-            assert!(
-                !is_consistent(&frame, 9, v, 1.5, &cfg, EDGE_REFERENCE_FOCAL),
-                "flying pixel at row {v} kept"
-            );
+            assert!(!is_consistent(&frame, 9, v, 1.5, &cfg, REFERENCE_FOCAL), "flying pixel at row {v} kept");
             // The object's silhouette column and the wall's first column keep their own side.
             assert!(
-                is_consistent(&frame, 8, v, 1.0, &cfg, EDGE_REFERENCE_FOCAL),
+                is_consistent(&frame, 8, v, 1.0, &cfg, REFERENCE_FOCAL),
                 "object edge at row {v} dropped"
             );
-            assert!(
-                is_consistent(&frame, 10, v, 2.0, &cfg, EDGE_REFERENCE_FOCAL),
-                "wall edge at row {v} dropped"
-            );
+            assert!(is_consistent(&frame, 10, v, 2.0, &cfg, REFERENCE_FOCAL), "wall edge at row {v} dropped");
         }
         let off = CloudConfig { edge_min_consistent: 0, ..cfg.clone() };
-        assert!(is_consistent(&frame, 9, 5, 1.5, &off, EDGE_REFERENCE_FOCAL));
+        assert!(is_consistent(&frame, 9, 5, 1.5, &off, REFERENCE_FOCAL));
         // At a hundredth of the focal length the tolerance is a hundred times wider (0.8 m at
         // 1.5 m): the mix agrees with both sides.
-        assert!(is_consistent(&frame, 9, 5, 1.5, &cfg, EDGE_REFERENCE_FOCAL / 100.0));
+        assert!(is_consistent(&frame, 9, 5, 1.5, &cfg, REFERENCE_FOCAL / 100.0));
         let camera =
             Camera { fx: 10.0, fy: 10.0, cx: 10.0, cy: 5.0, width: w, height: h, depth_scale: 1000.0 };
         let kept = sample_frame(&frame, &camera, &CloudConfig { pixel_stride: 1, ..cfg.clone() }, &[]);

@@ -163,6 +163,12 @@ pub struct CloudConfig {
     /// every pixel.
     pub edge_min_consistent: u32,
     pub edge_tolerance: f32,
+    /// Depth denoising before back-projection (`cloud::smooth_depth`): each sampled pixel's depth
+    /// is replaced by a least-squares plane fit to the inverse depths of the pixels within this
+    /// many pixels of it that lie on its surface (within `edge_tolerance` per pixel step); 0
+    /// keeps the measured depth.
+    #[serde(default = "default_smooth_radius")]
+    pub smooth_radius: u32,
     /// With `points` geometry, the newest this many keyframes stay live: they keep their points so
     /// that pose corrections re-place them. Older ones settle ([`crate::cloud::KeyframeCloud::settle`]):
     /// their points stay in the map where they are and their copies are dropped, so the map's
@@ -198,6 +204,10 @@ pub struct LiftConfig {
     /// A transparent object is lifted from at least this many samples (its few real returns).
     #[serde(default = "default_transparent_min_points")]
     pub transparent_min_points: usize,
+}
+
+fn default_smooth_radius() -> u32 {
+    3
 }
 
 fn default_transparent_min_points() -> usize {
@@ -348,6 +358,7 @@ impl MappingConfig {
             ("cloud.point_voxel", c.point_voxel as f64, 0.001, 1.0),
             ("cloud.edge_min_consistent", c.edge_min_consistent as f64, 0.0, 8.0),
             ("cloud.edge_tolerance", c.edge_tolerance as f64, 0.0, 1.0),
+            ("cloud.smooth_radius", c.smooth_radius as f64, 0.0, 16.0),
             ("cloud.live_keyframes", c.live_keyframes as f64, 0.0, 1_000_000.0),
             ("tsdf.voxel", t.voxel as f64, 0.001, 1.0),
             ("tsdf.truncation", t.truncation as f64, 0.001, 1.0),

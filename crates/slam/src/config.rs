@@ -60,7 +60,7 @@ impl SlamConfig {
     /// the error names `origin`, the key, the value and the range.
     pub fn validate(&self, origin: &Path) -> Result<(), SlamError> {
         let (o, t, m) = (&self.orb, &self.tracking, &self.mapping);
-        let real: [(&str, f64, f64, f64); 11] = [
+        let real: [(&str, f64, f64, f64); 13] = [
             ("orb.scale_factor", o.scale_factor as f64, 1.01, 2.0),
             ("orb.blur_sigma", o.blur_sigma as f64, 0.1, 10.0),
             ("tracking.baseline", t.baseline, 1e-3, 10.0),
@@ -70,6 +70,8 @@ impl SlamConfig {
             ("tracking.search_th_local_relocalised", t.search_th_local_relocalised as f64, 0.5, 1000.0),
             ("tracking.kf_ref_ratio", t.kf_ref_ratio as f64, 0.0, 1.0),
             ("tracking.reloc_ratio", t.reloc_ratio as f64, 0.01, 1.0),
+            ("tracking.depth_fit_radius", t.depth_fit_radius as f64, 0.0, 16.0),
+            ("tracking.depth_fit_tolerance", t.depth_fit_tolerance as f64, 0.0, 1.0),
             ("mapping.culling_found_ratio", m.culling_found_ratio as f64, 0.0, 1.0),
             ("mapping.kf_redundancy", m.kf_redundancy as f64, 0.0, 1.0),
         ];

@@ -3,6 +3,7 @@
 //! coordinate `u_R = u_L − b·f_x / d`, so RGB-D and stereo share one error model.
 
 use super::bow::{BowVector, FeatureVector, Vocabulary};
+use matmap_data::depth_fit::{fit_depth, step_tolerance};
 use matmap_data::frame::{Camera, RgbdFrame};
 use nalgebra::{Isometry3, Point3, Vector3};
 
@@ -102,13 +103,16 @@ pub struct Frame {
 }
 
 impl Frame {
-    /// Extracts ORB features from `rgbd` and attaches depth. Fails when the depth buffer does not
-    /// match the image or the image does not match the camera.
+    /// Extracts ORB features from `rgbd` and attaches depth, denoised by a local plane fit of
+    /// `depth_fit.0` pixels at a per-step tolerance of `depth_fit.1` (`[tracking]
+    /// depth_fit_radius`, `depth_fit_tolerance`). Fails when the depth buffer does not match the
+    /// image or the image does not match the camera.
     pub fn new(
         id: usize,
         rgbd: &RgbdFrame,
         camera: &Camera,
         bf: f64,
+        depth_fit: (u32, f32),
         extractor: &OrbExtractor,
     ) -> Result<Frame, SlamError> {
         let (w, h) = (rgbd.width(), rgbd.height());
@@ -136,6 +140,8 @@ impl Frame {
             let (u, v) = ((k.x.round() as u32).min(w - 1), (k.y.round() as u32).min(h - 1));
             match rgbd.depth_at(u, v) {
                 Some(d) => {
+                    let step = step_tolerance(depth_fit.1, d, camera.fx as f32);
+                    let d = fit_depth(rgbd, u, v, d, depth_fit.0, step);
                     depth.push(d);
                     u_right.push(k.x - (bf / d as f64) as f32);
                 }

@@ -182,7 +182,8 @@ impl Slam {
         let t0 = Instant::now();
         let id = self.records.len();
         let bf = self.tracker.cfg.baseline * self.camera.fx;
-        let frame = Frame::new(id, rgbd, &self.camera, bf, &self.extractor)?;
+        let fit = (self.tracker.cfg.depth_fit_radius, self.tracker.cfg.depth_fit_tolerance);
+        let frame = Frame::new(id, rgbd, &self.camera, bf, fit, &self.extractor)?;
         self.orb_ms += t0.elapsed().as_secs_f64() * 1e3;
         let was_initialised = self.tracker.state != TrackingState::NotInitialized;
         let out = self.track(frame)?;

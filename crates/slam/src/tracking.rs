@@ -60,6 +60,21 @@ pub struct TrackingConfig {
     pub reloc_candidates: usize,
     pub reloc_ransac_iterations: usize,
     pub reloc_ratio: f32,
+    /// Keypoint depths denoised by a local plane fit (`matmap_data::depth_fit`) over this many
+    /// pixels, the keypoint's surface being the pixels within `depth_fit_tolerance · (1 + z²) ·
+    /// 525 / fx` metres per pixel step; 0 reads the measured depth at the keypoint.
+    #[serde(default = "default_depth_fit_radius")]
+    pub depth_fit_radius: u32,
+    #[serde(default = "default_depth_fit_tolerance")]
+    pub depth_fit_tolerance: f32,
+}
+
+fn default_depth_fit_radius() -> u32 {
+    0
+}
+
+fn default_depth_fit_tolerance() -> f32 {
+    0.0025
 }
 
 impl TrackingConfig {
