@@ -146,6 +146,14 @@ pub struct KeyframeConfig {
     /// when SLAM makes a keyframe (SLAM keeps few keyframes on a slow path; the map then misses
     /// views). Such frames follow SLAM's corrections through their reference keyframe.
     pub motion_with_slam: bool,
+    /// When the input ends, its last frame becomes a keyframe if it has a pose and is not one: a
+    /// path that turns to new surfaces at its end would otherwise leave them unmapped.
+    #[serde(default = "default_last_frame")]
+    pub last_frame: bool,
+}
+
+fn default_last_frame() -> bool {
+    true
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -197,39 +197,64 @@ pub fn run_mapping(
         }
         None => (SemanticMap::new(config, camera), Vec::new(), Vec::new(), 0, 0, 0),
     };
-    while let Some(frame) = source.next_frame() {
-        let frame = frame?;
-        let index = frames;
-        frames += 1;
-        let Some(est) = poses.pose(&frame)? else {
-            lost += 1;
-            progress(frames, hint);
-            continue;
-        };
-        trajectory.push(StampedPose::new(frame.timestamp, est.world_from_camera));
-        if let Some(corrected) = &est.corrected_keyframes {
-            map.update_poses(corrected);
+    // The last frame read, when it has a pose and was not mapped: with `last_frame` it is mapped
+    // once the input ends, so what the camera saw last is in the map too.
+    let mut unmapped_last: Option<(RgbdFrame, Isometry3<f64>, f64)> = None;
+    let mut ended = false;
+    loop {
+        if ended {
+            break;
         }
-        let keyframe = match est.keyframe {
-            None => policy.is_keyframe(&est.world_from_camera, index),
-            Some(slam) => {
-                let moved =
-                    config_keyframes.motion_with_slam && policy.is_keyframe(&est.world_from_camera, index);
-                if slam && !moved {
-                    policy.last = Some((est.world_from_camera, index));
+        let (frame, world_from_camera, vslam_ms) = match source.next_frame() {
+            Some(frame) => {
+                let frame = frame?;
+                let index = frames;
+                frames += 1;
+                unmapped_last = None;
+                let Some(est) = poses.pose(&frame)? else {
+                    lost += 1;
+                    progress(frames, hint);
+                    continue;
+                };
+                trajectory.push(StampedPose::new(frame.timestamp, est.world_from_camera));
+                if let Some(corrected) = &est.corrected_keyframes {
+                    map.update_poses(corrected);
                 }
-                slam || moved
+                let keyframe = match est.keyframe {
+                    None => policy.is_keyframe(&est.world_from_camera, index),
+                    Some(slam) => {
+                        let moved = config_keyframes.motion_with_slam
+                            && policy.is_keyframe(&est.world_from_camera, index);
+                        if slam && !moved {
+                            policy.last = Some((est.world_from_camera, index));
+                        }
+                        slam || moved
+                    }
+                };
+                if !keyframe {
+                    unmapped_last = Some((frame, est.world_from_camera, est.ms));
+                    progress(frames, hint);
+                    continue;
+                }
+                (frame, est.world_from_camera, est.ms)
+            }
+            None => {
+                ended = true;
+                match unmapped_last.take() {
+                    Some(last) if config_keyframes.last_frame => last,
+                    _ => break,
+                }
             }
         };
-        if keyframe {
+        {
             let det = detector.detect(&frame).map_err(MappingError::Detections)?;
-            map.add_keyframe(&frame, est.world_from_camera, &det.detections);
+            map.add_keyframe(&frame, world_from_camera, &det.detections);
             poses.keyframe_taken();
             let stage = map.update();
             times.push(KeyframeTimes {
                 obj: det.obj_ms,
                 mcn: det.mcn_ms,
-                vslam: est.ms,
+                vslam: vslam_ms,
                 cloud: stage.cloud_ms,
                 voxm: stage.voxm_ms,
                 propagation: stage.propagation_ms,
@@ -239,7 +264,7 @@ pub fn run_mapping(
                     keyframe: map.keyframes().len() - 1,
                     frame: &frame,
                     camera,
-                    world_from_camera: est.world_from_camera,
+                    world_from_camera,
                     detections: &det.detections,
                     map: &map,
                     trajectory: &trajectory,

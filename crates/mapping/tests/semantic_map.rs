@@ -243,6 +243,19 @@ fn online_loop_writes_the_map_folder() {
             }],
         });
     }
+    // Without the last-frame rule the motion rule's four keyframes are all.
+    let mut cfg = MappingConfig::default();
+    cfg.keyframes.last_frame = false;
+    let short = run_mapping(
+        &mut VecSource { cam, frames: frames.clone().into_iter() },
+        &mut GroundTruthPoses::new(gt.clone(), 0.02),
+        &mut FileDetections::new(dets.clone(), 0.005),
+        cfg,
+        RunOptions::default(),
+        |_, _| {},
+    )
+    .unwrap();
+    assert_eq!(short.map.keyframes().len(), 4);
     let mut source = VecSource { cam, frames: frames.into_iter() };
     let mut poses = GroundTruthPoses::new(gt, 0.02);
     let mut detector = FileDetections::new(dets, 0.005);
@@ -259,11 +272,12 @@ fn online_loop_writes_the_map_folder() {
     assert_eq!(seen, 12);
     assert_eq!(run.frames, 12);
     assert_eq!(run.trajectory.len(), 12);
-    // 0.03 m per frame: the 0.08 m motion rule makes every third frame a keyframe.
-    assert_eq!(run.map.keyframes().len(), 4);
-    assert_eq!(run.profile.keyframes, 4);
+    // 0.03 m per frame: the 0.08 m motion rule makes every third frame a keyframe (0, 3, 6, 9),
+    // and the last frame (11) is mapped when the input ends.
+    assert_eq!(run.map.keyframes().len(), 5);
+    assert_eq!(run.profile.keyframes, 5);
     assert_eq!(run.cloud.objects.len(), 1);
-    assert_eq!(run.cloud.objects[0].observations, 4);
+    assert_eq!(run.cloud.objects[0].observations, 5);
     let dir = tempfile::tempdir().unwrap();
     write_map_folder(dir.path(), &run).unwrap();
     for f in ["map.ply", "objects.json", "trajectory.txt", "profile.json"] {
@@ -275,7 +289,7 @@ fn online_loop_writes_the_map_folder() {
     assert_eq!(objects[0]["class"], "plant_pot");
     let profile: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("profile.json")).unwrap()).unwrap();
-    // Nearest-rank p95 of four keyframes is their maximum.
+    // Nearest-rank p95 of five keyframes is their maximum.
     assert!(profile["voxm"]["p95"].as_f64().unwrap() >= profile["voxm"]["mean"].as_f64().unwrap());
     assert!(profile["total"]["mean"].as_f64().unwrap() > 0.0);
 }
