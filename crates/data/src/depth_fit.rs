@@ -20,7 +20,8 @@ pub fn step_tolerance(tolerance: f32, z: f32, fx: f32) -> f32 {
 /// within `radius` pixels (Chebyshev distance `k`) whose depth lies within `(1 + k) · step` of `z`
 /// are taken to be its surface, a plane `1/z = a + b·du + c·dv` is fitted to their inverse depths
 /// by least squares (exact for a plane seen by a pinhole camera, so slanted desk tops and floors
-/// are not bent), and its value at the pixel is the depth. At a depth edge the other side is not in the fit. The measured depth stays where fewer than 6 pixels agree, the fit is degenerate, or
+/// are not bent), and its value at the pixel is the depth. At a depth edge the other side is not
+/// in the fit. The measured depth stays where fewer than 6 pixels agree, the fit is degenerate, or
 /// it lands more than `(1 + radius) · step` from `z`; `radius` 0 returns `z`.
 pub fn fit_depth(frame: &RgbdFrame, u: u32, v: u32, z: f32, radius: u32, step: f32) -> f32 {
     let r = radius as i64;

@@ -201,10 +201,7 @@ pub fn run_mapping(
     // once the input ends, so what the camera saw last is in the map too.
     let mut unmapped_last: Option<(RgbdFrame, Isometry3<f64>, f64)> = None;
     let mut ended = false;
-    loop {
-        if ended {
-            break;
-        }
+    while !ended {
         let (frame, world_from_camera, vslam_ms) = match source.next_frame() {
             Some(frame) => {
                 let frame = frame?;
