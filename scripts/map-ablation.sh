@@ -10,8 +10,10 @@
 #   +transparent +room with glass boxes lifted as transparent objects (their scattered real
 #              returns kept through the flying-pixel filter)
 #   +smooth    +transparent with each keyframe's depth denoised by local plane fits before
-#              back-projection (the shipped default)
-#   +fused     +smooth on TSDF geometry
+#              back-projection
+#   +dense     +smooth with keyframe pixels sampled on a stride of 2 at a 525 px focal length
+#              instead of 4 (the shipped default; every variant above keeps 4)
+#   +fused     +dense on TSDF geometry
 # Prints (and writes to OUT/ablation.md) the mean ± std over the sequences of mean IoU, material
 # accuracy, coverage, AP@0.25, the ceiling and the geometric agreement per variant, and the paper's
 # Table IV layout (per material: #objects, IoU, AP@0.25) averaged over the sequences.
@@ -43,7 +45,8 @@ config=()
 if [[ -n "${MATMAP_MAP_CONFIG:-}" ]]; then
   config=(--config "$MATMAP_MAP_CONFIG")
 fi
-raw="cloud.smooth_radius=0"
+sparse="cloud.pixel_stride=4"
+raw="cloud.smooth_radius=0 $sparse"
 opaque="lift.transparent_materials=[] $raw"
 no_room="support.room_samples=none support.planar_classes=[] $opaque"
 declare -A variants=(
@@ -52,10 +55,11 @@ declare -A variants=(
   [+evidence]="cloud.geometry=points lift.method=segment propagation.mode=evidence $no_room"
   [+room]="cloud.geometry=points lift.method=segment propagation.mode=evidence $opaque"
   [+transparent]="cloud.geometry=points lift.method=segment propagation.mode=evidence $raw"
-  [+smooth]="cloud.geometry=points lift.method=segment propagation.mode=evidence"
+  [+smooth]="cloud.geometry=points lift.method=segment propagation.mode=evidence $sparse"
+  [+dense]="cloud.geometry=points lift.method=segment propagation.mode=evidence"
   [+fused]="cloud.geometry=tsdf lift.method=segment propagation.mode=evidence"
 )
-names="${MATMAP_ABLATION_VARIANTS:-paper +support +evidence +room +transparent +smooth +fused}"
+names="${MATMAP_ABLATION_VARIANTS:-paper +support +evidence +room +transparent +smooth +dense +fused}"
 for seq in "$@"; do
   [[ -f "$seq/$dets" && -f "$seq/ground_truth.ply" ]] || {
     echo "map-ablation: $seq has no $dets or no ground_truth.ply (made by matmap synth)" >&2

@@ -7,7 +7,7 @@
 
 use std::collections::HashSet;
 
-use matmap_data::depth_fit::{fit_depth, step_tolerance};
+use matmap_data::depth_fit::{REFERENCE_FOCAL, fit_depth, step_tolerance};
 use matmap_data::{Camera, RgbdFrame};
 use nalgebra::Isometry3;
 
@@ -140,7 +140,7 @@ pub struct FrameSamples {
     pub pixels: Vec<[u32; 2]>,
 }
 
-/// Every `pixel_stride`-th pixel (in both directions) with depth in `[min_depth, max_depth]`
+/// Every [`sample_stride`]-th pixel (in both directions) with depth in `[min_depth, max_depth]`
 /// that is not a flying pixel ([`is_consistent`]), back-projected into the camera frame, with its
 /// colour. Pixels inside one of `unfiltered` (`[x_min, y_min, x_max, y_max]` boxes: transparent
 /// objects, whose real returns are isolated among holes and see-through depths) skip the
@@ -156,8 +156,9 @@ pub fn sample_frame(
         let (x, y) = (u as f32, v as f32);
         unfiltered.iter().any(|b| x >= b[0] && x < b[2] && y >= b[1] && y < b[3])
     };
-    for v in (0..frame.height()).step_by(cfg.pixel_stride as usize) {
-        for u in (0..frame.width()).step_by(cfg.pixel_stride as usize) {
+    let stride = sample_stride(cfg.pixel_stride, camera.fx as f32) as usize;
+    for v in (0..frame.height()).step_by(stride) {
+        for u in (0..frame.width()).step_by(stride) {
             let Some(z) = frame.depth_at(u, v).filter(|z| *z >= cfg.min_depth && *z <= cfg.max_depth) else {
                 continue;
             };
@@ -172,6 +173,14 @@ pub fn sample_frame(
         }
     }
     out
+}
+
+/// The pixel stride of a camera of focal length `fx` (pixels): `pixel_stride` is stated for the
+/// [`REFERENCE_FOCAL`] of a 640×480 Kinect, so that every camera samples the scene at the same
+/// angular spacing (a 320×240 camera takes every pixel where a 640×480 one takes every second).
+/// Never below 1.
+pub fn sample_stride(pixel_stride: u32, fx: f32) -> u32 {
+    ((pixel_stride as f32 * fx / REFERENCE_FOCAL).round() as u32).max(1)
 }
 
 /// The depth of pixel `(u, v)`, measured `z`, denoised by the local plane fit of
@@ -477,7 +486,17 @@ impl KeyframeCloud {
 mod tests {
     use super::*;
     use crate::config::MappingConfig;
-    use matmap_data::depth_fit::REFERENCE_FOCAL;
+
+    #[test]
+    fn the_stride_keeps_the_angular_spacing_of_the_reference_camera() {
+        // A 640×480 Kinect (fx 520.9) keeps the stated stride, a 320×240 camera halves it, and a
+        // stride never falls to 0.
+        assert_eq!(sample_stride(2, 520.9), 2);
+        assert_eq!(sample_stride(2, 260.5), 1);
+        assert_eq!(sample_stride(4, 260.5), 2);
+        assert_eq!(sample_stride(1, 10.0), 1);
+        assert_eq!(sample_stride(2, 1050.0), 4);
+    }
 
     #[test]
     fn smoothing_follows_the_cloud_config() {

@@ -162,6 +162,8 @@ pub struct CloudConfig {
     /// What the map's geometry is: the keyframes' points averaged into cells, or the surface of a
     /// TSDF they are fused into (`[tsdf]`).
     pub geometry: Geometry,
+    /// Pixel stride of the keyframe's back-projection at the 525 px reference focal length
+    /// (`cloud::sample_stride` scales it to the camera).
     pub pixel_stride: u32,
     pub min_depth: f32,
     pub max_depth: f32,

@@ -42,7 +42,7 @@ impl Plane {
     }
 
     /// The least-squares plane of `points` (the covariance's smallest eigenvector).
-    fn fit(points: &[[f32; 3]]) -> Option<Plane> {
+    pub(crate) fn fit(points: &[[f32; 3]]) -> Option<Plane> {
         let mut m = Moments::default();
         points.iter().for_each(|p| m.add_point(*p));
         let normal = m.normal()?;

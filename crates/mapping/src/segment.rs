@@ -12,7 +12,8 @@
 //!    inside the desk's inlier band. A box of a planar class (`[support] planar_classes`: a door,
 //!    a poster) is taken that way whatever else its box holds: such an object lies in the wall it hangs on,
 //!    so no plane or depth edge parts it from the wall, and a chair in front of a door must not
-//!    make the door the chair.
+//!    make the door the chair. Its piece is every sample of the box on the plane of that segment
+//!    ([`coplanar`]), whichever segment the plane finder gave it.
 //!    Samples on the room's own floor and walls (`on_room`, [`super::room_planes`]) are support
 //!    one by one, also where this keyframe's planes missed the surface (the floor between a
 //!    desk's legs, in pieces too small to be a plane here).
@@ -29,7 +30,7 @@
 //! flying-pixel filter, which would drop every one of those isolated returns.
 
 use super::config::{LiftConfig, SupportConfig};
-use super::planes::{KeyframePlanes, NO_SEGMENT};
+use super::planes::{KeyframePlanes, NO_SEGMENT, Plane};
 
 /// Grid samples (indices into [`KeyframePlanes::points`]) of `bbox` (`[x_min, y_min, x_max,
 /// y_max]`, pixels) shrunk by `shrink` (a share of its size) per side.
@@ -129,13 +130,36 @@ pub fn segment_object(
         else {
             return object.unwrap_or(off_support);
         };
-        let piece: Vec<usize> = inside.iter().copied().filter(|&i| grid.segment_of[i] == seg).collect();
+        let mut piece: Vec<usize> = inside.iter().copied().filter(|&i| grid.segment_of[i] == seg).collect();
+        if ctx.planar {
+            piece = coplanar(grid, &piece, inside, support);
+        }
         match ctx.rgb {
             Some(rgb) if ctx.planar => colour_split(grid, &piece, inside, rgb, support.planar_colour),
             _ => piece,
         }
     };
     foreground(grid, &candidates, inside, cfg)
+}
+
+/// The samples of `inside` on the plane of `piece` (its least-squares plane, within the plane
+/// finder's inlier distance `distance + distance_z2 · z²`): a door or poster a few centimetres
+/// in front of its wall, seen from metres away, lies in the inlier band of a plane through both,
+/// which RANSAC's refit tilts, so bands of it fall to another plane or none. The planar object is
+/// all of the box on its own plane, whichever segment the plane finder gave each sample.
+fn coplanar(grid: &KeyframePlanes, piece: &[usize], inside: &[usize], support: &SupportConfig) -> Vec<usize> {
+    let points: Vec<[f32; 3]> = piece.iter().filter_map(|&i| grid.points[i]).collect();
+    let Some(plane) = Plane::fit(&points) else {
+        return piece.to_vec();
+    };
+    inside
+        .iter()
+        .copied()
+        .filter(|&i| {
+            grid.points[i]
+                .is_some_and(|p| plane.distance(&p) <= support.distance + support.distance_z2 * p[2] * p[2])
+        })
+        .collect()
 }
 
 /// Whether a grid sample lies in the central half (in each direction) of the samples `inside`:
@@ -488,6 +512,43 @@ mod tests {
             }
         }
         f
+    }
+
+    #[test]
+    fn a_planar_class_is_all_of_its_plane_in_the_box_whichever_segment_holds_it() {
+        let (lift, support) = configs();
+        // A door 4 cm in front of the wall at 3 m, a chair leg at 1.5 m in front of the door.
+        let mut f = frame();
+        for v in 0..25u32 {
+            for u in 0..80u32 {
+                let i = (v * 80 + u) as usize;
+                f.depth[i] = if (55..58).contains(&u) && v >= 15 {
+                    1.5
+                } else if (50..70).contains(&u) && (2..22).contains(&v) {
+                    2.96
+                } else {
+                    3.0
+                };
+            }
+        }
+        let mut grid = find_planes(&f, &camera(), 1, (0.1, 10.0), &support);
+        let door = |i: usize| {
+            let (u, v) = (i % 80, i / 80);
+            (50..70).contains(&u) && (2..22).contains(&v) && !((55..58).contains(&u) && v >= 15)
+        };
+        // The plane finder gives the door's lower half to no plane, as RANSAC's tilted refit does
+        // to bands of a door seen from metres away.
+        for i in 0..grid.points.len() {
+            if door(i) && i / 80 >= 12 {
+                grid.segment_of[i] = NO_SEGMENT;
+            }
+        }
+        let inside = box_samples(&grid, [50.0, 2.0, 70.0, 22.0], lift.shrink);
+        let planar = BoxContext { planar: true, ..Default::default() };
+        let object = segment_object(&grid, &inside, planar, &lift, &support);
+        let expected = inside.iter().filter(|&&i| door(i)).count();
+        assert_eq!(object.len(), expected, "the door's samples, both halves");
+        assert!(object.iter().all(|&i| door(i)), "the chair leg is not the door");
     }
 
     #[test]
