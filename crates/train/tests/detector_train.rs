@@ -203,6 +203,14 @@ fn resumed_run_ends_with_the_weights_of_an_uninterrupted_run() {
 fn detector_configs_parse_and_bad_ones_are_named() {
     let paper = DetectorTrainConfig::load(&repo_root().join("configs/train/yolo-paper.toml")).unwrap();
     assert_eq!((paper.model.input_size, paper.model.name.as_str()), (640, "yolov5s"));
+    // The full-resolution tiny detector extends the demo's: its recipe at 320 px.
+    let tiny = DetectorTrainConfig::load(&repo_root().join("configs/train/yolo-tiny.toml")).unwrap();
+    let full = DetectorTrainConfig::load(&repo_root().join("configs/train/yolo-tiny-320.toml")).unwrap();
+    assert_eq!((tiny.model.input_size, full.model.input_size), (160, 320));
+    assert_eq!(
+        (full.file.name.as_str(), full.file.epochs, full.model.name.as_str()),
+        ("yolo-tiny-320", tiny.file.epochs, "yolo-tiny")
+    );
     let tmp = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(repo_root().join("configs/train/yolo-tiny.toml"))
         .unwrap()
