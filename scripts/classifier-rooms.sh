@@ -9,35 +9,17 @@
 #
 # ROOMS defaults to 64 (about 20 minutes of training on 2 cores), HELD to 6 (1 349 crops). The
 # `--set` arguments go to `matmap train` (for example --set seed=2). The held-out set is rendered
-# once and reused when OUT/held-out holds it, the training rooms likewise in OUT/train-ROOMS; the
+# once and reused when OUT/held-out holds it, the training rooms likewise in OUT/train-ROOMS, both
+# with their YOLO sets, which scripts/detector-rooms.sh reuses (scripts/lib/rooms.sh); the
 # run goes to OUT/run-ROOMS, which must not exist yet. Set MATMAP to a built binary (default:
 # target/debug/matmap via CARGO_TARGET_DIR). Prints one line.
 set -euo pipefail
-ROOT=$(cd "$(dirname "$0")/.." && pwd)
-OUT=${1:?usage: classifier-rooms.sh OUT [ROOMS] [HELD] [--set KEY=VALUE ...]}
-shift
-ROOMS=64
-HELD=6
-if [ $# -gt 0 ] && [[ $1 != --* ]]; then ROOMS=$1; shift; fi
-if [ $# -gt 0 ] && [[ $1 != --* ]]; then HELD=$1; shift; fi
-MATMAP=${MATMAP:-${CARGO_TARGET_DIR:-$ROOT/target}/debug/matmap}
-[ -x "$MATMAP" ] || { echo "classifier-rooms: $MATMAP: no matmap binary (cargo build)" >&2; exit 1; }
-SYNTH=$ROOT/configs/demo/synth.toml
+. "$(dirname "$0")/lib/rooms.sh"
+rooms_setup classifier-rooms 64 "$@"
 [ ! -e "$OUT/run-$ROOMS" ] || { echo "classifier-rooms: $OUT/run-$ROOMS exists: remove it or pick another OUT" >&2; exit 1; }
-mkdir -p "$OUT"
-
-if [ ! -d "$OUT/train-$ROOMS/washington" ]; then
-  "$MATMAP" synth --out "$OUT/train-$ROOMS" --config "$SYNTH" --seed 0 --parts crops \
-    --set 'textures.split="train"' --set "washington.rooms=$ROOMS"
-fi
-if [ ! -d "$OUT/held-out/washington" ]; then
-  # The held-out set of docs/results.md: every 3rd of 75 views per room.
-  "$MATMAP" synth --out "$OUT/held-out" --config "$SYNTH" --seed 11 --parts crops \
-    --set 'textures.split="held_out"' --set "washington.rooms=$HELD" \
-    --set yolo.views_per_room=75 --set washington.room_view_step=3
-fi
+rooms_render
 "$MATMAP" train --config "$ROOT/configs/train/cafn-tiny-boxes.toml" \
-  --data "$OUT/train-$ROOMS/washington" --out "$OUT/run-$ROOMS" "$@" --json > "$OUT/run-$ROOMS.train.json"
+  --data "$OUT/train-$ROOMS/washington" --out "$OUT/run-$ROOMS" "${ARGS[@]}" --json > "$OUT/run-$ROOMS.train.json"
 "$MATMAP" eval classify --checkpoint "$OUT/run-$ROOMS" --data "$OUT/held-out/washington" --json \
   > "$OUT/run-$ROOMS.held-out.json"
 python3 - "$ROOMS" "$OUT/run-$ROOMS.train.json" "$OUT/run-$ROOMS.held-out.json" <<'PY'

@@ -10,41 +10,23 @@
 # ROOMS defaults to 16, HELD to 6 (341 scored images). DETECTOR_CONFIG picks the training config
 # (default configs/train/yolo-tiny-320.toml; configs/train/yolo-tiny.toml is the demo's 160 px).
 # The `--set` arguments go to `matmap train` (for example --set epochs=60). Rendered rooms are
-# reused when OUT/yolo-train-ROOMS and OUT/yolo-held-out hold them; the run goes to
-# OUT/det-NAME-ROOMS (NAME the config's file name), which must not exist yet. Set MATMAP to a
-# built binary (default: target/debug/matmap via CARGO_TARGET_DIR). Prints one line.
+# reused when OUT/train-ROOMS and OUT/held-out hold them, also those scripts/classifier-rooms.sh
+# rendered (scripts/lib/rooms.sh); the run goes to OUT/det-NAME-ROOMS (NAME the config's file
+# name), which must not exist yet. Set MATMAP to a built binary (default: target/debug/matmap via
+# CARGO_TARGET_DIR). Prints one line.
 set -euo pipefail
-ROOT=$(cd "$(dirname "$0")/.." && pwd)
-OUT=${1:?usage: detector-rooms.sh OUT [ROOMS] [HELD] [--set KEY=VALUE ...]}
-shift
-ROOMS=16
-HELD=6
-if [ $# -gt 0 ] && [[ $1 != --* ]]; then ROOMS=$1; shift; fi
-if [ $# -gt 0 ] && [[ $1 != --* ]]; then HELD=$1; shift; fi
-MATMAP=${MATMAP:-${CARGO_TARGET_DIR:-$ROOT/target}/debug/matmap}
-[ -x "$MATMAP" ] || { echo "detector-rooms: $MATMAP: no matmap binary (cargo build)" >&2; exit 1; }
+. "$(dirname "$0")/lib/rooms.sh"
+rooms_setup detector-rooms 16 "$@"
 CONFIG=${DETECTOR_CONFIG:-$ROOT/configs/train/yolo-tiny-320.toml}
 [ -f "$CONFIG" ] || { echo "detector-rooms: $CONFIG: no such training config" >&2; exit 1; }
-NAME=$(basename "$CONFIG" .toml)
-RUN=$OUT/det-$NAME-$ROOMS
-SYNTH=$ROOT/configs/demo/synth.toml
+RUN=$OUT/det-$(basename "$CONFIG" .toml)-$ROOMS
 [ ! -e "$RUN" ] || { echo "detector-rooms: $RUN exists: remove it or pick another OUT" >&2; exit 1; }
-mkdir -p "$OUT"
-
-if [ ! -d "$OUT/yolo-train-$ROOMS/yolo" ]; then
-  "$MATMAP" synth --out "$OUT/yolo-train-$ROOMS" --config "$SYNTH" --seed 0 --parts yolo \
-    --set 'textures.split="train"' --set "washington.rooms=$ROOMS"
-fi
-if [ ! -d "$OUT/yolo-held-out/yolo" ]; then
-  "$MATMAP" synth --out "$OUT/yolo-held-out" --config "$SYNTH" --seed 11 --parts yolo \
-    --set 'textures.split="held_out"' --set "washington.rooms=$HELD" \
-    --set yolo.views_per_room=75 --set washington.room_view_step=3
-fi
-"$MATMAP" train --config "$CONFIG" --data "$OUT/yolo-train-$ROOMS/yolo" --out "$RUN" "$@" --json \
+rooms_render
+"$MATMAP" train --config "$CONFIG" --data "$OUT/train-$ROOMS/yolo" --out "$RUN" "${ARGS[@]}" --json \
   > "$RUN.train.json"
-"$MATMAP" eval detect --checkpoint "$RUN/best" --data "$OUT/yolo-held-out/yolo" --split train --json \
+"$MATMAP" eval detect --checkpoint "$RUN/best" --data "$OUT/held-out/yolo" --split train --json \
   > "$RUN.held-out.json"
-python3 - "$ROOMS" "$NAME" "$RUN.train.json" "$RUN.held-out.json" <<'PY'
+python3 - "$ROOMS" "$(basename "$CONFIG" .toml)" "$RUN.train.json" "$RUN.held-out.json" <<'PY'
 import json, sys
 rooms, name, train, held = sys.argv[1], sys.argv[2], json.load(open(sys.argv[3])), json.load(open(sys.argv[4]))
 per = ", ".join(f"{c['class']} {c['ap50']:.2f}" for c in held["metrics"]["per_class"] if c["ap50"] is not None)

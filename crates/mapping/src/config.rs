@@ -111,6 +111,14 @@ pub struct SupportConfig {
     pub planar_colour: f32,
 }
 
+impl SupportConfig {
+    /// The plane finder's inlier distance at depth `z` (metres): `distance + distance_z2 · z²`,
+    /// growing with depth as structured-light noise does.
+    pub fn inlier_distance(&self, z: f32) -> f32 {
+        self.distance + self.distance_z2 * z * z
+    }
+}
+
 /// Samples within the inlier distance of these learnt room surfaces are support in every box.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]

@@ -140,7 +140,7 @@ pub fn find_planes(
     cfg: &SupportConfig,
 ) -> KeyframePlanes {
     let mut out = sample_grid(frame, camera, stride, depth_range);
-    let threshold = |p: &[f32; 3]| cfg.distance + cfg.distance_z2 * p[2] * p[2];
+    let threshold = |p: &[f32; 3]| cfg.inlier_distance(p[2]);
     let valid: Vec<usize> = (0..out.points.len()).filter(|&i| out.points[i].is_some()).collect();
     let min_inliers = ((valid.len() as f32 * cfg.min_fraction).ceil() as usize).max(cfg.min_segment).max(3);
     // Which samples a plane already took.

@@ -160,9 +160,9 @@ pub fn on_surfaces(
             ([nc.x as f32, nc.y as f32, nc.z as f32], (nw.dot(&t) + d) as f32)
         })
         .collect();
-    let (distance, distance_z2) = (cfg.distance, cfg.distance_z2);
+    let cfg = cfg.clone();
     move |p: &[f32; 3]| {
-        let tolerance = distance + distance_z2 * p[2] * p[2];
+        let tolerance = cfg.inlier_distance(p[2]);
         in_camera.iter().any(|(n, d)| (n[0] * p[0] + n[1] * p[1] + n[2] * p[2] + d).abs() <= tolerance)
     }
 }

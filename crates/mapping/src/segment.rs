@@ -155,10 +155,7 @@ fn coplanar(grid: &KeyframePlanes, piece: &[usize], inside: &[usize], support: &
     inside
         .iter()
         .copied()
-        .filter(|&i| {
-            grid.points[i]
-                .is_some_and(|p| plane.distance(&p) <= support.distance + support.distance_z2 * p[2] * p[2])
-        })
+        .filter(|&i| grid.points[i].is_some_and(|p| plane.distance(&p) <= support.inlier_distance(p[2])))
         .collect()
 }
 
